@@ -1,0 +1,147 @@
+"""The skeletal-dynamics demo: the default hand through the thesis' Eq 2.34 motion.
+
+:func:`skeletal_dynamics_report` computes every number the thesis prints for §2.3.2 and
+:func:`run` writes the URDF, a torque table and plots like Figs 2.18-2.21.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+from pathlib import Path
+
+import numpy as np
+
+from hand_ocp import motions, plots
+
+#: Figures printed in thesis §2.3.2 (N·m).
+THESIS_LINK_PTP_MCP = {"index": 0.013, "middle": 0.017, "ring": 0.013, "little": 0.007}
+THESIS_LINK_PTP_MIDDLE = {"mcp_flex": 0.017, "pip_flex": 0.006, "dip_flex": 0.001}
+THESIS_DAMPING_MAX_INDEX = {"mcp_flex": 0.14, "pip_flex": 0.05, "dip_flex": 0.02}
+THESIS_STIFFNESS_MCP_90 = 0.151
+
+
+def eq_2_34_time(duration=10.0, rate=100.0):
+    """Sample times of the demo motion, s (``duration`` s at ``rate`` Hz, both ends included)."""
+    return np.linspace(0.0, duration, int(round(duration * rate)) + 1)
+
+
+def skeletal_dynamics_report(hand, t=None):
+    """Torques of the Eq 2.34 motion and the figures of thesis §2.3.2.
+
+    Parameters
+    ----------
+    hand : Hand
+        A 26-DoF hand.
+    t : array_like, optional
+        Sample times, s; default 0-10 s at 100 Hz.
+
+    Returns
+    -------
+    dict
+        ``t, q, v, a`` (T, nq); ``tau_link, tau_d, tau_s, tau_joint, tau_joint_thesis``
+        (T, nq) N·m; ``link_ptp_mcp`` {finger: N·m}; ``link_ptp_middle`` {dof: N·m};
+        ``damping_max_index`` {dof: N·m}; ``stiffness_index_mcp_90deg`` N·m.
+    """
+    t = eq_2_34_time() if t is None else np.asarray(t, dtype=float)
+    q, v, a = motions.eq_2_34(hand.joint_names, t)
+    names = hand.joint_names
+    out = {"t": t, "q": q, "v": v, "a": a}
+    out["tau_link"] = hand.inverse_dynamics(q, v, a)
+    out["tau_d"] = hand.damping_torque(v)
+    out["tau_s"] = hand.stiffness_torque(q)
+    out["tau_joint"] = hand.joint_torque(q, v, a)
+    out["tau_joint_thesis"] = hand.joint_torque(q, v, a, convention="thesis")
+    col = {n: i for i, n in enumerate(names)}
+    out["link_ptp_mcp"] = {f: float(np.ptp(out["tau_link"][:, col[f"{f}_mcp_flex"]])) for f in motions.FINGERS}
+    out["link_ptp_middle"] = {d: float(np.ptp(out["tau_link"][:, col[f"middle_{d}"]])) for d in motions.EQ_2_34}
+    out["damping_max_index"] = {d: float(np.abs(out["tau_d"][:, col[f"index_{d}"]]).max()) for d in motions.EQ_2_34}
+    q90 = np.zeros(hand.nq)
+    q90[col["index_mcp_flex"]] = np.pi / 2
+    out["stiffness_index_mcp_90deg"] = float(hand.stiffness_torque(q90)[col["index_mcp_flex"]])
+    return out
+
+
+def format_dof_table(hand):
+    """The DoF table as fixed-width text."""
+    lines = [f"{'q':>3}  {'joint':<17} {'thesis DoF':<18} {'range [deg]':>15}  passive torque"]
+    for row in hand.dof_table():
+        rng = f"[{row['lower_deg']:.0f}, {row['upper_deg']:.0f}]"
+        lines.append(f"{row['q']:>3}  {row['name']:<17} {row['label']:<18} {rng:>15}  {row['passive_torque']}")
+    return "\n".join(lines)
+
+
+def format_report(report, hand):
+    """The comparison with thesis §2.3.2 as text."""
+    g = hand.gravity_vector
+    lines = [
+        f"Eq 2.34 motion, {report['t'][0]:.0f}-{report['t'][-1]:.0f} s, {len(report['t'])} samples; gravity {g.tolist()} m/s² in {{BH}} (palm down)",
+        "peak-to-peak link torque at the MCP [N·m]      hand_ocp   thesis",
+    ]
+    for f, ref in THESIS_LINK_PTP_MCP.items():
+        lines.append(f"  {f:<44} {report['link_ptp_mcp'][f]:8.4f}   {ref:.3f}")
+    lines.append("peak-to-peak link torque, middle finger [N·m]")
+    for d, ref in THESIS_LINK_PTP_MIDDLE.items():
+        lines.append(f"  {d:<44} {report['link_ptp_middle'][d]:8.4f}   {ref:.3f}")
+    lines.append("max |tau_d| index finger [N·m]")
+    for d, ref in THESIS_DAMPING_MAX_INDEX.items():
+        lines.append(f"  {d:<44} {report['damping_max_index'][d]:8.4f}   {ref:.2f}")
+    lines.append(
+        f"tau_s index MCP at 90 deg [N·m]                {report['stiffness_index_mcp_90deg']:8.4f}   -{THESIS_STIFFNESS_MCP_90:.3f}"
+    )
+    return "\n".join(lines)
+
+
+def write_csv(path, t, columns):
+    """Write ``time`` + named columns atomically."""
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(["time", *columns])
+        data = np.column_stack([t, *columns.values()])
+        writer.writerows(np.round(data, 12).tolist())
+    os.replace(tmp, path)
+    return path
+
+
+def run(hand, out_dir, log=print):
+    """Write the demo outputs into ``out_dir`` and return the report dict."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    from hand_ocp import symbolic, urdf
+
+    log(f"model: {hand.description} ({hand.nq} DoF), symbolic backend: {symbolic.backend_name()}")
+    log(format_dof_table(hand))
+    urdf.write_urdf(hand.urdf_text, out / "hand26_right.urdf" if hand.side == "right" else out / "hand26_left.urdf")
+    report = skeletal_dynamics_report(hand)
+    log(format_report(report, hand))
+    names = hand.joint_names
+    fe = [f"{f}_{d}" for f in motions.FINGERS for d in motions.EQ_2_34]
+    cols = {}
+    for key, unit in (("q", "rad"), ("tau_link", "Nm"), ("tau_d", "Nm"), ("tau_s", "Nm"), ("tau_joint", "Nm")):
+        for n in fe:
+            cols[f"{key}_{n}_{unit}"] = report[key][:, names.index(n)]
+    write_csv(out / "eq_2_34_torques.csv", report["t"], cols)
+    t = report["t"]
+    files = [
+        plots.save(plots.link_torque_grid(t, report["tau_link"], names), out / "fig2_18_link_torque.png"),
+        plots.save(plots.damping_torque(t, report["q"], report["tau_d"], names), out / "fig2_19_damping_torque.png"),
+    ]
+    angles, tau_s = {}, {}
+    for dof, label in (("mcp_flex", "MCP"), ("pip_flex", "PIP"), ("dip_flex", "DIP")):
+        j = names.index(f"index_{dof}")
+        lo, hi = hand.pinocchio_model.lowerPositionLimit[j], hand.pinocchio_model.upperPositionLimit[j]
+        qq = np.zeros((200, hand.nq))
+        qq[:, j] = np.linspace(lo, hi, 200)
+        angles[label], tau_s[label] = qq[:, j], hand.stiffness_torque(qq)[:, j]
+    files.append(plots.save(plots.stiffness_torque(angles, tau_s, list(angles)), out / "fig2_20_stiffness_torque.png"))
+    j = names.index("index_mcp_flex")
+    components = {"τ_Link": report["tau_link"][:, j], "τ_d = K q̇": report["tau_d"][:, j], "τ_s (applied by tissues)": report["tau_s"][:, j]}
+    totals = {
+        "muscles must supply: τ_Link + K q̇ − τ_s": report["tau_joint"][:, j],
+        "thesis Eq 2.29b as printed: τ_Link + K q̇ + τ_s": report["tau_joint_thesis"][:, j],
+    }
+    files.append(plots.save(plots.torque_components(t, report["q"][:, j], components, totals), out / "fig2_21_index_mcp_components.png"))
+    log("wrote: " + ", ".join(str(f) for f in [out / "eq_2_34_torques.csv", *files]))
+    return report

@@ -1,0 +1,125 @@
+"""One function per thesis figure type. Each draws into a new figure and returns it."""
+
+from __future__ import annotations
+
+import numpy as np
+
+FINGERS = ("index", "middle", "ring", "little")
+FE = (("dip_flex", "DIP"), ("pip_flex", "PIP"), ("mcp_flex", "MCP"))
+
+
+def _plt():
+    import matplotlib
+
+    if matplotlib.get_backend().lower() not in ("agg", "pdf", "svg", "ps", "cairo", "module://matplotlib_inline.backend_inline"):
+        matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def link_torque_grid(t, tau, joint_names):
+    """Fig 2.18: link torque of DIP/PIP/MCP F/E (rows) for the four fingers (columns), N·m."""
+    plt = _plt()
+    fig, axes = plt.subplots(3, 4, figsize=(13, 7), sharex=True)
+    for c, finger in enumerate(FINGERS):
+        for r, (dof, label) in enumerate(FE):
+            ax = axes[r, c]
+            j = joint_names.index(f"{finger}_{dof}")
+            ax.plot(t, tau[:, j] * 1e3)
+            ax.set_title(f"{finger} {label}", fontsize=9)
+            if c == 0:
+                ax.set_ylabel("τ_Link [mN·m]")
+            if r == 2:
+                ax.set_xlabel("t [s]")
+            ax.grid(alpha=0.3)
+    fig.suptitle("Link torque for the Eq 2.34 motion (cf. thesis Fig 2.18)")
+    fig.tight_layout()
+    return fig
+
+
+def damping_torque(t, q, tau_d, joint_names, finger="index"):
+    """Fig 2.19: the F/E motion (top) and the damping torque K q' (bottom) of one finger."""
+    plt = _plt()
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    for dof, label in FE[::-1]:
+        j = joint_names.index(f"{finger}_{dof}")
+        ax1.plot(t, np.degrees(q[:, j]), label=label)
+        ax2.plot(t, tau_d[:, j], label=label)
+    ax1.set_ylabel("q [°]")
+    ax2.set_ylabel("τ_d = K q̇ [N·m]")
+    ax2.set_xlabel("t [s]")
+    for ax in (ax1, ax2):
+        ax.legend()
+        ax.grid(alpha=0.3)
+    fig.suptitle(f"Damping torque, {finger} finger (cf. thesis Fig 2.19)")
+    fig.tight_layout()
+    return fig
+
+
+def stiffness_torque(angles, tau_s, labels):
+    """Fig 2.20: stiffness torque against joint angle, one curve per joint.
+
+    Parameters
+    ----------
+    angles : dict of label -> numpy.ndarray
+        rad.
+    tau_s : dict of label -> numpy.ndarray
+        N·m.
+    """
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for label in labels:
+        ax.plot(np.degrees(angles[label]), tau_s[label], label=label)
+    ax.axhline(0, color="k", lw=0.5)
+    ax.set_xlabel("q [°]")
+    ax.set_ylabel("τ_s [N·m]")
+    ax.legend()
+    ax.grid(alpha=0.3)
+    ax.set_title("Stiffness torque the tissues apply (cf. thesis Fig 2.20)")
+    fig.tight_layout()
+    return fig
+
+
+def torque_components(t, q, components, totals):
+    """Fig 2.21: one joint's angle, its torque components and their total.
+
+    Parameters
+    ----------
+    q : numpy.ndarray, shape (T,)
+        rad.
+    components, totals : dict of label -> numpy.ndarray, shape (T,)
+        N·m.
+    """
+    plt = _plt()
+    fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
+    axes[0].plot(t, np.degrees(q))
+    axes[0].set_ylabel("q [°]")
+    for label, tau in components.items():
+        axes[1].plot(t, tau, label=label)
+    axes[1].set_ylabel("torque [N·m]")
+    for label, tau in totals.items():
+        axes[2].plot(t, tau, label=label)
+    axes[2].set_ylabel("total [N·m]")
+    axes[2].set_xlabel("t [s]")
+    for ax in axes[1:]:
+        ax.legend(fontsize=8)
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    fig.suptitle("Index MCP torque components (cf. thesis Fig 2.21)")
+    fig.tight_layout()
+    return fig
+
+
+def save(fig, path):
+    """Save atomically (write a temporary file, then rename) and close the figure."""
+    from pathlib import Path
+
+    import matplotlib.pyplot as plt
+
+    path = Path(path)
+    tmp = path.with_name(path.stem + ".tmp" + path.suffix)
+    fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    tmp.replace(path)
+    return path

@@ -1,0 +1,61 @@
+"""Generated, compiled C for any ``casadi.Function`` (built once, cached by its graph)."""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import casadi as ca
+
+from hand_ocp.symbolic.bridge import BackendError, _locked, cache_root
+
+
+def c_compiler():
+    cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc") or shutil.which("clang")
+    if not cc:
+        raise BackendError("no C compiler found for compiled=True; install gcc (`apt-get install gcc`) or set CC")
+    return cc
+
+
+def generate_c(fun, directory):
+    """Write ``<name>.c`` for ``fun`` into ``directory`` and return its path."""
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    cg = ca.CodeGenerator(f"{fun.name()}.c", {"with_header": True})
+    cg.add(fun)
+    cg.generate(str(directory) + os.sep)
+    return directory / f"{fun.name()}.c"
+
+
+def compile_shared(c_file, output, flags=("-O3", "-march=native")):
+    """Compile a generated C file into a shared library at ``output``."""
+    cmd = [c_compiler(), "-shared", "-fPIC", *flags, str(c_file), "-o", str(output), "-lm"]
+    result = subprocess.run(cmd, capture_output=True, text=True)
+    if result.returncode != 0:
+        raise BackendError(f"compiling generated C failed ({' '.join(cmd)}):\n{result.stderr[-2000:]}")
+    return output
+
+
+def compiled(fun):
+    """``fun`` backed by generated and compiled C (``casadi.external``), cached on disk.
+
+    The cache key is the serialised expression graph, so a Function is compiled once per
+    model, whatever process asks for it.
+    """
+    key = hashlib.sha256(fun.serialize().encode()).hexdigest()[:16]
+    directory = cache_root() / f"codegen-{fun.name()}-{key}"
+    library = directory / f"{fun.name()}.so"
+    if not library.exists():
+        with _locked(directory.with_name(directory.name + ".lock")):
+            if not library.exists():
+                tmp = Path(tempfile.mkdtemp(prefix=directory.name + ".", dir=directory.parent))
+                c_file = generate_c(fun, tmp)
+                compile_shared(c_file, tmp / library.name)
+                if directory.exists():
+                    shutil.rmtree(directory)
+                tmp.replace(directory)
+    return ca.external(fun.name(), str(library))
