@@ -28,7 +28,7 @@ from types import MappingProxyType
 
 MM = 1e-3
 G = 1e-3
-G_CM2 = 1e-3 * 1e-4  # g·cm² -> kg·m²
+G_CM2 = 1e-7  # g·cm² -> kg·m²
 DEG = math.pi / 180.0
 N_MM = 1e-3  # N·mm -> N·m
 PER_DEG = 180.0 / math.pi  # 1/° -> 1/rad

@@ -438,8 +438,14 @@ def upper_limb_tree(geometry, body_mass=tables.DE_LEVA_1996_BODY_MASS):
 
 
 # -- writing -----------------------------------------------------------------------------
+def _num(value):
+    """Shortest text that reads back as the same double (so limits and masses are exact)."""
+    value = float(value)
+    return "0" if abs(value) < 1e-15 else repr(value)
+
+
 def _fmt(values):
-    return " ".join(f"{float(v):.10g}" if abs(float(v)) > 1e-15 else "0" for v in values)
+    return " ".join(_num(v) for v in values)
 
 
 def tree_to_urdf(tree, comment=""):
@@ -455,8 +461,8 @@ def tree_to_urdf(tree, comment=""):
             ixx, iyy, izz = link.inertia
             out.write(f'  <link name="{link.name}">\n    <inertial>\n')
             out.write(f'      <origin xyz="{_fmt(link.com)}" rpy="0 0 0"/>\n')
-            out.write(f'      <mass value="{link.mass:.10g}"/>\n')
-            out.write(f'      <inertia ixx="{ixx:.10g}" ixy="0" ixz="0" iyy="{iyy:.10g}" iyz="0" izz="{izz:.10g}"/>\n')
+            out.write(f'      <mass value="{_num(link.mass)}"/>\n')
+            out.write(f'      <inertia ixx="{_num(ixx)}" ixy="0" ixz="0" iyy="{_num(iyy)}" iyz="0" izz="{_num(izz)}"/>\n')
             out.write("    </inertial>\n  </link>\n")
         else:
             out.write(f'  <link name="{link.name}"/>\n')
@@ -467,7 +473,7 @@ def tree_to_urdf(tree, comment=""):
         if j.kind == "revolute":
             out.write(f'    <axis xyz="{_fmt(j.axis)}"/>\n')
             # effort and velocity are required by the URDF schema; hand_ocp does not use them
-            out.write(f'    <limit lower="{j.lower:.10g}" upper="{j.upper:.10g}" effort="100" velocity="100"/>\n')
+            out.write(f'    <limit lower="{_num(j.lower)}" upper="{_num(j.upper)}" effort="100" velocity="100"/>\n')
         out.write("  </joint>\n")
     out.write("</robot>\n")
     return out.getvalue()

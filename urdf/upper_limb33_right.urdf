@@ -9,23 +9,23 @@
     <inertial>
       <origin xyz="0 0 -0.16259724" rpy="0 0 0"/>
       <mass value="1.9783"/>
-      <inertia ixx="0.01275133234" ixy="0" ixz="0" iyy="0.01135979267" iyz="0" izz="0.003919042912"/>
+      <inertia ixx="0.012751332340096573" ixy="0" ixz="0" iyy="0.011359792668042209" iyz="0" izz="0.003919042912135068"/>
     </inertial>
   </link>
   <link name="ulna">
     <inertial>
-      <origin xyz="0 0 -0.12299486" rpy="0 0 0"/>
-      <mass value="1.1826"/>
-      <inertia ixx="0.006513848347" ixy="0" ixz="0" iyy="0.006004975322" iyz="0" izz="0.001251959326"/>
+      <origin xyz="0 0 -0.12299485999999998" rpy="0 0 0"/>
+      <mass value="1.1825999999999999"/>
+      <inertia ixx="0.006513848346648096" ixy="0" ixz="0" iyy="0.00600497532219285" iyz="0" izz="0.0012519593263399854"/>
     </inertial>
   </link>
   <link name="radius"/>
   <link name="proximal_carpal_row"/>
   <link name="carpus">
     <inertial>
-      <origin xyz="0 0 -0.00794" rpy="0 0 0"/>
-      <mass value="0.238"/>
-      <inertia ixx="9.52e-05" ixy="0" ixz="0" iyy="9.52e-05" iyz="0" izz="9.52e-05"/>
+      <origin xyz="0 0 -0.007939999999999996" rpy="0 0 0"/>
+      <mass value="0.23800000000000004"/>
+      <inertia ixx="9.520000000000002e-05" ixy="0" ixz="0" iyy="9.520000000000002e-05" iyz="0" izz="9.520000000000002e-05"/>
     </inertial>
   </link>
   <link name="hand_base"/>
@@ -49,15 +49,15 @@
   <link name="thumb_ip_ps_link"/>
   <link name="thumb_distal">
     <inertial>
-      <origin xyz="0.01422 0 0" rpy="0 0 0"/>
+      <origin xyz="0.014220000000000002 0 0" rpy="0 0 0"/>
       <mass value="0.01"/>
-      <inertia ixx="5.3297e-07" ixy="0" ixz="0" iyy="9.4372e-07" iyz="0" izz="9.4372e-07"/>
+      <inertia ixx="5.329699999999999e-07" ixy="0" ixz="0" iyy="9.4372e-07" iyz="0" izz="9.4372e-07"/>
     </inertial>
   </link>
   <link name="thumb_tip"/>
   <link name="index_metacarpal">
     <inertial>
-      <origin xyz="0.0323 0 0" rpy="0 0 0"/>
+      <origin xyz="0.032299999999999995 0 0" rpy="0 0 0"/>
       <mass value="0.0209"/>
       <inertia ixx="1.00128e-06" ixy="0" ixz="0" iyy="7.07716e-06" iyz="0" izz="7.07716e-06"/>
     </inertial>
@@ -66,8 +66,8 @@
   <link name="index_proximal">
     <inertial>
       <origin xyz="0.02205 0 0" rpy="0 0 0"/>
-      <mass value="0.0142"/>
-      <inertia ixx="6.9121e-07" ixy="0" ixz="0" iyy="2.06548e-06" iyz="0" izz="2.06548e-06"/>
+      <mass value="0.014199999999999999"/>
+      <inertia ixx="6.912099999999999e-07" ixy="0" ixz="0" iyy="2.0654800000000003e-06" iyz="0" izz="2.0654800000000003e-06"/>
     </inertial>
   </link>
   <link name="index_medial">
@@ -81,15 +81,15 @@
     <inertial>
       <origin xyz="0.01025 0 0" rpy="0 0 0"/>
       <mass value="0.0046"/>
-      <inertia ixx="1.5402e-07" ixy="0" ixz="0" iyy="2.3683e-07" iyz="0" izz="2.3683e-07"/>
+      <inertia ixx="1.5402e-07" ixy="0" ixz="0" iyy="2.3682999999999998e-07" iyz="0" izz="2.3682999999999998e-07"/>
     </inertial>
   </link>
   <link name="index_tip"/>
   <link name="middle_metacarpal">
     <inertial>
-      <origin xyz="0.0322 0 0" rpy="0 0 0"/>
+      <origin xyz="0.032200000000000006 0 0" rpy="0 0 0"/>
       <mass value="0.0214"/>
-      <inertia ixx="1.00723e-06" ixy="0" ixz="0" iyy="7.09481e-06" iyz="0" izz="7.09481e-06"/>
+      <inertia ixx="1.00723e-06" ixy="0" ixz="0" iyy="7.094809999999999e-06" iyz="0" izz="7.094809999999999e-06"/>
     </inertial>
   </link>
   <link name="middle_mcp_abd_link"/>
@@ -102,16 +102,16 @@
   </link>
   <link name="middle_medial">
     <inertial>
-      <origin xyz="0.0153 0 0" rpy="0 0 0"/>
+      <origin xyz="0.015300000000000001 0 0" rpy="0 0 0"/>
       <mass value="0.0085"/>
-      <inertia ixx="3.5325e-07" ixy="0" ixz="0" iyy="8.3869e-07" iyz="0" izz="8.3869e-07"/>
+      <inertia ixx="3.5325e-07" ixy="0" ixz="0" iyy="8.386900000000001e-07" iyz="0" izz="8.386900000000001e-07"/>
     </inertial>
   </link>
   <link name="middle_distal">
     <inertial>
       <origin xyz="0.0129 0 0" rpy="0 0 0"/>
       <mass value="0.0058"/>
-      <inertia ixx="1.99e-07" ixy="0" ixz="0" iyy="4.2387e-07" iyz="0" izz="4.2387e-07"/>
+      <inertia ixx="1.99e-07" ixy="0" ixz="0" iyy="4.2386999999999994e-07" iyz="0" izz="4.2386999999999994e-07"/>
     </inertial>
   </link>
   <link name="middle_tip"/>
@@ -119,7 +119,7 @@
   <link name="ring_cmc_abd_link"/>
   <link name="ring_metacarpal">
     <inertial>
-      <origin xyz="0.02835 0 0" rpy="0 0 0"/>
+      <origin xyz="0.028350000000000004 0 0" rpy="0 0 0"/>
       <mass value="0.0165"/>
       <inertia ixx="7.2102e-07" ixy="0" ixz="0" iyy="4.07734e-06" iyz="0" izz="4.07734e-06"/>
     </inertial>
@@ -129,21 +129,21 @@
     <inertial>
       <origin xyz="0.02195 0 0" rpy="0 0 0"/>
       <mass value="0.0128"/>
-      <inertia ixx="5.589e-07" ixy="0" ixz="0" iyy="2.03348e-06" iyz="0" izz="2.03348e-06"/>
+      <inertia ixx="5.589000000000001e-07" ixy="0" ixz="0" iyy="2.03348e-06" iyz="0" izz="2.03348e-06"/>
     </inertial>
   </link>
   <link name="ring_medial">
     <inertial>
       <origin xyz="0.01485 0 0" rpy="0 0 0"/>
-      <mass value="0.0072"/>
-      <inertia ixx="2.6119e-07" ixy="0" ixz="0" iyy="6.5896e-07" iyz="0" izz="6.5896e-07"/>
+      <mass value="0.007200000000000001"/>
+      <inertia ixx="2.6118999999999997e-07" ixy="0" ixz="0" iyy="6.589599999999999e-07" iyz="0" izz="6.589599999999999e-07"/>
     </inertial>
   </link>
   <link name="ring_distal">
     <inertial>
-      <origin xyz="0.01215 0 0" rpy="0 0 0"/>
+      <origin xyz="0.012150000000000001 0 0" rpy="0 0 0"/>
       <mass value="0.0048"/>
-      <inertia ixx="1.42e-07" ixy="0" ixz="0" iyy="3.0592e-07" iyz="0" izz="3.0592e-07"/>
+      <inertia ixx="1.4199999999999997e-07" ixy="0" ixz="0" iyy="3.0592e-07" iyz="0" izz="3.0592e-07"/>
     </inertial>
   </link>
   <link name="ring_tip"/>
@@ -167,14 +167,14 @@
   <link name="little_medial">
     <inertial>
       <origin xyz="0.01055 0 0" rpy="0 0 0"/>
-      <mass value="0.0041"/>
+      <mass value="0.0040999999999999995"/>
       <inertia ixx="1.1853e-07" ixy="0" ixz="0" iyy="2.0997e-07" iyz="0" izz="2.0997e-07"/>
     </inertial>
   </link>
   <link name="little_distal">
     <inertial>
       <origin xyz="0.00935 0 0" rpy="0 0 0"/>
-      <mass value="0.0031"/>
+      <mass value="0.0031000000000000003"/>
       <inertia ixx="7.491e-08" ixy="0" ixz="0" iyy="1.2695e-07" iyz="0" izz="1.2695e-07"/>
     </inertial>
   </link>
@@ -183,140 +183,140 @@
     <parent link="thorax"/>
     <child link="shoulder_flex_link"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="0 -1 0"/>
-    <limit lower="-1.047197551" upper="3.141592654" effort="100" velocity="100"/>
+    <axis xyz="0 -1.0 0"/>
+    <limit lower="-1.0471975511965976" upper="3.141592653589793" effort="100" velocity="100"/>
   </joint>
   <joint name="shoulder_abd" type="revolute">
     <parent link="shoulder_flex_link"/>
     <child link="shoulder_abd_link"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="-1 0 0"/>
-    <limit lower="-0.5235987756" upper="3.141592654" effort="100" velocity="100"/>
+    <axis xyz="-1.0 0 0"/>
+    <limit lower="-0.5235987755982988" upper="3.141592653589793" effort="100" velocity="100"/>
   </joint>
   <joint name="shoulder_rot" type="revolute">
     <parent link="shoulder_abd_link"/>
     <child link="humerus"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="0 0 1"/>
-    <limit lower="-1.570796327" upper="1.570796327" effort="100" velocity="100"/>
+    <axis xyz="0 0 1.0"/>
+    <limit lower="-1.5707963267948966" upper="1.5707963267948966" effort="100" velocity="100"/>
   </joint>
   <joint name="elbow_flex" type="revolute">
     <parent link="humerus"/>
     <child link="ulna"/>
     <origin xyz="0 0 -0.2817" rpy="0 0 0"/>
-    <axis xyz="0 -1 0"/>
-    <limit lower="0" upper="2.617993878" effort="100" velocity="100"/>
+    <axis xyz="0 -1.0 0"/>
+    <limit lower="0" upper="2.6179938779914944" effort="100" velocity="100"/>
   </joint>
   <joint name="elbow_pronation" type="revolute">
     <parent link="ulna"/>
     <child link="radius"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="0 0 1"/>
-    <limit lower="-1.570796327" upper="1.570796327" effort="100" velocity="100"/>
+    <axis xyz="0 0 1.0"/>
+    <limit lower="-1.5707963267948966" upper="1.5707963267948966" effort="100" velocity="100"/>
   </joint>
   <joint name="wrist_flex" type="revolute">
     <parent link="radius"/>
     <child link="proximal_carpal_row"/>
     <origin xyz="0 0 -0.2689" rpy="0 0 0"/>
-    <axis xyz="1 0 0"/>
-    <limit lower="-1.221730476" upper="1.396263402" effort="100" velocity="100"/>
+    <axis xyz="1.0 0 0"/>
+    <limit lower="-1.2217304763960306" upper="1.3962634015954636" effort="100" velocity="100"/>
   </joint>
   <joint name="wrist_dev" type="revolute">
     <parent link="proximal_carpal_row"/>
     <child link="carpus"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="0 -1 0"/>
-    <limit lower="-0.5235987756" upper="0.3490658504" effort="100" velocity="100"/>
+    <axis xyz="0 -1.0 0"/>
+    <limit lower="-0.5235987755982988" upper="0.3490658503988659" effort="100" velocity="100"/>
   </joint>
   <joint name="carpus_to_hand_base" type="fixed">
     <parent link="carpus"/>
     <child link="hand_base"/>
-    <origin xyz="0 0 -0.01588" rpy="1.570796327 1.570796327 0"/>
+    <origin xyz="0 0 -0.01587999999999999" rpy="1.5707963267948966 1.5707963267948966 0"/>
   </joint>
   <joint name="digit1_thumb_base" type="fixed">
     <parent link="hand_base"/>
     <child link="thumb_base"/>
-    <origin xyz="-0.00274 0.015876 0" rpy="1.570796327 0.5235987756 0.6981317008"/>
+    <origin xyz="-0.0027399999999999924 0.015876 0" rpy="1.5707963267948966 0.5235987755982989 0.6981317007977318"/>
   </joint>
   <joint name="thumb_cmc_abd" type="revolute">
     <parent link="thumb_base"/>
     <child link="thumb_cmc_abd_link"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="0 0 -1"/>
-    <limit lower="-0.1745329252" upper="0.872664626" effort="100" velocity="100"/>
+    <axis xyz="0 0 -1.0"/>
+    <limit lower="-0.17453292519943295" upper="0.8726646259971648" effort="100" velocity="100"/>
   </joint>
   <joint name="thumb_cmc_flex" type="revolute">
     <parent link="thumb_cmc_abd_link"/>
     <child link="thumb_metacarpal"/>
-    <origin xyz="0 0 0" rpy="1.570796327 0 0"/>
-    <axis xyz="0 0 1"/>
-    <limit lower="-0.3490658504" upper="0.872664626" effort="100" velocity="100"/>
+    <origin xyz="0 0 0" rpy="1.5707963267948966 0 0"/>
+    <axis xyz="0 0 1.0"/>
+    <limit lower="-0.3490658503988659" upper="0.8726646259971648" effort="100" velocity="100"/>
   </joint>
   <joint name="thumb_mcp_abd" type="revolute">
     <parent link="thumb_metacarpal"/>
     <child link="thumb_mcp_abd_link"/>
-    <origin xyz="0.0524 0 0" rpy="-1.570796327 0 0"/>
-    <axis xyz="0 0 -1"/>
-    <limit lower="-0.2617993878" upper="0.2617993878" effort="100" velocity="100"/>
+    <origin xyz="0.0524 0 0" rpy="-1.5707963267948966 0 0"/>
+    <axis xyz="0 0 -1.0"/>
+    <limit lower="-0.2617993877991494" upper="0.2617993877991494" effort="100" velocity="100"/>
   </joint>
   <joint name="thumb_mcp_flex" type="revolute">
     <parent link="thumb_mcp_abd_link"/>
     <child link="thumb_proximal"/>
-    <origin xyz="0 0 0" rpy="1.570796327 0 0"/>
-    <axis xyz="0 0 1"/>
-    <limit lower="-0.1745329252" upper="1.047197551" effort="100" velocity="100"/>
+    <origin xyz="0 0 0" rpy="1.5707963267948966 0 0"/>
+    <axis xyz="0 0 1.0"/>
+    <limit lower="-0.17453292519943295" upper="1.0471975511965976" effort="100" velocity="100"/>
   </joint>
   <joint name="thumb_ip_ps" type="revolute">
     <parent link="thumb_proximal"/>
     <child link="thumb_ip_ps_link"/>
-    <origin xyz="0.03528 0 0" rpy="-1.570796327 0 0"/>
-    <axis xyz="0 0 -1"/>
-    <limit lower="-0.2617993878" upper="0.2617993878" effort="100" velocity="100"/>
+    <origin xyz="0.03528 0 0" rpy="-1.5707963267948966 0 0"/>
+    <axis xyz="0 0 -1.0"/>
+    <limit lower="-0.2617993877991494" upper="0.2617993877991494" effort="100" velocity="100"/>
   </joint>
   <joint name="thumb_ip_flex" type="revolute">
     <parent link="thumb_ip_ps_link"/>
     <child link="thumb_distal"/>
-    <origin xyz="0 0 0" rpy="1.570796327 0 0"/>
-    <axis xyz="0 0 1"/>
-    <limit lower="-0.2617993878" upper="1.396263402" effort="100" velocity="100"/>
+    <origin xyz="0 0 0" rpy="1.5707963267948966 0 0"/>
+    <axis xyz="0 0 1.0"/>
+    <limit lower="-0.2617993877991494" upper="1.3962634015954636" effort="100" velocity="100"/>
   </joint>
   <joint name="thumb_tip_fixed" type="fixed">
     <parent link="thumb_distal"/>
     <child link="thumb_tip"/>
-    <origin xyz="0.02844 0 0" rpy="0 0 0"/>
+    <origin xyz="0.028440000000000003 0 0" rpy="0 0 0"/>
   </joint>
   <joint name="digit2_index_base" type="fixed">
     <parent link="hand_base"/>
     <child link="index_metacarpal"/>
-    <origin xyz="0 0.020331 0" rpy="0 0 0"/>
+    <origin xyz="0 0.020331000000000002 0" rpy="0 0 0"/>
   </joint>
   <joint name="index_mcp_abd" type="revolute">
     <parent link="index_metacarpal"/>
     <child link="index_mcp_abd_link"/>
-    <origin xyz="0.0646 0 0" rpy="3.141592654 0 0"/>
-    <axis xyz="0 0 -1"/>
-    <limit lower="-0.3490658504" upper="0.3490658504" effort="100" velocity="100"/>
+    <origin xyz="0.06459999999999999 0 0" rpy="3.141592653589793 0 0"/>
+    <axis xyz="0 0 -1.0"/>
+    <limit lower="-0.3490658503988659" upper="0.3490658503988659" effort="100" velocity="100"/>
   </joint>
   <joint name="index_mcp_flex" type="revolute">
     <parent link="index_mcp_abd_link"/>
     <child link="index_proximal"/>
-    <origin xyz="0 0 0" rpy="1.570796327 0 0"/>
-    <axis xyz="0 0 1"/>
-    <limit lower="-0.1745329252" upper="1.570796327" effort="100" velocity="100"/>
+    <origin xyz="0 0 0" rpy="1.5707963267948966 0 0"/>
+    <axis xyz="0 0 1.0"/>
+    <limit lower="-0.17453292519943295" upper="1.5707963267948966" effort="100" velocity="100"/>
   </joint>
   <joint name="index_pip_flex" type="revolute">
     <parent link="index_proximal"/>
     <child link="index_medial"/>
     <origin xyz="0.0441 0 0" rpy="0 0 0"/>
-    <axis xyz="0 0 1"/>
-    <limit lower="0" upper="1.919862177" effort="100" velocity="100"/>
+    <axis xyz="0 0 1.0"/>
+    <limit lower="0" upper="1.9198621771937625" effort="100" velocity="100"/>
   </joint>
   <joint name="index_dip_flex" type="revolute">
     <parent link="index_medial"/>
     <child link="index_distal"/>
     <origin xyz="0.0257 0 0" rpy="0 0 0"/>
-    <axis xyz="0 0 1"/>
-    <limit lower="0" upper="1.396263402" effort="100" velocity="100"/>
+    <axis xyz="0 0 1.0"/>
+    <limit lower="0" upper="1.3962634015954636" effort="100" velocity="100"/>
   </joint>
   <joint name="index_tip_fixed" type="fixed">
     <parent link="index_distal"/>
@@ -331,30 +331,30 @@
   <joint name="middle_mcp_abd" type="revolute">
     <parent link="middle_metacarpal"/>
     <child link="middle_mcp_abd_link"/>
-    <origin xyz="0.0644 0 0" rpy="3.141592654 0 0"/>
-    <axis xyz="0 0 -1"/>
-    <limit lower="-0.3490658504" upper="0.3490658504" effort="100" velocity="100"/>
+    <origin xyz="0.06440000000000001 0 0" rpy="3.141592653589793 0 0"/>
+    <axis xyz="0 0 -1.0"/>
+    <limit lower="-0.3490658503988659" upper="0.3490658503988659" effort="100" velocity="100"/>
   </joint>
   <joint name="middle_mcp_flex" type="revolute">
     <parent link="middle_mcp_abd_link"/>
     <child link="middle_proximal"/>
-    <origin xyz="0 0 0" rpy="1.570796327 0 0"/>
-    <axis xyz="0 0 1"/>
-    <limit lower="-0.1745329252" upper="1.570796327" effort="100" velocity="100"/>
+    <origin xyz="0 0 0" rpy="1.5707963267948966 0 0"/>
+    <axis xyz="0 0 1.0"/>
+    <limit lower="-0.17453292519943295" upper="1.5707963267948966" effort="100" velocity="100"/>
   </joint>
   <joint name="middle_pip_flex" type="revolute">
     <parent link="middle_proximal"/>
     <child link="middle_medial"/>
     <origin xyz="0.0479 0 0" rpy="0 0 0"/>
-    <axis xyz="0 0 1"/>
-    <limit lower="0" upper="1.919862177" effort="100" velocity="100"/>
+    <axis xyz="0 0 1.0"/>
+    <limit lower="0" upper="1.9198621771937625" effort="100" velocity="100"/>
   </joint>
   <joint name="middle_dip_flex" type="revolute">
     <parent link="middle_medial"/>
     <child link="middle_distal"/>
-    <origin xyz="0.0306 0 0" rpy="0 0 0"/>
-    <axis xyz="0 0 1"/>
-    <limit lower="0" upper="1.396263402" effort="100" velocity="100"/>
+    <origin xyz="0.030600000000000002 0 0" rpy="0 0 0"/>
+    <axis xyz="0 0 1.0"/>
+    <limit lower="0" upper="1.3962634015954636" effort="100" velocity="100"/>
   </joint>
   <joint name="middle_tip_fixed" type="fixed">
     <parent link="middle_distal"/>
@@ -364,101 +364,101 @@
   <joint name="digit4_ring_base" type="fixed">
     <parent link="hand_base"/>
     <child link="ring_base"/>
-    <origin xyz="0 -0.016686 0" rpy="3.141592654 0 0"/>
+    <origin xyz="0 -0.016686 0" rpy="3.141592653589793 0 0"/>
   </joint>
   <joint name="ring_cmc_abd" type="revolute">
     <parent link="ring_base"/>
     <child link="ring_cmc_abd_link"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="0 0 1"/>
-    <limit lower="-0.0872664626" upper="0.0872664626" effort="100" velocity="100"/>
+    <axis xyz="0 0 1.0"/>
+    <limit lower="-0.08726646259971647" upper="0.08726646259971647" effort="100" velocity="100"/>
   </joint>
   <joint name="ring_cmc_flex" type="revolute">
     <parent link="ring_cmc_abd_link"/>
     <child link="ring_metacarpal"/>
-    <origin xyz="0 0 0" rpy="1.570796327 0 0"/>
-    <axis xyz="0 0 1"/>
-    <limit lower="0" upper="0.2617993878" effort="100" velocity="100"/>
+    <origin xyz="0 0 0" rpy="1.5707963267948966 0 0"/>
+    <axis xyz="0 0 1.0"/>
+    <limit lower="0" upper="0.2617993877991494" effort="100" velocity="100"/>
   </joint>
   <joint name="ring_mcp_abd" type="revolute">
     <parent link="ring_metacarpal"/>
     <child link="ring_mcp_abd_link"/>
-    <origin xyz="0.0567 0 0" rpy="-1.570796327 0 0"/>
-    <axis xyz="0 0 1"/>
-    <limit lower="-0.3490658504" upper="0.3490658504" effort="100" velocity="100"/>
+    <origin xyz="0.05670000000000001 0 0" rpy="-1.5707963267948966 0 0"/>
+    <axis xyz="0 0 1.0"/>
+    <limit lower="-0.3490658503988659" upper="0.3490658503988659" effort="100" velocity="100"/>
   </joint>
   <joint name="ring_mcp_flex" type="revolute">
     <parent link="ring_mcp_abd_link"/>
     <child link="ring_proximal"/>
-    <origin xyz="0 0 0" rpy="1.570796327 0 0"/>
-    <axis xyz="0 0 1"/>
-    <limit lower="-0.1745329252" upper="1.570796327" effort="100" velocity="100"/>
+    <origin xyz="0 0 0" rpy="1.5707963267948966 0 0"/>
+    <axis xyz="0 0 1.0"/>
+    <limit lower="-0.17453292519943295" upper="1.5707963267948966" effort="100" velocity="100"/>
   </joint>
   <joint name="ring_pip_flex" type="revolute">
     <parent link="ring_proximal"/>
     <child link="ring_medial"/>
     <origin xyz="0.0439 0 0" rpy="0 0 0"/>
-    <axis xyz="0 0 1"/>
-    <limit lower="0" upper="1.919862177" effort="100" velocity="100"/>
+    <axis xyz="0 0 1.0"/>
+    <limit lower="0" upper="1.9198621771937625" effort="100" velocity="100"/>
   </joint>
   <joint name="ring_dip_flex" type="revolute">
     <parent link="ring_medial"/>
     <child link="ring_distal"/>
     <origin xyz="0.0297 0 0" rpy="0 0 0"/>
-    <axis xyz="0 0 1"/>
-    <limit lower="0" upper="1.396263402" effort="100" velocity="100"/>
+    <axis xyz="0 0 1.0"/>
+    <limit lower="0" upper="1.3962634015954636" effort="100" velocity="100"/>
   </joint>
   <joint name="ring_tip_fixed" type="fixed">
     <parent link="ring_distal"/>
     <child link="ring_tip"/>
-    <origin xyz="0.0243 0 0" rpy="0 0 0"/>
+    <origin xyz="0.024300000000000002 0 0" rpy="0 0 0"/>
   </joint>
   <joint name="digit5_little_base" type="fixed">
     <parent link="hand_base"/>
     <child link="little_base"/>
-    <origin xyz="0 -0.032562 0" rpy="3.141592654 0 0"/>
+    <origin xyz="0 -0.032562 0" rpy="3.141592653589793 0 0"/>
   </joint>
   <joint name="little_cmc_abd" type="revolute">
     <parent link="little_base"/>
     <child link="little_cmc_abd_link"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="0 0 1"/>
-    <limit lower="-0.1745329252" upper="0.1745329252" effort="100" velocity="100"/>
+    <axis xyz="0 0 1.0"/>
+    <limit lower="-0.17453292519943295" upper="0.17453292519943295" effort="100" velocity="100"/>
   </joint>
   <joint name="little_cmc_flex" type="revolute">
     <parent link="little_cmc_abd_link"/>
     <child link="little_metacarpal"/>
-    <origin xyz="0 0 0" rpy="1.570796327 0 0"/>
-    <axis xyz="0 0 1"/>
-    <limit lower="0" upper="0.436332313" effort="100" velocity="100"/>
+    <origin xyz="0 0 0" rpy="1.5707963267948966 0 0"/>
+    <axis xyz="0 0 1.0"/>
+    <limit lower="0" upper="0.4363323129985824" effort="100" velocity="100"/>
   </joint>
   <joint name="little_mcp_abd" type="revolute">
     <parent link="little_metacarpal"/>
     <child link="little_mcp_abd_link"/>
-    <origin xyz="0.0492 0 0" rpy="-1.570796327 0 0"/>
-    <axis xyz="0 0 1"/>
-    <limit lower="-0.3490658504" upper="0.3490658504" effort="100" velocity="100"/>
+    <origin xyz="0.0492 0 0" rpy="-1.5707963267948966 0 0"/>
+    <axis xyz="0 0 1.0"/>
+    <limit lower="-0.3490658503988659" upper="0.3490658503988659" effort="100" velocity="100"/>
   </joint>
   <joint name="little_mcp_flex" type="revolute">
     <parent link="little_mcp_abd_link"/>
     <child link="little_proximal"/>
-    <origin xyz="0 0 0" rpy="1.570796327 0 0"/>
-    <axis xyz="0 0 1"/>
-    <limit lower="-0.1745329252" upper="1.570796327" effort="100" velocity="100"/>
+    <origin xyz="0 0 0" rpy="1.5707963267948966 0 0"/>
+    <axis xyz="0 0 1.0"/>
+    <limit lower="-0.17453292519943295" upper="1.5707963267948966" effort="100" velocity="100"/>
   </joint>
   <joint name="little_pip_flex" type="revolute">
     <parent link="little_proximal"/>
     <child link="little_medial"/>
     <origin xyz="0.0367 0 0" rpy="0 0 0"/>
-    <axis xyz="0 0 1"/>
-    <limit lower="0" upper="1.919862177" effort="100" velocity="100"/>
+    <axis xyz="0 0 1.0"/>
+    <limit lower="0" upper="1.9198621771937625" effort="100" velocity="100"/>
   </joint>
   <joint name="little_dip_flex" type="revolute">
     <parent link="little_medial"/>
     <child link="little_distal"/>
     <origin xyz="0.0211 0 0" rpy="0 0 0"/>
-    <axis xyz="0 0 1"/>
-    <limit lower="0" upper="1.396263402" effort="100" velocity="100"/>
+    <axis xyz="0 0 1.0"/>
+    <limit lower="0" upper="1.3962634015954636" effort="100" velocity="100"/>
   </joint>
   <joint name="little_tip_fixed" type="fixed">
     <parent link="little_distal"/>
