@@ -85,7 +85,13 @@ class Hand:
 
     # -- construction ------------------------------------------------------------------
     @classmethod
-    def _from_geometry(cls, geometry, upper_limb=False, gravity=DEFAULT_GRAVITY, description=""):
+    def from_geometry(cls, geometry, upper_limb=False, gravity=DEFAULT_GRAVITY, description=""):
+        """A hand (or upper limb) from an explicit :class:`hand_ocp.urdf.HandGeometry`.
+
+        Use it to set subject-specific values: ``BH_T_BT`` of Eq 2.5 (``bt_angles``,
+        ``bt_origin``), D-H offsets ``d_k`` (``dh_offsets``), ray bases or bones.
+        """
+        description = description or f"{'33-DoF upper limb' if upper_limb else '26-DoF hand'}, {geometry.side}, custom geometry"
         tree, text = urdf.build(geometry, upper_limb)
         hand = cls(text, dofs=tree.dofs, gravity=gravity, side=geometry.side, description=description)
         hand.geometry = geometry
@@ -95,7 +101,7 @@ class Hand:
     def default(cls, side="right", gravity=DEFAULT_GRAVITY):
         """The thesis hand: 26 DoF, Table 2.5 anthropometry (hand length 180 mm)."""
         geometry = replace(urdf.HandGeometry.default(), side=_check_side(side))
-        return cls._from_geometry(geometry, gravity=gravity, description=f"26-DoF {side} hand, thesis Table 2.5")
+        return cls.from_geometry(geometry, gravity=gravity, description=f"26-DoF {side} hand, thesis Table 2.5")
 
     @classmethod
     def from_hand_length(cls, hand_length, side="right", hand_breadth=None, gravity=DEFAULT_GRAVITY):
@@ -111,7 +117,7 @@ class Hand:
         hand_length = anthropometry.check_hand_length(hand_length)
         segments = anthropometry.scaled_segments(hand_length)
         geometry = replace(urdf.HandGeometry.default(segments, hand_length, hand_breadth), side=_check_side(side))
-        return cls._from_geometry(geometry, gravity=gravity, description=f"26-DoF {side} hand, HL = {hand_length * 1e3:.1f} mm")
+        return cls.from_geometry(geometry, gravity=gravity, description=f"26-DoF {side} hand, HL = {hand_length * 1e3:.1f} mm")
 
     @classmethod
     def upper_limb(cls, side="right", hand_length=None, gravity=DEFAULT_GRAVITY):
@@ -126,7 +132,7 @@ class Hand:
             hl = anthropometry.check_hand_length(hand_length)
             geometry = urdf.HandGeometry.default(anthropometry.scaled_segments(hl), hl)
         geometry = replace(geometry, side=_check_side(side))
-        return cls._from_geometry(geometry, upper_limb=True, gravity=gravity, description=f"33-DoF {side} upper limb")
+        return cls.from_geometry(geometry, upper_limb=True, gravity=gravity, description=f"33-DoF {side} upper limb")
 
     @classmethod
     def from_urdf(cls, path, gravity=DEFAULT_GRAVITY, side="right"):

@@ -62,3 +62,20 @@ def test_cli_user_error_is_one_line(capsys, tmp_path):
     assert main(["model", "--hand-length", "5000", "--out", str(tmp_path / "x.urdf")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("hand-ocp: error: hand length")
+
+
+def test_missing_compiler_says_what_to_install(monkeypatch, tmp_path):
+    from hand_ocp.symbolic import bridge
+
+    monkeypatch.delenv("CXX", raising=False)
+    monkeypatch.setenv("PATH", str(tmp_path))  # an empty directory: no compiler on PATH
+    with pytest.raises(bridge.BackendError, match="apt-get install g\\+\\+"):
+        bridge.toolchain()
+    monkeypatch.setenv("CXX", "/nonexistent/g++")
+    with pytest.raises(bridge.BackendError, match="not an executable C\\+\\+ compiler"):
+        bridge.toolchain()
+
+
+def test_unknown_convention(hand):
+    with pytest.raises(ValueError, match="convention must be"):
+        hand.joint_torque_fun(convention="opensim")

@@ -137,7 +137,7 @@ def test_from_hand_length_scales_with_buchholz_and_eq_2_30():
 
 def test_dh_offsets_are_settable():
     geometry = replace(urdf.HandGeometry.default(), dh_offsets={"index_pip_flex": 0.002})
-    hand = Hand._from_geometry(geometry)
+    hand = Hand.from_geometry(geometry)
     T = hand.body_placements(np.zeros(hand.nq))
     base = Hand.default().body_placements(np.zeros(26))
     shift = T["index_distal"][:3, 3] - base["index_distal"][:3, 3]

@@ -102,9 +102,9 @@ def load_functions(urdf_text, model, gravity, progress=None):
     """
     name = backend_name()
     if name == "pinocchio.casadi":
-        import pinocchio as pin
+        import numpy as np
 
         model = model.copy()
-        model.gravity = pin.Motion(ca.DM(gravity).full().ravel(), ca.DM.zeros(3).full().ravel())
+        model.gravity.linear = np.asarray(gravity, dtype=float)
         return _from_pinocchio_casadi(model)
     return bridge.load_functions(urdf_text, gravity, progress=progress)

@@ -84,7 +84,10 @@ def toolchain():
     BackendError
         Naming exactly what is missing and how to install it.
     """
-    cxx = os.environ.get("CXX") or shutil.which("g++") or shutil.which("c++") or shutil.which("clang++")
+    cxx = os.environ.get("CXX")
+    if cxx and not shutil.which(cxx):
+        raise BackendError(f"CXX={cxx!r} is not an executable C++ compiler; unset CXX or point it at g++ or clang++")
+    cxx = cxx or shutil.which("g++") or shutil.which("c++") or shutil.which("clang++")
     if not cxx:
         raise BackendError(
             "no C++ compiler found; hand_ocp compiles Pinocchio's CasADi algorithms once on first use. "
