@@ -19,6 +19,7 @@ demo: $(STAMP)
 	MPLBACKEND=Agg $(BIN)/hand-ocp demo --out $(OUT)
 
 test: $(STAMP)
+	$(BIN)/hand-ocp info  # builds the symbolic bridge on first use, with progress on stderr
 	MPLBACKEND=Agg $(BIN)/python -m pytest
 
 bench: $(STAMP)

@@ -41,6 +41,9 @@ def cmd_info(args):
     print(f"symbolic backend: {symbolic.backend_name()}")
     hand = _hand(args)
     print(f"model: {hand.description}, {hand.nq} DoF, URDF {hand.urdf_path}")
+    start = time.monotonic()
+    f = hand.inverse_dynamics_fun()  # builds (or loads) the symbolic Functions
+    print(f"symbolic functions ready in {time.monotonic() - start:.1f} s: {f.name()} with {f.n_instructions()} instructions")
     print(demo.format_dof_table(hand))
 
 
