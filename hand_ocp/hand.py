@@ -9,7 +9,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from hand_ocp import anthropometry, skeletal_dynamics, symbolic, urdf
+from hand_ocp import anthropometry, muscle_file, musculotendon_paths, skeletal_dynamics, symbolic, urdf
 from hand_ocp.symbolic import bridge, codegen
 
 DEFAULT_GRAVITY = (0.0, 0.0, -9.81)
@@ -46,7 +46,7 @@ class Hand:
         Joint table (labels, ranges, sources) for generated models.
     """
 
-    def __init__(self, urdf_text, *, urdf_path=None, dofs=None, gravity=DEFAULT_GRAVITY, side="right", description=""):
+    def __init__(self, urdf_text, *, urdf_path=None, dofs=None, gravity=DEFAULT_GRAVITY, side="right", description="", muscles=None, reference_lengths=None):
         import pinocchio as pin
 
         self.side = _check_side(side)
@@ -82,6 +82,11 @@ class Hand:
         self._compiled = {}
         self._pin_functions = None
         self.body_names = None
+        self.muscle_file = None if muscles is None else Path(muscles)
+        self.muscle_paths = []
+        if muscles is not None:
+            links = [f.name for f in model.frames if f.type == pin.FrameType.BODY]
+            self.muscle_paths = muscle_file.load(muscles, links, reference_lengths, side=self.side)
 
     # -- construction ------------------------------------------------------------------
     @classmethod
@@ -92,8 +97,19 @@ class Hand:
         ``bt_origin``), D-H offsets ``d_k`` (``dh_offsets``), ray bases or bones.
         """
         description = description or f"{'33-DoF upper limb' if upper_limb else '26-DoF hand'}, {geometry.side}, custom geometry"
+        from hand_ocp import muscle_design
+
         tree, text = urdf.build(geometry, upper_limb)
-        hand = cls(text, dofs=tree.dofs, gravity=gravity, side=geometry.side, description=description)
+        muscles = muscle_design.DEFAULT_FILE if muscle_design.DEFAULT_FILE.exists() else None
+        hand = cls(
+            text,
+            dofs=tree.dofs,
+            gravity=gravity,
+            side=geometry.side,
+            description=description,
+            muscles=muscles,
+            reference_lengths=muscle_design.reference_lengths(geometry),
+        )
         hand.geometry = geometry
         return hand
 
@@ -144,6 +160,20 @@ class Hand:
             raise ValueError(f"cannot read URDF {path}: {exc.strerror}") from exc
         urdf.validate_urdf(text)
         return cls(text, urdf_path=path, gravity=gravity, side=side, description=f"URDF {path.name}")
+
+    @classmethod
+    def from_files(cls, urdf_path, muscles, gravity=DEFAULT_GRAVITY, side="right"):
+        """Any URDF model with a muscle file (format of :mod:`hand_ocp.muscle_file`).
+
+        ``scaled`` coordinates in the file need its ``[reference_lengths]`` table.
+        """
+        path = Path(urdf_path)
+        try:
+            text = path.read_text()
+        except OSError as exc:
+            raise ValueError(f"cannot read URDF {path}: {exc.strerror}") from exc
+        urdf.validate_urdf(text)
+        return cls(text, urdf_path=path, gravity=gravity, side=side, description=f"URDF {path.name}", muscles=muscles)
 
     def __repr__(self):
         return f"Hand({self.description or self.urdf_path.name}, nq={self.nq}, backend={symbolic.backend_name()!r})"
@@ -361,6 +391,147 @@ class Hand:
             See :mod:`hand_ocp.skeletal_dynamics`.
         """
         return self._evaluate(self.joint_torque_fun(convention), q, v, a)
+
+    # -- musculotendon kinematics (model 3) --------------------------------------------
+    @property
+    def muscle_names(self):
+        """Path names in the order of ``l_mt`` and the rows of ``J`` (Table 3.2 order)."""
+        return [p.name for p in self.muscle_paths]
+
+    @property
+    def n_paths(self):
+        return len(self.muscle_paths)
+
+    def _require_muscles(self):
+        if not self.muscle_paths:
+            raise ValueError("this model has no muscle paths; build it with Hand.from_files(urdf, muscle_file)")
+
+    def _length_expr(self, q):
+        self._require_muscles()
+        p, R = self._pinocchio()["body_placements"](q)
+        placements = {name: (p[:, k], R[:, 3 * k : 3 * k + 3]) for k, name in enumerate(self.body_names)}
+        return ca.vertcat(*[musculotendon_paths.path_length(path, placements) for path in self.muscle_paths]), placements
+
+    def musculotendon_length_fun(self, compiled=False):
+        """``musculotendon_length(q) -> l_mt`` (n_paths,), m: Eq 3.1 with Garner-Pandy wrapping."""
+
+        def build():
+            q = ca.SX.sym("q", self.nq)
+            return ca.Function("musculotendon_length", [q], [self._length_expr(q)[0]], ["q"], ["l_mt"])
+
+        return self._cached("musculotendon_length", build, compiled)
+
+    def musculotendon_length(self, q):
+        """Musculotendon lengths ``l_mt(q)`` (Eq 3.1), m, shape (n_paths,) or (T, n_paths)."""
+        return self._evaluate(self.musculotendon_length_fun(), q)
+
+    def moment_arm_fun(self, compiled=False):
+        """``moment_arms(q) -> J`` (n_paths, nq), m: ``J = -dl_mt/dq`` (Eq 3.13) by exact AD."""
+
+        def build():
+            q = ca.SX.sym("q", self.nq)
+            length = self._length_expr(q)[0]
+            return ca.Function("moment_arms", [q], [-ca.jacobian(length, q)], ["q"], ["J"])
+
+        return self._cached("moment_arms", build, compiled)
+
+    def moment_arms(self, q):
+        """Moment arms ``J(q) = -dl_mt/dq`` (Eq 3.13), m; shape (n_paths, nq) or (T, n_paths, nq)."""
+        q = self._vector(q, "q")
+        f = self.moment_arm_fun()
+        if q.ndim == 1:
+            return np.asarray(f(q).full())
+        out = f.map(q.shape[0], "serial")(q.T)
+        return np.asarray(out.full()).reshape(self.n_paths, q.shape[0], self.nq).transpose(1, 0, 2)
+
+    def lengths_and_moment_arms_fun(self, compiled=False):
+        """``lengths_and_moment_arms(q) -> (l_mt, J)`` in one Function (shared subexpressions)."""
+
+        def build():
+            q = ca.SX.sym("q", self.nq)
+            length = self._length_expr(q)[0]
+            return ca.Function("lengths_and_moment_arms", [q], [length, -ca.jacobian(length, q)], ["q"], ["l_mt", "J"])
+
+        return self._cached("lengths_and_moment_arms", build, compiled)
+
+    def musculotendon_velocity_fun(self):
+        """``musculotendon_velocity(q, v) -> ldot_mt`` (n_paths,), m/s: ``-J(q) v`` (Eq 3.16)."""
+
+        def build():
+            q, v, _ = self._symbols()
+            length = self._length_expr(q)[0]
+            return ca.Function("musculotendon_velocity", [q, v], [ca.jtimes(length, q, v)], ["q", "v"], ["ldot_mt"])
+
+        return self._cached("musculotendon_velocity", build)
+
+    def musculotendon_velocity(self, q, v):
+        """Length change rates ``-J(q) q'`` (Eq 3.16), m/s."""
+        return self._evaluate(self.musculotendon_velocity_fun(), q, v)
+
+    def moment_arm_derivative_fun(self):
+        """``moment_arm_derivative(q) -> dJ_dq`` (n_paths * nq, nq), m/rad.
+
+        Row ``i * nq + k`` holds ``dJ[i, k] / dq`` (exact second derivatives of ``l_mt``).
+        """
+
+        def build():
+            q = ca.SX.sym("q", self.nq)
+            J = -ca.jacobian(self._length_expr(q)[0], q)
+            return ca.Function("moment_arm_derivative", [q], [ca.jacobian(ca.vec(J.T), q)], ["q"], ["dJ_dq"])
+
+        return self._cached("moment_arm_derivative", build)
+
+    def moment_arms_fd(self, q, delta=1e-5, scheme="forward"):
+        """Finite-difference moment arms on the same length function (baselines).
+
+        Parameters
+        ----------
+        q : array_like, shape (nq,)
+            rad.
+        delta : float
+            Step, rad; the thesis uses forward differences with 1e-5 rad (Eq 3.15).
+        scheme : {"forward", "central"}
+
+        Returns
+        -------
+        numpy.ndarray, shape (n_paths, nq)
+            ``-(l(q + delta e_k) - l(q)) / delta`` or the central quotient, m.
+        """
+        q = self._vector(q, "q")
+        if q.ndim != 1:
+            raise ValueError("moment_arms_fd takes one state q of shape (nq,)")
+        if scheme not in ("forward", "central"):
+            raise ValueError(f"scheme must be 'forward' or 'central', got {scheme!r}")
+        if not delta > 0:
+            raise ValueError(f"delta must be positive, got {delta}")
+        f = self.musculotendon_length_fun()
+        E = np.eye(self.nq) * delta
+        if scheme == "forward":
+            cols = np.column_stack([q[:, None] + E, q])
+            out = np.asarray(f.map(self.nq + 1, "serial")(cols).full())
+            return -(out[:, : self.nq] - out[:, -1:]) / delta
+        cols = np.column_stack([q[:, None] + E, q[:, None] - E])
+        out = np.asarray(f.map(2 * self.nq, "serial")(cols).full())
+        return -(out[:, : self.nq] - out[:, self.nq :]) / (2 * delta)
+
+    @property
+    def obstacle_names(self):
+        """``<path>:<segment>`` of every wrapping obstacle, in :meth:`wrapping_fun` order."""
+        return [f"{p.name}:{n}" for p in self.muscle_paths for n in sorted(p.obstacles)]
+
+    def wrapping_fun(self):
+        """``wrapping(q) -> w`` (n_obstacles,): 1 where a path wraps its cylinder (Eq 3.6)."""
+
+        def build():
+            q = ca.SX.sym("q", self.nq)
+            _, placements = self._length_expr(q)
+            flags = []
+            for p in self.muscle_paths:
+                w = musculotendon_paths.wrapping_flags(p, placements)
+                flags += [w[n] for n in sorted(p.obstacles)]
+            return ca.Function("wrapping", [q], [ca.vertcat(*flags)], ["q"], ["w"])
+
+        return self._cached("wrapping", build)
 
     # -- tables ------------------------------------------------------------------------
     def dof_table(self):

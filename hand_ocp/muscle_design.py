@@ -1,0 +1,472 @@
+"""The default muscle geometry: 27 muscles as 47 paths (thesis Table 3.2), written as a file.
+
+The geometry is designed once here, in anatomical terms, for the default right hand at
+q = 0 and written to ``hand_ocp/data/muscles_default.toml`` (``python -m
+hand_ocp.muscle_design`` regenerates it; a test checks the committed file is current).
+Points are stored scaled by their link's reference length so ``Hand.from_hand_length``
+scales them.
+
+Design rules
+    Fingers (digits 2-5). Tendon locations at the MCP, PIP and DIP follow the An et al.
+    (1979) normative model as tabulated for the middle finger (Synek et al. 2019 model
+    files; the MCP UI sign fix applied): per joint and tendon, a point on the proximal bone
+    and one on the distal bone, with their distances from the joint centre along the bones,
+    dorsal/palmar and radial/ulnar offsets, all normalised. An et al. normalise by the
+    middle phalanx; hand_ocp multiplies the normalised values by ``k_level x l_MP`` (the
+    finger's medial phalanx), where the one factor per joint level (MCP, PIP, DIP) is chosen
+    so that the *index* FDP moment arm at q = 0 equals Ketchum et al. (1978) (10.1, 9.8,
+    6.5 mm). Every other flexor moment arm (index FDS, and FDP/FDS of digits 3-5) then
+    follows from An's profile and the bone lengths, and is checked against Ketchum in the
+    tests. Flexors run through via points (the pulleys); extensors (and the lumbricals'
+    dorsal bands) wrap a cylinder at each joint they cross dorsally: centred on the joint,
+    along its F/E axis, radius 0.9 x the smaller dorsal offset of the two bounding points,
+    wrapping sense chosen so the path passes dorsally (the shorter route) when the joint
+    flexes (Fig 3.16). Extrinsic paths enter the hand at a carpal-tunnel point (flexors,
+    12 mm palmar) or an extensor-retinaculum point (extensors, 10 mm dorsal) at the wrist,
+    fixed in {BH}: that is where their 26-DoF paths start. In the 33-DoF model they start on
+    the humerus, ulna or radius (Table 3.2 origins) and cross the wrist.
+    Interossei run from their metacarpal(s) (Table 3.2) through An's RI/UI points at the
+    MCP to the proximal phalanx; lumbricals from the FDP tendon in the palm (a point on the
+    metacarpal) through An's LU point, then over the PIP and DIP on the radial band and
+    terminal tendon to the distal phalanx (they flex the MCP and extend the PIP and DIP).
+    Hypothenar muscles from the hamate/pisiform region of {BH} to the little finger.
+    Thumb. No normative table is available here: offsets are hand_ocp choices in units of
+    the thumb proximal phalanx length, FPL/FPB on the flexion side, EPL/EPB on the
+    extension side (wrapping cylinders at MCP and IP), abductors on the palmar-abduction
+    side, adductor heads from the capitate, the second and third metacarpals.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from hand_ocp import muscle_file
+from hand_ocp.musculotendon_paths import wrap_length
+
+DEFAULT_FILE = Path(__file__).with_name("data") / "muscles_default.toml"
+
+#: An et al. (1979) middle-finger tendon locations (Synek et al. 2019, uncalibrated files),
+#: per joint: tendon -> (proximal point, distal point), each (distance from the joint centre
+#: along its bone, dorsal(+)/palmar(-) offset, radial(+)/ulnar(-) offset), normalised.
+AN_1979 = {
+    "MCP": {
+        "FDP": ((0.3, -0.47, 0.012), (0.18, -0.33, 0.023)),
+        "FDS": ((0.3, -0.574, 0.019), (0.18, -0.393, 0.039)),
+        "RI": ((0.4, -0.565, 0.471), (0.38, -0.038, 0.331)),
+        "LU": ((0.4, -0.623, 0.422), (0.38, -0.14, 0.328)),
+        "UI": ((0.4, -0.264, -0.358), (0.38, 0.036, -0.357)),  # P_Y sign fixed (Synek; K.N. An)
+        "LE": ((0.0, 0.393, -0.039), (0.08, 0.322, -0.018)),
+    },
+    "PIP": {
+        "FDP": ((0.4, -0.266, -0.004), (0.28, -0.273, -0.004)),
+        "FDS": ((0.4, -0.217, -0.016), (0.28, -0.207, 0.001)),
+        "RB": ((0.1, 0.1, 0.242), (0.18, 0.172, 0.227)),
+        "UB": ((0.1, 0.076, -0.279), (0.18, 0.161, -0.247)),
+        "ES": ((0.0, 0.236, -0.019), (0.03, 0.247, -0.024)),
+    },
+    "DIP": {
+        "FDP": ((0.3, -0.254, 0.033), (0.05, -0.141, 0.032)),
+        "TE": ((0.0, 0.168, -0.015), (0.05, 0.154, -0.022)),
+    },
+}
+
+#: Ketchum et al. (1978) index FDP moment arms at q = 0 that set the per-level scale, m.
+KETCHUM_INDEX_FDP = {"MCP": 0.0101, "PIP": 0.0098, "DIP": 0.0065}
+
+FINGERS = ("index", "middle", "ring", "little")
+LEVELS = ("MCP", "PIP", "DIP")
+#: bones on either side of each finger joint level
+_BONES = {"MCP": ("metacarpal", "proximal"), "PIP": ("proximal", "medial"), "DIP": ("medial", "distal")}
+WRAP_FACTOR = 0.9  # cylinder radius / smaller dorsal offset of the bounding points
+
+ARM_BODIES = ("humerus", "ulna", "radius")
+
+
+def chord_moment_arm(proximal, distal):
+    """Moment arm at q = 0 of a straight segment between An-style proximal/distal points (same units)."""
+    (dp, yp, _), (dd, yd, _) = proximal, distal
+    return abs(dp * yd + dd * yp) / math.hypot(dp + dd, yp - yd)
+
+
+class Designer:
+    """Design helpers on the default right hand at q = 0 ({BH} coordinates, metres)."""
+
+    def __init__(self, hand):
+        import pinocchio as pin
+
+        self.hand = hand
+        model = hand.pinocchio_model
+        data = model.createData()
+        q0 = np.zeros(model.nq)
+        pin.forwardKinematics(model, data, q0)
+        pin.updateFramePlacements(model, data)
+        self.T = {f.name: (data.oMf[i].rotation.copy(), data.oMf[i].translation.copy()) for i, f in enumerate(model.frames) if f.type == pin.FrameType.BODY}
+        self.seg = hand.geometry.segments
+        self.bt_R, self.bt_p = self.T["thumb_base"]
+        self.u = {d: self.seg[(d, "MP")].length for d in FINGERS}
+        self.u_thumb = self.seg[("thumb", "PP")].length
+        mcp_index = self.joint("index", "MCP")
+        self.k = {}
+        for level in LEVELS:
+            m = chord_moment_arm(*AN_1979[level]["FDP"])
+            self.k[level] = KETCHUM_INDEX_FDP[level] / (m * self.u["index"])
+        self.wrist_x = -(0.446 * hand.geometry.hand_length - self.seg[("middle", "MC")].length)
+        self.ray_y = {d: mcp_index[1] if d == "index" else self.joint(d, "MCP")[1] for d in FINGERS}
+        self.reference = reference_lengths(hand.geometry)
+
+    # -- coordinates ---------------------------------------------------------------------
+    def joint(self, digit, level):
+        """{BH} position of a joint centre at q = 0."""
+        frame = {
+            ("thumb", "CMC"): "thumb_base", ("thumb", "MCP"): "thumb_mcp_abd_link", ("thumb", "IP"): "thumb_ip_ps_link",
+            ("thumb", "tip"): "thumb_tip",
+        }.get((digit, level))  # fmt: skip
+        if frame is None:
+            frame = {
+                "CMC": f"{digit}_cmc_abd_link" if digit in ("ring", "little") else f"{digit}_metacarpal",
+                "MCP": f"{digit}_mcp_abd_link",
+                "PIP": f"{digit}_medial",
+                "DIP": f"{digit}_distal",
+                "tip": f"{digit}_tip",
+            }[level]
+        return self.T[frame][1].copy()
+
+    def finger(self, digit, level, along, dorsal, radial):
+        """{BH} point: ``along`` distal of the joint, ``dorsal`` (+) / palmar (-), ``radial`` (+), m."""
+        return self.joint(digit, level) + np.array([along, radial, dorsal])
+
+    def thumb(self, level, along, flex, abd):
+        """{BH} point near a thumb joint, in {BT} terms: along the thumb, toward the flexion
+        side (+z of {BT}) and toward palmar abduction (-y of {BT}), m."""
+        J = self.bt_R.T @ (self.joint("thumb", level) - self.bt_p)
+        return self.bt_p + self.bt_R @ (J + np.array([along, -abd, flex]))
+
+    def local(self, body, p_bh):
+        R, p = self.T[body]
+        return R.T @ (np.asarray(p_bh) - p)
+
+    def point(self, body, p_bh):
+        """A file point: scaled by the link's reference length."""
+        return {"body": body, "scaled": self.local(body, p_bh) / self.reference[body]}
+
+    def an_points(self, digit, level, tendon, radial_shift=0.0):
+        """The two An et al. points of ``tendon`` at a finger joint, as file points."""
+        s = self.k[level] * self.u[digit]
+        (dp, yp, zp), (dd, yd, zd) = AN_1979[level][tendon]
+        prox, dist = _BONES[level]
+        return [
+            self.point(f"{digit}_{prox}", self.finger(digit, level, -dp * s, yp * s, zp * s + radial_shift)),
+            self.point(f"{digit}_{dist}", self.finger(digit, level, dd * s, yd * s, zd * s + radial_shift)),
+        ]
+
+    def dorsal_cylinder(self, digit, level, tendon, segment):
+        """Obstacle dict for a dorsal wrap at a finger joint (sense fixed later)."""
+        s = self.k[level] * self.u[digit]
+        (_, yp, _), (_, yd, _) = AN_1979[level][tendon]
+        body = f"{digit}_{_BONES[level][0]}"
+        return self._cylinder(body, self.joint(digit, level), np.array([0.0, 1.0, 0.0]), WRAP_FACTOR * min(abs(yp), abs(yd)) * s, segment)
+
+    def _cylinder(self, body, centre_bh, axis_bh, radius, segment):
+        R, _ = self.T[body]
+        L = self.reference[body]
+        return {
+            "segment": segment,
+            "body": body,
+            "centre_scaled": self.local(body, centre_bh) / L,
+            "axis": R.T @ axis_bh,
+            "radius_scaled": radius / L,
+        }
+
+    def thumb_cylinder(self, level, offset, segment):
+        body = {"MCP": "thumb_metacarpal", "IP": "thumb_proximal"}[level]
+        return self._cylinder(body, self.joint("thumb", level), self.bt_R @ np.array([0.0, 1.0, 0.0]), WRAP_FACTOR * offset * self.u_thumb, segment)
+
+    def hand_base(self, p_bh):
+        return self.point("hand_base", p_bh)
+
+
+def reference_lengths(geometry):
+    """Reference length of every link that carries points: its bone length, m."""
+    seg = geometry.segments
+    out = {"hand_base": seg[("middle", "MC")].length, "thumb_base": seg[("thumb", "MC")].length}
+    names = {"MC": "metacarpal", "PP": "proximal", "MP": "medial", "DP": "distal"}
+    for (digit, s), segment in seg.items():
+        out[f"{digit}_{names[s]}"] = segment.length
+    return out
+
+
+# -- the 47 paths ------------------------------------------------------------------------
+def _arm(body, xyz):
+    return {"body": body, "position": np.asarray(xyz, float)}
+
+
+#: Forearm/humerus part of the extrinsic paths (33-DoF model only), m in the link frames.
+#: Link axes at q = 0: x anterior (radial), y medial (palmar), z up.
+ARM_POINTS = {
+    "FDS": [_arm("humerus", (0.0, 0.030, -0.270)), _arm("radius", (0.0, 0.012, -0.240))],
+    "FDP": [_arm("ulna", (-0.005, 0.010, -0.070)), _arm("radius", (0.0, 0.012, -0.245))],
+    "EDC": [_arm("humerus", (0.0, -0.030, -0.275)), _arm("radius", (0.0, -0.012, -0.245))],
+    "EIP": [_arm("ulna", (-0.005, -0.010, -0.180)), _arm("radius", (-0.003, -0.012, -0.250))],
+    "EDM": [_arm("humerus", (0.0, -0.030, -0.275)), _arm("radius", (-0.008, -0.012, -0.245))],
+    "FPL": [_arm("radius", (0.008, 0.008, -0.090)), _arm("radius", (0.008, 0.012, -0.245))],
+    "EPL": [_arm("ulna", (-0.005, -0.010, -0.120)), _arm("radius", (0.004, -0.013, -0.250))],
+    "EPB": [_arm("radius", (0.006, -0.006, -0.170)), _arm("radius", (0.014, -0.006, -0.245))],
+    "AbPL": [_arm("ulna", (0.0, -0.008, -0.110)), _arm("radius", (0.015, 0.0, -0.240))],
+}
+
+
+def _finger_extensor(D, digit, name, muscle, radial_shift=0.0, wrist_y=None):
+    wrist_y = 0.6 * D.ray_y[digit] if wrist_y is None else wrist_y
+    points = list(ARM_POINTS[muscle]) + [D.hand_base((D.wrist_x, wrist_y, 0.010))]
+    n0 = len(points)
+    points += D.an_points(digit, "MCP", "LE", radial_shift) + D.an_points(digit, "PIP", "ES", radial_shift) + D.an_points(digit, "DIP", "TE", radial_shift)
+    obstacles = [
+        D.dorsal_cylinder(digit, "MCP", "LE", n0),
+        D.dorsal_cylinder(digit, "PIP", "ES", n0 + 2),
+        D.dorsal_cylinder(digit, "DIP", "TE", n0 + 4),
+    ]
+    return {"name": name, "muscle": muscle, "role": "extensor", "points": points, "obstacles": obstacles}
+
+
+def design_paths(hand):
+    """The 47 default paths for ``hand`` (the default right hand), as file dictionaries."""
+    D = Designer(hand)
+    paths = []
+    number = {"index": 2, "middle": 3, "ring": 4, "little": 5}
+    for digit in FINGERS:
+        n = number[digit]
+        wrist_f = D.hand_base((D.wrist_x, 0.4 * D.ray_y[digit], -0.012))
+        fdp = list(ARM_POINTS["FDP"]) + [wrist_f]
+        for level in LEVELS:
+            fdp += D.an_points(digit, level, "FDP")
+        paths.append({"name": f"FDP{n}", "muscle": "FDP", "role": "flexor", "points": fdp})
+        fds = list(ARM_POINTS["FDS"]) + [wrist_f] + D.an_points(digit, "MCP", "FDS") + D.an_points(digit, "PIP", "FDS")
+        paths.append({"name": f"FDS{n}", "muscle": "FDS", "role": "flexor", "points": fds})
+    for digit in FINGERS:
+        paths.append(_finger_extensor(D, digit, f"EDC{number[digit]}", "EDC"))
+    ulnar_shift = -0.05 * D.u["index"]
+    paths.append(_finger_extensor(D, "index", "EIP", "EIP", ulnar_shift, wrist_y=0.3 * D.ray_y["index"]))
+    paths.append(_finger_extensor(D, "little", "EDM", "EDM", -0.05 * D.u["little"], wrist_y=0.8 * D.ray_y["little"]))
+
+    # interossei: (name, muscle, origin digit, origin side (+1 radial, -1 ulnar), insertion digit, An point)
+    interossei = (
+        ("DI1-T", "DI1", "thumb", 0, "index", "RI"),
+        ("DI1-I", "DI1", "index", 1, "index", "RI"),
+        ("DI2-I", "DI2", "index", -1, "middle", "RI"),
+        ("DI2-M", "DI2", "middle", 1, "middle", "RI"),
+        ("DI3-M", "DI3", "middle", -1, "middle", "UI"),
+        ("DI3-R", "DI3", "ring", 1, "middle", "UI"),
+        ("DI4-R", "DI4", "ring", -1, "ring", "UI"),
+        ("DI4-P", "DI4", "little", 1, "ring", "UI"),
+        ("PI1", "PI1", "index", -1, "index", "UI"),
+        ("PI2", "PI2", "ring", 1, "ring", "RI"),
+        ("PI3", "PI3", "little", 1, "little", "RI"),
+    )
+    for name, muscle, origin, side, insertion, tendon in interossei:
+        if origin == "thumb":
+            l_mc = D.seg[("thumb", "MC")].length
+            first = D.point("thumb_metacarpal", D.thumb("CMC", 0.5 * l_mc, 0.25 * D.u_thumb, -0.2 * D.u_thumb))
+        else:
+            mc = D.seg[(origin, "MC")].length
+            shaft = D.joint(origin, "MCP") + np.array([-0.45 * mc, side * 0.35 * D.u[origin], -0.15 * D.u[origin]])
+            first = D.point(f"{origin}_metacarpal", shaft)
+        paths.append({"name": name, "muscle": muscle, "role": "intrinsic", "points": [first] + D.an_points(insertion, "MCP", tendon)})
+
+    # lumbricals: (name, muscle, origin digit (FDP tendon), origin side shift, insertion digit)
+    lumbricals = (
+        ("LU1", "LU1", "index", 0.0, "index"),
+        ("LU2", "LU2", "middle", 0.0, "middle"),
+        ("LU3-M", "LU3", "middle", -1.0, "ring"),
+        ("LU3-R", "LU3", "ring", 1.0, "ring"),
+        ("LU4-R", "LU4", "ring", -1.0, "little"),
+        ("LU4-P", "LU4", "little", 1.0, "little"),
+    )
+    for name, muscle, origin, shift, insertion in lumbricals:
+        mc = D.seg[(origin, "MC")].length
+        s = D.k["MCP"] * D.u[origin]
+        tendon = D.joint(origin, "MCP") + np.array([-0.4 * mc, shift * 0.25 * s, -0.55 * s])
+        points = [D.point(f"{origin}_metacarpal", tendon)]
+        points += D.an_points(insertion, "MCP", "LU") + D.an_points(insertion, "PIP", "RB") + D.an_points(insertion, "DIP", "TE", 0.1 * D.k["DIP"] * D.u[insertion])
+        obstacles = [D.dorsal_cylinder(insertion, "PIP", "RB", 3), D.dorsal_cylinder(insertion, "DIP", "TE", 5)]
+        paths.append({"name": name, "muscle": muscle, "role": "intrinsic", "points": points, "obstacles": obstacles})
+
+    # hypothenar
+    u5, s5 = D.u["little"], D.k["MCP"] * D.u["little"]
+    hamate = (0.004, 0.5 * (D.ray_y["ring"] + D.ray_y["little"]), -0.012)
+    pisiform = (D.wrist_x * 0.6, D.ray_y["little"] - 0.002, -0.008)
+    paths.append({"name": "FDM", "muscle": "FDM", "role": "flexor", "points": [
+        D.hand_base(hamate),
+        D.point("little_metacarpal", D.finger("little", "MCP", -0.3 * s5, -0.45 * s5, -0.15 * s5)),
+        D.point("little_proximal", D.finger("little", "MCP", 0.15 * s5, -0.3 * s5, -0.2 * s5)),
+    ]})  # fmt: skip
+    paths.append({"name": "AbDM", "muscle": "AbDM", "role": "intrinsic", "points": [
+        D.hand_base(pisiform),
+        D.point("little_metacarpal", D.finger("little", "MCP", -0.35 * s5, -0.15 * s5, -0.5 * s5)),
+        D.point("little_proximal", D.finger("little", "MCP", 0.15 * s5, -0.02 * s5, -0.45 * s5)),
+    ]})  # fmt: skip
+    l_mc5 = D.seg[("little", "MC")].length
+    paths.append({"name": "ODM", "muscle": "ODM", "role": "intrinsic", "points": [
+        D.hand_base(hamate),
+        D.point("little_metacarpal", D.joint("little", "CMC") + np.array([0.6 * l_mc5, -0.35 * u5, -0.3 * u5])),
+    ]})  # fmt: skip
+
+    # thumb
+    u = D.u_thumb
+    l_mc1 = D.seg[("thumb", "MC")].length
+    T = D.thumb
+    mc, pp, dp = "thumb_metacarpal", "thumb_proximal", "thumb_distal"
+    # thumb extrinsics enter the hand through the carpal tunnel (FPL), Lister's tubercle (EPL)
+    # and the first dorsal compartment (EPB, AbPL) at the wrist
+    tunnel = D.hand_base((D.wrist_x, 0.010, -0.012))
+    lister = D.hand_base((D.wrist_x, 0.008, 0.010))
+    first_compartment = D.hand_base((D.wrist_x, 0.020, 0.0))
+    paths.append({"name": "FPL", "muscle": "FPL", "role": "flexor", "points": list(ARM_POINTS["FPL"]) + [
+        tunnel, D.hand_base(T("CMC", -0.45 * u, 0.35 * u, 0.0)),
+        D.point(mc, T("CMC", 0.3 * u, 0.3 * u, 0.0)), D.point(mc, T("MCP", -0.3 * u, 0.28 * u, 0.0)),
+        D.point(pp, T("MCP", 0.2 * u, 0.25 * u, 0.0)), D.point(pp, T("IP", -0.3 * u, 0.22 * u, 0.0)),
+        D.point(dp, T("IP", 0.25 * u, 0.18 * u, 0.0)),
+    ]})  # fmt: skip
+    for name, origin_abd, via_abd in (("FPB1", 0.15, 0.1), ("FPB2", -0.05, -0.05)):
+        paths.append({"name": name, "muscle": "FPB", "role": "flexor", "points": [
+            D.hand_base(T("CMC", 0.0, 0.45 * u, origin_abd * u)),
+            D.point(mc, T("MCP", -0.25 * u, 0.3 * u, via_abd * u)),
+            D.point(pp, T("MCP", 0.15 * u, 0.25 * u, via_abd * u)),
+        ]})  # fmt: skip
+    arm = ARM_POINTS["EPL"]
+    epl = list(arm) + [
+        lister, D.hand_base(T("CMC", -0.45 * u, -0.3 * u, -0.05 * u)),
+        D.point(mc, T("CMC", 0.3 * u, -0.3 * u, 0.0)), D.point(mc, T("MCP", -0.1 * u, -0.3 * u, 0.0)),
+        D.point(pp, T("MCP", 0.1 * u, -0.25 * u, 0.0)), D.point(pp, T("IP", -0.05 * u, -0.2 * u, 0.0)),
+        D.point(dp, T("IP", 0.1 * u, -0.18 * u, 0.0)),
+    ]  # fmt: skip
+    n0 = len(arm) + 3
+    paths.append({"name": "EPL", "muscle": "EPL", "role": "extensor", "points": epl,
+                  "obstacles": [D.thumb_cylinder("MCP", 0.25, n0), D.thumb_cylinder("IP", 0.18, n0 + 2)]})  # fmt: skip
+    arm = ARM_POINTS["EPB"]
+    epb = list(arm) + [
+        first_compartment, D.hand_base(T("CMC", -0.45 * u, -0.2 * u, 0.2 * u)),
+        D.point(mc, T("CMC", 0.3 * u, -0.25 * u, 0.12 * u)), D.point(mc, T("MCP", -0.1 * u, -0.28 * u, 0.08 * u)),
+        D.point(pp, T("MCP", 0.1 * u, -0.22 * u, 0.05 * u)),
+    ]  # fmt: skip
+    paths.append({"name": "EPB", "muscle": "EPB", "role": "extensor", "points": epb,
+                  "obstacles": [D.thumb_cylinder("MCP", 0.22, len(arm) + 3)]})  # fmt: skip
+    paths.append({"name": "AbPL", "muscle": "AbPL", "role": "intrinsic", "points": list(ARM_POINTS["AbPL"]) + [
+        first_compartment, D.hand_base(T("CMC", -0.45 * u, 0.0, 0.4 * u)), D.point(mc, T("CMC", 0.15 * u, 0.0, 0.3 * u)),
+    ]})  # fmt: skip
+    for name, origin in (("AbPB1", (0.0, 0.15, 0.45)), ("AbPB2", (0.1, 0.3, 0.4))):
+        paths.append({"name": name, "muscle": "AbPB", "role": "intrinsic", "points": [
+            D.hand_base(T("CMC", origin[0] * u, origin[1] * u, origin[2] * u)),
+            D.point(mc, T("MCP", -0.25 * u, 0.1 * u, 0.35 * u)),
+            D.point(pp, T("MCP", 0.15 * u, 0.05 * u, 0.3 * u)),
+        ]})  # fmt: skip
+    insertion = D.point(pp, T("MCP", 0.15 * u, 0.2 * u, -0.25 * u))
+    l_mc3 = D.seg[("middle", "MC")].length
+    adductor_origins = (
+        ("AdPt", D.point("middle_metacarpal", (0.6 * l_mc3, 0.0, -0.008))),
+        ("AdPo1", D.hand_base((0.002, 0.004, -0.012))),
+        ("AdPo2", D.point("index_metacarpal", (0.008, D.ray_y["index"], -0.010))),
+        ("AdPo3", D.point("middle_metacarpal", (0.015, 0.0, -0.010))),
+    )
+    for name, origin in adductor_origins:
+        paths.append({"name": name, "muscle": "AdP", "role": "intrinsic", "points": [origin, insertion]})
+    paths.append({"name": "OP", "muscle": "OP", "role": "intrinsic", "points": [
+        D.hand_base(T("CMC", 0.0, 0.35 * u, 0.3 * u)), D.point(mc, T("CMC", 0.6 * l_mc1, 0.1 * u, 0.3 * u)),
+    ]})  # fmt: skip
+    _choose_wrap_senses(D, paths)
+    return _table_3_2_order(paths)
+
+
+TABLE_3_2_ORDER = (
+    "FDS2", "FDS3", "FDS4", "FDS5", "FDP2", "FDP3", "FDP4", "FDP5", "EDC2", "EDC3", "EDC4", "EDC5", "EIP", "EDM",
+    "DI1-T", "DI1-I", "DI2-I", "DI2-M", "DI3-M", "DI3-R", "DI4-R", "DI4-P", "PI1", "PI2", "PI3",
+    "LU1", "LU2", "LU3-M", "LU3-R", "LU4-R", "LU4-P", "FDM", "AbDM", "ODM",
+    "FPL", "FPB1", "FPB2", "EPL", "EPB", "AbPL", "AbPB1", "AbPB2", "AdPt", "AdPo1", "AdPo2", "AdPo3", "OP",
+)  # fmt: skip
+
+
+def _table_3_2_order(paths):
+    by_name = {p["name"]: p for p in paths}
+    return [by_name[n] for n in TABLE_3_2_ORDER]
+
+
+def _world_point(D, placements, point):
+    R, p = placements[point["body"]]
+    return p + R @ (np.asarray(point["scaled"]) * D.reference[point["body"]])
+
+
+def _choose_wrap_senses(D, paths):
+    """Give each cylinder the sense whose wrapped route is the shorter one when its joint
+    is flexed by 60° (the dorsal route for an extensor)."""
+    import pinocchio as pin
+
+    model = D.hand.pinocchio_model
+    data = model.createData()
+    for path in paths:
+        for ob in path.get("obstacles", []):
+            a, b = path["points"][ob["segment"]], path["points"][ob["segment"] + 1]
+            # flex every DoF between the two links by 60° (the joint the cylinder sits at)
+            support_a = set(model.supports[model.frames[model.getFrameId(a["body"])].parentJoint])
+            support_b = set(model.supports[model.frames[model.getFrameId(b["body"])].parentJoint])
+            q = np.zeros(model.nq)
+            for j in support_a ^ support_b:
+                if model.names[j].endswith("_flex"):
+                    q[model.joints[j].idx_q] = math.radians(60)
+            pin.forwardKinematics(model, data, q)
+            pin.updateFramePlacements(model, data)
+            placements = {f.name: (data.oMf[i].rotation, data.oMf[i].translation) for i, f in enumerate(model.frames) if f.type == pin.FrameType.BODY}
+            A, B = _world_point(D, placements, a), _world_point(D, placements, b)
+            R, p = placements[ob["body"]]
+            L = D.reference[ob["body"]]
+            centre = np.asarray(ob["centre_scaled"]) * L
+            axis = np.asarray(ob["axis"]) / np.linalg.norm(ob["axis"])
+            helper = np.array([1.0, 0.0, 0.0]) if abs(axis[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+            x = np.cross(helper, axis)
+            x /= np.linalg.norm(x)
+            RO = np.column_stack([x, np.cross(axis, x), axis])
+            to_O = lambda X: RO.T @ (R.T @ (X - p) - centre)  # noqa: E731
+            best = None
+            for sign in (1.0, -1.0):
+                r = sign * abs(ob["radius_scaled"]) * L
+                length, wraps = (float(v) for v in ca.evalf(ca.vertcat(*wrap_length(ca.DM(to_O(A)), ca.DM(to_O(B)), r))).full().ravel())
+                if wraps and (best is None or length < best[0]):
+                    best = (length, sign)
+            if best is None:
+                raise RuntimeError(f"{path['name']}: the cylinder of segment {ob['segment']} is not wrapped at 60° flexion")
+            ob["radius_scaled"] = best[1] * abs(ob["radius_scaled"])
+
+
+HEADER = """hand_ocp default muscle geometry: 27 muscles as 47 musculotendon paths (thesis Table 3.2).
+Generated by `python -m hand_ocp.muscle_design` (design rules in hand_ocp/muscle_design.py).
+Units: SI. Points are 'scaled' by their link's reference length (bone length; third
+metacarpal for hand_base; thumb metacarpal for thumb_base), so the file scales with the hand.
+Sources: An et al. (1979) J Biomech 12:775-788 normative tendon locations (middle finger, as
+tabulated in Synek et al. 2019 PeerJ 7:e7470), scaled per joint level so the index FDP matches
+Ketchum et al. (1978) J Hand Surg 3:571-578; origins and insertions after Lippert (2011) as
+listed in thesis Table 3.2. Points on humerus/ulna/radius are used by the 33-DoF model only."""
+
+
+def default_file_text():
+    """Text of the default muscle file, designed on the default right hand."""
+    from hand_ocp import Hand
+
+    hand = Hand.default()
+    paths = design_paths(hand)
+    for p in paths:
+        for pt in p["points"]:
+            if "position" in pt:
+                pt["position"] = [float(v) for v in pt["position"]]
+    return muscle_file.dumps(paths, header=HEADER, optional_bodies=ARM_BODIES)
+
+
+def main():
+    DEFAULT_FILE.parent.mkdir(parents=True, exist_ok=True)
+    muscle_file.write(default_file_text(), DEFAULT_FILE)
+    print(f"wrote {DEFAULT_FILE}")
+
+
+if __name__ == "__main__":
+    main()

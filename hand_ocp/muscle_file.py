@@ -1,0 +1,237 @@
+"""Reading and writing muscle files (TOML), format ``hand_ocp.muscles`` version 1.
+
+A muscle file holds the geometry of every musculotendon path, in SI units::
+
+    format = "hand_ocp.muscles"
+    version = 1
+
+    [reference_lengths]          # optional: m, per link, for "scaled" coordinates
+    index_proximal = 0.0441
+
+    [[paths]]
+    name = "FDP2"                # unique path name
+    muscle = "FDP"               # the muscle the path belongs to
+    role = "flexor"              # flexor | extensor | intrinsic
+    points = [                   # ordered bounding points, origin to insertion
+      { body = "hand_base", position = [-0.016, 0.008, -0.012] },   # m, in the link frame
+      { body = "index_proximal", scaled = [0.1, 0.15, 0.0] },       # x reference length
+    ]
+    [[paths.obstacles]]          # optional, one per wrapped segment
+    segment = 1                  # wraps the segment points[1] -> points[2]
+    body = "index_metacarpal"    # must be the link of points[1] or points[2]
+    centre = [0.0646, 0.0, 0.0]  # or centre_scaled; m, a point of the axis
+    axis = [0.0, 1.0, 0.0]       # axis direction in the link frame
+    radius = 0.008               # or radius_scaled; m, signed: wrapping sense (Eqs 3.4-3.5)
+
+``scaled`` coordinates are multiplied by the link's reference length (the bone length for
+the hand's bones, the third-metacarpal length for ``hand_base``, the thumb-metacarpal length
+for ``thumb_base``), so one file serves any hand length. Points on links the model does not
+have (the forearm and humerus points of extrinsic muscles in the 26-DoF hand) are skipped:
+the path then starts at its first point on a link of the model.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+from hand_ocp.musculotendon_paths import MusclePath, Obstacle, Point
+
+FORMAT = "hand_ocp.muscles"
+VERSION = 1
+ROLES = ("flexor", "extensor", "intrinsic")
+MIRROR = np.diag([1.0, -1.0, 1.0])
+
+
+class MuscleFileError(ValueError):
+    """A malformed muscle file; the message names the path and the field."""
+
+
+def _vector(value, where, n=3):
+    if not isinstance(value, (list, tuple)) or len(value) != n:
+        raise MuscleFileError(f"{where}: expected a list of {n} numbers, got {value!r}")
+    try:
+        arr = np.array([float(v) for v in value])
+    except (TypeError, ValueError):
+        raise MuscleFileError(f"{where}: expected numbers, got {value!r}") from None
+    if not np.all(np.isfinite(arr)):
+        raise MuscleFileError(f"{where}: non-finite number in {value!r}")
+    return arr
+
+
+def _scalar(value, where):
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise MuscleFileError(f"{where}: expected a number, got {value!r}") from None
+    if not math.isfinite(x):
+        raise MuscleFileError(f"{where}: non-finite number {value!r}")
+    return x
+
+
+def _require(table, key, where):
+    if key not in table:
+        raise MuscleFileError(f"{where}: missing key '{key}'")
+    return table[key]
+
+
+def _length_of(body, reference_lengths, where):
+    if body not in reference_lengths:
+        raise MuscleFileError(f"{where}: scaled coordinates on link '{body}' need a reference length for it ([reference_lengths])")
+    return reference_lengths[body]
+
+
+def parse(data, bodies, reference_lengths=None, side="right", source="muscle file"):
+    """Validate a parsed muscle file and build its paths.
+
+    Parameters
+    ----------
+    data : dict
+        The parsed TOML.
+    bodies : collection of str
+        Link names of the model; points on other links are skipped when ``skip`` allows,
+        i.e. for links listed in ``data["optional_bodies"]``; any other unknown link is an error.
+    reference_lengths : dict of str -> float, optional
+        m; overridden per link by the file's ``[reference_lengths]``.
+    side : {"right", "left"}
+        A left model mirrors every point, centre and axis through the x-z plane of its link
+        and flips the wrapping sense (the URDF of a left hand is mirrored the same way).
+
+    Returns
+    -------
+    list of MusclePath
+    """
+    if data.get("format") != FORMAT:
+        raise MuscleFileError(f"{source}: 'format' must be \"{FORMAT}\", got {data.get('format')!r}")
+    if data.get("version") != VERSION:
+        raise MuscleFileError(f"{source}: unsupported 'version' {data.get('version')!r} (this hand_ocp reads {VERSION})")
+    lengths = dict(reference_lengths or {})
+    for body, value in data.get("reference_lengths", {}).items():
+        lengths[body] = _scalar(value, f"{source}: reference_lengths.{body}")
+    optional = set(data.get("optional_bodies", []))
+    bodies = set(bodies)
+    raw_paths = _require(data, "paths", source)
+    if not isinstance(raw_paths, list) or not raw_paths:
+        raise MuscleFileError(f"{source}: 'paths' must be a non-empty array of tables")
+    flip = MIRROR if side == "left" else np.eye(3)
+    sense = -1.0 if side == "left" else 1.0
+    out, seen = [], set()
+    for k, raw in enumerate(raw_paths):
+        name = raw.get("name", f"#{k}")
+        where = f"{source}: path '{name}'"
+        name = _require(raw, "name", where)
+        if name in seen:
+            raise MuscleFileError(f"{where}: duplicate path name")
+        seen.add(name)
+        muscle = _require(raw, "muscle", where)
+        role = _require(raw, "role", where)
+        if role not in ROLES:
+            raise MuscleFileError(f"{where}, field 'role': must be one of {ROLES}, got {role!r}")
+        points, index_map = [], {}
+        raw_points = _require(raw, "points", where)
+        if not isinstance(raw_points, list):
+            raise MuscleFileError(f"{where}, field 'points': must be an array")
+        for i, rp in enumerate(raw_points):
+            pw = f"{where}, points[{i}]"
+            body = _require(rp, "body", pw)
+            if body not in bodies:
+                if body in optional:
+                    continue
+                raise MuscleFileError(f"{pw}, field 'body': unknown link '{body}'")
+            if ("position" in rp) == ("scaled" in rp):
+                raise MuscleFileError(f"{pw}: give exactly one of 'position' (m) or 'scaled'")
+            if "position" in rp:
+                pos = _vector(rp["position"], f"{pw}, field 'position'")
+            else:
+                pos = _vector(rp["scaled"], f"{pw}, field 'scaled'") * _length_of(body, lengths, pw)
+            index_map[i] = len(points)
+            points.append(Point(body, flip @ pos))
+        if len(points) < 2:
+            raise MuscleFileError(f"{where}, field 'points': needs at least 2 points on links of this model, has {len(points)}")
+        obstacles = {}
+        for j, ro in enumerate(raw.get("obstacles", [])):
+            ow = f"{where}, obstacles[{j}]"
+            segment = _require(ro, "segment", ow)
+            if not isinstance(segment, int) or not 0 <= segment < len(raw_points) - 1:
+                raise MuscleFileError(f"{ow}, field 'segment': must be an integer in [0, {len(raw_points) - 2}], got {segment!r}")
+            if segment not in index_map or segment + 1 not in index_map:
+                continue  # a segment on links this model does not have
+            body = _require(ro, "body", ow)
+            ends = (raw_points[segment]["body"], raw_points[segment + 1]["body"])
+            if body not in ends:
+                raise MuscleFileError(f"{ow}, field 'body': the obstacle is on '{body}' but segment {segment} joins {ends[0]!r} and {ends[1]!r}")
+            if ("centre" in ro) == ("centre_scaled" in ro):
+                raise MuscleFileError(f"{ow}: give exactly one of 'centre' (m) or 'centre_scaled'")
+            if ("radius" in ro) == ("radius_scaled" in ro):
+                raise MuscleFileError(f"{ow}: give exactly one of 'radius' (m) or 'radius_scaled'")
+            if "centre" in ro:
+                centre = _vector(ro["centre"], f"{ow}, field 'centre'")
+            else:
+                centre = _vector(ro["centre_scaled"], f"{ow}, field 'centre_scaled'") * _length_of(body, lengths, ow)
+            axis = _vector(_require(ro, "axis", ow), f"{ow}, field 'axis'")
+            if np.linalg.norm(axis) < 1e-12:
+                raise MuscleFileError(f"{ow}, field 'axis': must not be zero")
+            if "radius" in ro:
+                radius = _scalar(ro["radius"], f"{ow}, field 'radius'")
+            else:
+                radius = _scalar(ro["radius_scaled"], f"{ow}, field 'radius_scaled'") * _length_of(body, lengths, ow)
+            if radius == 0:
+                raise MuscleFileError(f"{ow}, field 'radius': must not be zero")
+            obstacles[index_map[segment]] = Obstacle(body, flip @ centre, flip @ (axis / np.linalg.norm(axis)), sense * radius)
+        out.append(MusclePath(name, muscle, role, points, obstacles))
+    return out
+
+
+def load(path, bodies, reference_lengths=None, side="right"):
+    """Read and validate a muscle file (see :func:`parse`)."""
+    path = Path(path)
+    try:
+        with open(path, "rb") as handle:
+            data = tomllib.load(handle)
+    except OSError as exc:
+        raise MuscleFileError(f"cannot read muscle file {path}: {exc.strerror}") from exc
+    except tomllib.TOMLDecodeError as exc:
+        raise MuscleFileError(f"{path}: not valid TOML: {exc}") from exc
+    return parse(data, bodies, reference_lengths, side, source=str(path.name))
+
+
+def _fmt(values):
+    return "[" + ", ".join(repr(round(float(v), 12)) for v in values) + "]"
+
+
+def dumps(paths, header="", reference_lengths=None, optional_bodies=()):
+    """TOML text of a list of path dictionaries (the inverse of :func:`parse`, for writers)."""
+    lines = [f"# {line}" if line else "#" for line in header.strip().splitlines()]
+    lines += [f'format = "{FORMAT}"', f"version = {VERSION}"]
+    if optional_bodies:
+        lines.append("optional_bodies = [" + ", ".join(f'"{b}"' for b in optional_bodies) + "]")
+    if reference_lengths:
+        lines += ["", "[reference_lengths]"] + [f"{k} = {round(v, 12)!r}" for k, v in reference_lengths.items()]
+    for p in paths:
+        lines += ["", "[[paths]]", f'name = "{p["name"]}"', f'muscle = "{p["muscle"]}"', f'role = "{p["role"]}"']
+        if p.get("comment"):
+            lines.append(f"# {p['comment']}")
+        lines.append("points = [")
+        for pt in p["points"]:
+            key = "scaled" if "scaled" in pt else "position"
+            lines.append(f'  {{ body = "{pt["body"]}", {key} = {_fmt(pt[key])} }},')
+        lines.append("]")
+        for ob in p.get("obstacles", []):
+            lines += ["[[paths.obstacles]]", f"segment = {ob['segment']}", f'body = "{ob["body"]}"']
+            ckey = "centre_scaled" if "centre_scaled" in ob else "centre"
+            rkey = "radius_scaled" if "radius_scaled" in ob else "radius"
+            lines += [f"{ckey} = {_fmt(ob[ckey])}", f"axis = {_fmt(ob['axis'])}", f"{rkey} = {round(float(ob[rkey]), 12)!r}"]
+    return "\n".join(lines) + "\n"
+
+
+def write(text, path):
+    """Write muscle-file text atomically."""
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+    return path

@@ -1,0 +1,235 @@
+"""Model 3, musculotendon kinematics: paths, Garner-Pandy wrapping, lengths, moment arms.
+
+Thesis §3.2.1 (Algorithms 3.1-3.2, Eqs 3.1-3.16). A path is an ordered list of bounding
+points fixed in URDF links; each segment between two consecutive points is a straight line
+(Algorithm 3.1 line 19) or wraps over a single cylinder (Algorithm 3.2, Garner & Pandy
+2000). The length is a ``casadi.SX`` expression of ``q`` built on Pinocchio's forward
+kinematics, so the moment arms ``J = -dl/dq`` (Eq 3.13) and their derivatives are exact
+automatic derivatives, through the wrapping.
+
+Single-cylinder obstacle set (one formulation, both senses)
+    In the cylinder frame {O} (z along the cylinder axis, radius ``r``, signed as in Eqs
+    3.4-3.5: with ``r > 0`` the path travels clockwise about +z from P to S, i.e. Q is the
+    tangent point reached from P' by turning clockwise; ``r < 0`` the other way; Fig 3.18),
+    with planar distances
+    ``rho_P, rho_S`` of the bounding points P and S from the axis:
+
+    * tangent angles ``alpha = acos(|r| / rho)`` (the tangent points Q, T of Eqs 3.3-3.5);
+    * ``Delta``: the angle from P' to S' swept in the direction of travel, in [0, 2 pi);
+    * wrap angle ``phi = Delta - alpha_P - alpha_S`` = the arc Q'T' (Algorithm 3.2 line 20);
+    * wrapping iff ``0 < phi <= pi`` (Eq 3.6 / Algorithm 3.2 line 18) and both points lie
+      outside the cylinder; otherwise the straight length ``|PS|`` (Eq 3.8);
+    * wrapped: the planar path ``L = sqrt(rho_P^2 - r^2) + |r| phi + sqrt(rho_S^2 - r^2)``
+      and z varying in proportion to the planar arc length (Eq 3.11, the helix of
+      Algorithm 3.2 lines 22-24), so ``l = sqrt(L^2 + (z_S - z_P)^2)`` (Eqs 3.9-3.12).
+
+    The two branches are joined with ``casadi.if_else``; at wrap onset (``phi = 0``) the
+    lengths and their first derivatives agree (the tangent line is the straight line).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """A wrapping cylinder fixed in a link.
+
+    Attributes
+    ----------
+    body : str
+        URDF link the cylinder is fixed in.
+    centre : numpy.ndarray, shape (3,)
+        A point of the cylinder axis in ``body``, m.
+    axis : numpy.ndarray, shape (3,)
+        Unit axis direction in ``body``.
+    radius : float
+        Signed radius, m: the sign selects the wrapping sense about ``axis`` (Fig 3.18).
+    """
+
+    body: str
+    centre: np.ndarray
+    axis: np.ndarray
+    radius: float
+
+    def frame(self):
+        """Rotation body <- {O} whose third column is the axis."""
+        z = np.asarray(self.axis, float) / np.linalg.norm(self.axis)
+        helper = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+        x = np.cross(helper, z)
+        x /= np.linalg.norm(x)
+        return np.column_stack([x, np.cross(z, x), z])
+
+
+@dataclass(frozen=True)
+class Point:
+    """A bounding point fixed in a link (``position`` in the link frame, m)."""
+
+    body: str
+    position: np.ndarray
+
+
+@dataclass
+class MusclePath:
+    """One musculotendon path (one of the 47 of Table 3.2).
+
+    Attributes
+    ----------
+    name : str
+        Path name (e.g. ``FDP2``).
+    muscle : str
+        The muscle (one of the 27) the path belongs to.
+    role : str
+        ``flexor``, ``extensor`` or ``intrinsic`` (used for documentation and sign checks).
+    points : list of Point
+    obstacles : dict of int -> Obstacle
+        Keyed by segment index ``n`` (the segment from ``points[n]`` to ``points[n + 1]``).
+    """
+
+    name: str
+    muscle: str
+    role: str
+    points: list
+    obstacles: dict = field(default_factory=dict)
+
+
+def _planar_angle(a, b):
+    """Signed angle from planar vector a to b, in (-pi, pi]."""
+    return ca.atan2(a[0] * b[1] - a[1] * b[0], a[0] * b[0] + a[1] * b[1])
+
+
+def wrap_length(P, S, radius):
+    """Length of the path P -> S over a cylinder along z through the origin (Algorithm 3.2).
+
+    Parameters
+    ----------
+    P, S : casadi.SX or numpy.ndarray, shape (3,)
+        Bounding points in the cylinder frame {O}, m.
+    radius : float
+        Signed radius, m (``> 0``: clockwise about +z from P to S, Eqs 3.4-3.5).
+
+    Returns
+    -------
+    length : casadi.SX
+        m, ``l_PQTS`` when wrapping, ``l_PS`` otherwise.
+    wrapping : casadi.SX
+        1 when the path touches the cylinder (Eq 3.6), else 0.
+    """
+    P, S = ca.SX(P) if not isinstance(P, ca.SX) else P, ca.SX(S) if not isinstance(S, ca.SX) else S
+    R = abs(float(radius))
+    sense = -1.0 if radius > 0 else 1.0  # direction of travel about +z (Eqs 3.4-3.5)
+    rho_P = ca.sqrt(P[0] ** 2 + P[1] ** 2)
+    rho_S = ca.sqrt(S[0] ** 2 + S[1] ** 2)
+    outside = ca.logic_and(rho_P > R, rho_S > R)
+    # guarded values so the unused branch stays finite
+    rho_Pg, rho_Sg = ca.fmax(rho_P, R * (1 + 1e-12)), ca.fmax(rho_S, R * (1 + 1e-12))
+    alpha_P, alpha_S = ca.acos(R / rho_Pg), ca.acos(R / rho_Sg)
+    delta = sense * _planar_angle(P, S)
+    delta = ca.if_else(delta < 0, delta + 2 * math.pi, delta)
+    phi = delta - alpha_P - alpha_S
+    wrapping = ca.logic_and(outside, ca.logic_and(phi > 0, phi <= math.pi))
+    planar = ca.sqrt(rho_Pg**2 - R**2) + R * ca.fmax(phi, 0) + ca.sqrt(rho_Sg**2 - R**2)
+    wrapped = ca.sqrt(planar**2 + (S[2] - P[2]) ** 2)
+    straight = ca.norm_2(P - S)
+    return ca.if_else(wrapping, wrapped, straight), wrapping
+
+
+def tangent_points(P, S, radius):
+    """Numeric obstacle via-points Q and T in {O} (for checks and plots), m.
+
+    Q' and T' are the tangent points of Eqs 3.3-3.5 on the side of the wrapping sense; their
+    z-components follow Eq 3.11.
+
+    Returns
+    -------
+    Q, T : numpy.ndarray, shape (3,), or None
+        None when the path does not wrap.
+    wrapping : bool
+    """
+    P, S = np.asarray(P, float), np.asarray(S, float)
+    length, wrapping = (float(x) for x in ca.evalf(ca.vertcat(*wrap_length(ca.DM(P), ca.DM(S), radius))).full().ravel())
+    if not wrapping:
+        return None, None, False
+    R, sense = abs(radius), -math.copysign(1.0, radius)
+    rho_P, rho_S = math.hypot(P[0], P[1]), math.hypot(S[0], S[1])
+    a_P, a_S = math.acos(R / rho_P), math.acos(R / rho_S)
+    th_Q = math.atan2(P[1], P[0]) + sense * a_P
+    th_T = math.atan2(S[1], S[0]) - sense * a_S
+    l_pq, l_ts = math.sqrt(rho_P**2 - R**2), math.sqrt(rho_S**2 - R**2)
+    planar = math.sqrt(max(length**2 - (S[2] - P[2]) ** 2, 0.0))
+    zq = P[2] + (S[2] - P[2]) * l_pq / planar  # Eq 3.11a
+    zt = S[2] - (S[2] - P[2]) * l_ts / planar  # Eq 3.11b
+    return (
+        np.array([R * math.cos(th_Q), R * math.sin(th_Q), zq]),
+        np.array([R * math.cos(th_T), R * math.sin(th_T), zt]),
+        True,
+    )
+
+
+# -- building expressions -----------------------------------------------------------------
+def point_in_world(point, placements):
+    """World position of a bounding point: ``p_body + R_body @ position`` (SX, m)."""
+    p, R = placements[point.body]
+    return p + ca.mtimes(R, ca.DM(point.position))
+
+
+def segment_length(A, B, obstacle, placements):
+    """Length of one segment between world points A and B (Algorithm 3.1 lines 15-19), m."""
+    if obstacle is None:
+        return ca.norm_2(A - B)
+    p, R = placements[obstacle.body]
+    RO = ca.DM(obstacle.frame())
+    centre = ca.DM(obstacle.centre)
+    to_O = lambda X: ca.mtimes(RO.T, ca.mtimes(R.T, X - p) - centre)  # noqa: E731  Eq 3.2
+    length, _ = wrap_length(to_O(A), to_O(B), obstacle.radius)
+    return length
+
+
+def path_length(path, placements):
+    """Musculotendon length ``l_mt,i(q)`` of one path (Eq 3.1), SX, m."""
+    X = [point_in_world(pt, placements) for pt in path.points]
+    return sum(segment_length(X[n], X[n + 1], path.obstacles.get(n), placements) for n in range(len(X) - 1))
+
+
+def wrapping_flags(path, placements):
+    """SX vector: 1 where segment ``n`` of ``path`` wraps its obstacle (0 for straight segments)."""
+    X = [point_in_world(pt, placements) for pt in path.points]
+    flags = []
+    for n in range(len(X) - 1):
+        obstacle = path.obstacles.get(n)
+        if obstacle is None:
+            flags.append(ca.SX(0))
+            continue
+        p, R = placements[obstacle.body]
+        RO, centre = ca.DM(obstacle.frame()), ca.DM(obstacle.centre)
+        to_O = lambda Y: ca.mtimes(RO.T, ca.mtimes(R.T, Y - p) - centre)  # noqa: E731
+        flags.append(wrap_length(to_O(X[n]), to_O(X[n + 1]), obstacle.radius)[1])
+    return ca.vertcat(*flags)
+
+
+def similarity(model, measured):
+    """Similarity coefficient ``s`` of Eq 3.18 (Ma'touq et al. 2019) between two curves.
+
+    Parameters
+    ----------
+    model, measured : array_like, shape (N,)
+        Moment-arm magnitudes over the same joint angles.
+
+    Returns
+    -------
+    float
+        ``s = 1 - (1 - rho) sqrt(c12)``, ``c12 = sigma1/(|mu1|+sigma1) * sigma2/(|mu2|+sigma2)``;
+        ``rho`` is Pearson's correlation (taken as 0 when a curve is constant).
+    """
+    a, b = np.asarray(model, float), np.asarray(measured, float)
+    if a.shape != b.shape or a.ndim != 1 or a.size < 2:
+        raise ValueError("similarity needs two 1-D curves of the same length (>= 2 samples)")
+    s1, s2 = a.std(), b.std()
+    c12 = (s1 / (abs(a.mean()) + s1) if s1 > 0 else 0.0) * (s2 / (abs(b.mean()) + s2) if s2 > 0 else 0.0)
+    rho = float(np.corrcoef(a, b)[0, 1]) if s1 > 0 and s2 > 0 else 0.0
+    return 1.0 - (1.0 - rho) * math.sqrt(c12)
