@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from pathlib import Path
 
 
 class UserError(Exception):
@@ -55,6 +56,112 @@ def cmd_demo(args):
     print(f"demo finished in {time.monotonic() - start:.1f} s; outputs in {args.out}")
 
 
+def _muscle_hand(args):
+    from hand_ocp import Hand
+
+    if getattr(args, "urdf", None):
+        if not args.muscles:
+            raise UserError("--urdf needs --muscles FILE")
+        return Hand.from_files(args.urdf, args.muscles, side=args.side)
+    return _hand(args)
+
+
+def cmd_moment_arms(args):
+    import numpy as np
+
+    from hand_ocp import io
+
+    hand = _muscle_hand(args)
+    t, q, missing = io.read_motion(args.motion, hand.joint_names, degrees=True if args.degrees else None)
+    outside = hand.out_of_range(q)
+    if outside and not args.allow_out_of_range:
+        raise UserError(f"{args.motion}: angles outside the range of motion for {', '.join(outside[:6])} (pass --allow-out-of-range to evaluate anyway)")
+    if missing:
+        print(f"note: {len(missing)} joint(s) not in the motion file are held at 0: {', '.join(missing[:6])}{' ...' if len(missing) > 6 else ''}")
+    lengths = hand.musculotendon_length(q)
+    if args.method == "ad":
+        J = hand.moment_arms(q)
+    else:
+        scheme, delta = ("forward", 1e-5) if args.method == "fd" else ("central", 1e-6)
+        J = np.stack([hand.moment_arms_fd(qk, delta=delta, scheme=scheme) for qk in q])
+    v = np.gradient(q, t, axis=0) if len(t) > 1 else np.zeros_like(q)
+    ldot = -np.einsum("tij,tj->ti", J, v)
+    names, joints = hand.muscle_names, hand.joint_names
+    columns = {f"l_mt_{n}": lengths[:, i] for i, n in enumerate(names)}
+    columns.update({f"ldot_mt_{n}": ldot[:, i] for i, n in enumerate(names)})
+    columns.update({f"J_{n}__{d}": J[:, i, j] for i, n in enumerate(names) for j, d in enumerate(joints)})
+    out = Path(args.out)
+    comment = (
+        f"hand_ocp moment arms ({args.method}); SI units: l_mt_<path> [m], ldot_mt_<path> [m/s], "
+        "J_<path>__<joint> = -d l_mt / d q [m]. ldot uses q' from central differences of the motion."
+    )
+    csv_path = io.write_csv(out.with_suffix(".csv"), t, columns, comment=comment)
+    npz_path = io.write_npz(
+        out.with_suffix(".npz"), time=t, q=q, l_mt=lengths, ldot_mt=ldot, J=J,
+        muscle_names=np.array(names), joint_names=np.array(joints), method=np.array(args.method),
+    )  # fmt: skip
+    print(f"wrote {csv_path} and {npz_path}: {len(t)} frames, {len(names)} paths x {len(joints)} DoFs ({args.method})")
+
+
+def cmd_export_functions(args):
+    import json
+    import shutil
+    import tempfile
+
+    from hand_ocp.symbolic import codegen
+
+    hand = _muscle_hand(args)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    funs = [hand.musculotendon_length_fun(), hand.moment_arm_fun(), hand.moment_arm_derivative_fun()]
+    with tempfile.TemporaryDirectory(dir=out) as tmp:
+        tmp = Path(tmp)
+        import casadi as ca
+
+        cg = ca.CodeGenerator("hand_ocp_muscles.c", {"with_header": True})
+        for f in funs:
+            f.save(str(tmp / f"{f.name()}.casadi"))
+            cg.add(f)
+        cg.generate(str(tmp) + "/")
+        codegen.compile_shared(tmp / "hand_ocp_muscles.c", tmp / "libhand_ocp_muscles.so")
+        manifest = {
+            "model": hand.description,
+            "units": "SI: q [rad], l_mt [m], J = -dl_mt/dq [m], dJ_dq [m/rad]",
+            "joint_names": hand.joint_names,
+            "muscle_names": hand.muscle_names,
+            "functions": {
+                f.name(): {
+                    "inputs": {f.name_in(i): list(f.size_in(i)) for i in range(f.n_in())},
+                    "outputs": {f.name_out(i): list(f.size_out(i)) for i in range(f.n_out())},
+                }
+                for f in funs
+            },
+            "dJ_dq_layout": "row i * nq + k holds d J[i, k] / d q",
+        }
+        (tmp / "manifest.json").write_text(json.dumps(manifest, indent=2) + "\n")
+        for item in tmp.iterdir():
+            shutil.move(str(item), str(out / item.name))
+    print(f"wrote {out}: {', '.join(f.name() for f in funs)} as .casadi, C source and libhand_ocp_muscles.so")
+
+
+def cmd_validate(args):
+    from hand_ocp import validation
+
+    hand = _muscle_hand(args)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    result = validation.sweep(hand)
+    text = validation.report_markdown(hand, result)
+    tmp = out / "moment_arm_validation.md.tmp"
+    tmp.write_text(text)
+    tmp.replace(out / "moment_arm_validation.md")
+    files = validation.plot_figures(hand, result, out)
+    for src, name, dof, value, ref, ratio in validation.reference_comparison(hand):
+        print(f"{src:<24} {name:<6} {dof:<16} {value * 1e3:7.2f} mm  ref {ref * 1e3:6.2f} mm  ratio {ratio:.2f}")
+    print("similarity s (Eq 3.18): n.a. -- no measured moment-arm curves available (see report)")
+    print(f"wrote {out / 'moment_arm_validation.md'}, " + ", ".join(str(f) for f in files))
+
+
 def build_parser():
     parser = argparse.ArgumentParser(prog="hand-ocp", description="Human-hand neuromusculoskeletal estimation (Pinocchio + CasADi).")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -74,6 +181,28 @@ def build_parser():
     p = sub.add_parser("info", help="print versions, the symbolic backend and the DoF table")
     model_options(p)
     p.set_defaults(func=cmd_info)
+
+    def muscle_model_options(p):
+        model_options(p)
+        p.add_argument("--urdf", help="a user URDF (with --muscles) instead of the generated hand")
+        p.add_argument("--muscles", help="muscle file (TOML, format hand_ocp.muscles) for --urdf")
+
+    p = sub.add_parser("moment-arms", help="write l_mt, ldot_mt and J over a motion (CSV + NPZ)")
+    muscle_model_options(p)
+    p.add_argument("--motion", required=True, help=".mot/.sto (inDegrees honoured) or .csv (time + joint columns)")
+    p.add_argument("--out", required=True, help="output path; .csv and .npz are written")
+    p.add_argument("--method", choices=("ad", "fd", "fd-central"), default="ad", help="exact AD (default), the thesis' forward differences (1e-5 rad), or central differences (1e-6 rad)")
+    p.add_argument("--degrees", action="store_true", help="CSV angles are in degrees")
+    p.add_argument("--allow-out-of-range", action="store_true", help="evaluate postures outside the range of motion")
+    p.set_defaults(func=cmd_moment_arms)
+    p = sub.add_parser("export-functions", help="write l_mt, J and dJ/dq as CasADi files, C source and a shared library")
+    muscle_model_options(p)
+    p.add_argument("--out", required=True, help="output directory")
+    p.set_defaults(func=cmd_export_functions)
+    p = sub.add_parser("validate", help="moment-arm validation report and plots like Figs 3.23-3.25")
+    muscle_model_options(p)
+    p.add_argument("--out", default="validation_output", help="output directory")
+    p.set_defaults(func=cmd_validate)
     return parser
 
 

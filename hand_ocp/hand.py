@@ -86,7 +86,16 @@ class Hand:
         self.muscle_paths = []
         if muscles is not None:
             links = [f.name for f in model.frames if f.type == pin.FrameType.BODY]
-            self.muscle_paths = muscle_file.load(muscles, links, reference_lengths, side=self.side)
+            self.muscle_paths = muscle_file.load(muscles, links, reference_lengths, side=self.side, on_chain=self._on_chain)
+
+    def _on_chain(self, link, a, b):
+        """Whether ``link`` is ``a``, ``b`` or a link moved by a joint between them."""
+        model = self.pinocchio_model
+        if link in (a, b):
+            return True
+        joint = lambda name: model.frames[model.getFrameId(name)].parentJoint  # noqa: E731
+        between = set(model.supports[joint(a)]) ^ set(model.supports[joint(b)])
+        return joint(link) in between
 
     # -- construction ------------------------------------------------------------------
     @classmethod

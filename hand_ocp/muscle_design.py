@@ -82,6 +82,11 @@ LEVELS = ("MCP", "PIP", "DIP")
 #: bones on either side of each finger joint level
 _BONES = {"MCP": ("metacarpal", "proximal"), "PIP": ("proximal", "medial"), "DIP": ("medial", "distal")}
 WRAP_FACTOR = 0.9  # cylinder radius / smaller dorsal offset of the bounding points
+#: Pulley via points of palmar tendons: distance from the joint centre along each bone as a
+#: multiple of the moment arm, large enough that the tendon stays palmar of the joint axis
+#: over the whole range of motion (2 m c cos(theta) + (c^2 - m^2) sin(theta) > 0 up to 90°,
+#: 110° and 80° flexion at the MCP, PIP and DIP).
+PULLEY_RATIO = {"MCP": 1.5, "PIP": 1.6, "DIP": 1.2}
 
 ARM_BODIES = ("humerus", "ulna", "radius")
 
@@ -154,9 +159,18 @@ class Designer:
         return {"body": body, "scaled": self.local(body, p_bh) / self.reference[body]}
 
     def an_points(self, digit, level, tendon, radial_shift=0.0):
-        """The two An et al. points of ``tendon`` at a finger joint, as file points."""
+        """The two An et al. points of ``tendon`` at a finger joint, as file points.
+
+        Palmar tendons (``y < 0`` at both points) become pulley points: both at An's
+        neutral moment arm ``m`` (the chord of An's two points), ``PULLEY_RATIO x m`` from the
+        joint along each bone, with An's radial offsets. Dorsal tendons keep An's points.
+        """
         s = self.k[level] * self.u[digit]
         (dp, yp, zp), (dd, yd, zd) = AN_1979[level][tendon]
+        if yp < 0 and yd < 0:
+            m = chord_moment_arm((dp, yp, zp), (dd, yd, zd))
+            dp = dd = PULLEY_RATIO[level] * m
+            yp = yd = -m
         prox, dist = _BONES[level]
         return [
             self.point(f"{digit}_{prox}", self.finger(digit, level, -dp * s, yp * s, zp * s + radial_shift)),
@@ -167,7 +181,8 @@ class Designer:
         """Obstacle dict for a dorsal wrap at a finger joint (sense fixed later)."""
         s = self.k[level] * self.u[digit]
         (_, yp, _), (_, yd, _) = AN_1979[level][tendon]
-        body = f"{digit}_{_BONES[level][0]}"
+        # at the MCP the cylinder rides on the Ab/Ad link, so its axis is the F/E axis in any abduction
+        body = f"{digit}_mcp_abd_link" if level == "MCP" else f"{digit}_{_BONES[level][0]}"
         return self._cylinder(body, self.joint(digit, level), np.array([0.0, 1.0, 0.0]), WRAP_FACTOR * min(abs(yp), abs(yd)) * s, segment)
 
     def _cylinder(self, body, centre_bh, axis_bh, radius, segment):
@@ -182,7 +197,7 @@ class Designer:
         }
 
     def thumb_cylinder(self, level, offset, segment):
-        body = {"MCP": "thumb_metacarpal", "IP": "thumb_proximal"}[level]
+        body = {"MCP": "thumb_mcp_abd_link", "IP": "thumb_ip_ps_link"}[level]
         return self._cylinder(body, self.joint("thumb", level), self.bt_R @ np.array([0.0, 1.0, 0.0]), WRAP_FACTOR * offset * self.u_thumb, segment)
 
     def hand_base(self, p_bh):
@@ -196,6 +211,14 @@ def reference_lengths(geometry):
     names = {"MC": "metacarpal", "PP": "proximal", "MP": "medial", "DP": "distal"}
     for (digit, s), segment in seg.items():
         out[f"{digit}_{names[s]}"] = segment.length
+    # intermediate (massless) links of 2-DoF joints: the bone they lead to
+    for digit in ("index", "middle", "ring", "little"):
+        out[f"{digit}_mcp_abd_link"] = seg[(digit, "PP")].length
+    for digit in ("ring", "little"):
+        out[f"{digit}_cmc_abd_link"] = seg[(digit, "MC")].length
+    out["thumb_cmc_abd_link"] = seg[("thumb", "MC")].length
+    out["thumb_mcp_abd_link"] = seg[("thumb", "PP")].length
+    out["thumb_ip_ps_link"] = seg[("thumb", "DP")].length
     return out
 
 
@@ -300,8 +323,9 @@ def design_paths(hand):
     pisiform = (D.wrist_x * 0.6, D.ray_y["little"] - 0.002, -0.008)
     paths.append({"name": "FDM", "muscle": "FDM", "role": "flexor", "points": [
         D.hand_base(hamate),
-        D.point("little_metacarpal", D.finger("little", "MCP", -0.3 * s5, -0.45 * s5, -0.15 * s5)),
-        D.point("little_proximal", D.finger("little", "MCP", 0.15 * s5, -0.3 * s5, -0.2 * s5)),
+        # pulley points (see PULLEY_RATIO) at a 0.4 s moment arm
+        D.point("little_metacarpal", D.finger("little", "MCP", -0.6 * s5, -0.4 * s5, -0.15 * s5)),
+        D.point("little_proximal", D.finger("little", "MCP", 0.6 * s5, -0.4 * s5, -0.2 * s5)),
     ]})  # fmt: skip
     paths.append({"name": "AbDM", "muscle": "AbDM", "role": "intrinsic", "points": [
         D.hand_base(pisiform),

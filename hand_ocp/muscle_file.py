@@ -85,7 +85,7 @@ def _length_of(body, reference_lengths, where):
     return reference_lengths[body]
 
 
-def parse(data, bodies, reference_lengths=None, side="right", source="muscle file"):
+def parse(data, bodies, reference_lengths=None, side="right", source="muscle file", on_chain=None):
     """Validate a parsed muscle file and build its paths.
 
     Parameters
@@ -97,6 +97,10 @@ def parse(data, bodies, reference_lengths=None, side="right", source="muscle fil
         i.e. for links listed in ``data["optional_bodies"]``; any other unknown link is an error.
     reference_lengths : dict of str -> float, optional
         m; overridden per link by the file's ``[reference_lengths]``.
+    on_chain : callable, optional
+        ``on_chain(link, a, b)``: whether ``link`` lies on the kinematic chain joining links
+        ``a`` and ``b`` (inclusive). An obstacle must sit on the chain of its segment. Without
+        it, an obstacle must be on one of the segment's two links.
     side : {"right", "left"}
         A left model mirrors every point, centre and axis through the x-z plane of its link
         and flips the wrapping sense (the URDF of a left hand is mirrored the same way).
@@ -162,8 +166,9 @@ def parse(data, bodies, reference_lengths=None, side="right", source="muscle fil
                 continue  # a segment on links this model does not have
             body = _require(ro, "body", ow)
             ends = (raw_points[segment]["body"], raw_points[segment + 1]["body"])
-            if body not in ends:
-                raise MuscleFileError(f"{ow}, field 'body': the obstacle is on '{body}' but segment {segment} joins {ends[0]!r} and {ends[1]!r}")
+            touches = body in ends if on_chain is None else (body in bodies and on_chain(body, *ends))
+            if not touches:
+                raise MuscleFileError(f"{ow}, field 'body': the obstacle is on '{body}', which segment {segment} (joining {ends[0]!r} and {ends[1]!r}) does not touch")
             if ("centre" in ro) == ("centre_scaled" in ro):
                 raise MuscleFileError(f"{ow}: give exactly one of 'centre' (m) or 'centre_scaled'")
             if ("radius" in ro) == ("radius_scaled" in ro):
@@ -186,7 +191,7 @@ def parse(data, bodies, reference_lengths=None, side="right", source="muscle fil
     return out
 
 
-def load(path, bodies, reference_lengths=None, side="right"):
+def load(path, bodies, reference_lengths=None, side="right", on_chain=None):
     """Read and validate a muscle file (see :func:`parse`)."""
     path = Path(path)
     try:
@@ -196,7 +201,7 @@ def load(path, bodies, reference_lengths=None, side="right"):
         raise MuscleFileError(f"cannot read muscle file {path}: {exc.strerror}") from exc
     except tomllib.TOMLDecodeError as exc:
         raise MuscleFileError(f"{path}: not valid TOML: {exc}") from exc
-    return parse(data, bodies, reference_lengths, side, source=str(path.name))
+    return parse(data, bodies, reference_lengths, side, source=str(path.name), on_chain=on_chain)
 
 
 def _fmt(values):

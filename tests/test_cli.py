@@ -31,3 +31,81 @@ def test_demo_writes_outputs(tmp_path, capsys):
     assert len(data) == 1001
     assert abs(data["tau_d_index_mcp_flex_Nm"]).max() > 0.1
     assert "peak-to-peak link torque" in capsys.readouterr().out
+
+
+def _motion_files(tmp_path):
+    from hand_ocp import io
+
+    t = np.linspace(0, 1, 11)
+    cols = {"index_mcp_flex": np.linspace(0, 60, 11), "index_pip_flex": np.linspace(0, 30, 11)}
+    mot = io.write_storage(tmp_path / "motion.mot", t, cols, in_degrees=True)
+    csv = tmp_path / "motion.csv"
+    io.write_csv(csv, t, {k: np.radians(v) for k, v in cols.items()})
+    return mot, csv, t, cols
+
+
+def test_moment_arms_command(tmp_path):
+    from hand_ocp import Hand
+
+    mot, csv, t, cols = _motion_files(tmp_path)
+    assert main(["moment-arms", "--motion", str(mot), "--out", str(tmp_path / "ma")]) == 0
+    data = np.load(tmp_path / "ma.npz")
+    assert data["J"].shape == (11, 47, 26) and data["l_mt"].shape == (11, 47)
+    hand = Hand.default()
+    q = np.zeros(26)
+    q[7], q[8] = np.radians(60), np.radians(30)
+    assert np.abs(data["J"][-1] - hand.moment_arms(q)).max() < 1e-12  # inDegrees=yes honoured
+    import csv as csv_module
+
+    with open(tmp_path / "ma.csv") as handle:
+        rows = list(csv_module.DictReader(line for line in handle if not line.startswith("#")))
+    assert len(rows) == 11
+    assert abs(float(rows[-1]["J_FDP2__index_mcp_flex"]) - data["J"][-1, 4, 7]) < 1e-10
+    # CSV in radians and the thesis' forward differences give the same moment arms within FD error
+    assert main(["moment-arms", "--motion", str(csv), "--method", "fd", "--out", str(tmp_path / "fd")]) == 0
+    fd = np.load(tmp_path / "fd.npz")
+    assert np.abs(fd["J"] - data["J"]).max() < 1e-5  # m
+
+
+def test_moment_arms_refuses_bad_motions(tmp_path, capsys):
+    bad = tmp_path / "bad.csv"
+    bad.write_text("time,index_mcp_flex\n0,0\n0.1,nan\n")
+    assert main(["moment-arms", "--motion", str(bad), "--out", str(tmp_path / "x")]) == 2
+    assert "non-finite value in column 'index_mcp_flex' at row 2" in capsys.readouterr().err
+    bad.write_text("time,index_mcp_flx\n0,0\n")
+    assert main(["moment-arms", "--motion", str(bad), "--out", str(tmp_path / "x")]) == 2
+    assert "unknown joint column" in capsys.readouterr().err
+    bad.write_text("time,index_mcp_flex\n0,0\n0.1,120\n")
+    assert main(["moment-arms", "--motion", str(bad), "--degrees", "--out", str(tmp_path / "x")]) == 2
+    assert "outside the range of motion for index_mcp_flex" in capsys.readouterr().err
+    assert not (tmp_path / "x.csv").exists()
+
+
+def test_export_functions_command(tmp_path):
+    import ctypes
+    import json
+
+    import casadi as ca
+
+    from hand_ocp import Hand
+
+    out = tmp_path / "export"
+    assert main(["export-functions", "--out", str(out)]) == 0
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["functions"]["moment_arms"]["outputs"]["J"] == [47, 26]
+    f = ca.Function.load(str(out / "moment_arms.casadi"))
+    q = np.full(26, 0.1)
+    assert np.abs(np.asarray(f(q)) - Hand.default().moment_arms(q)).max() < 1e-15
+    ext = ca.external("moment_arms", str(out / "libhand_ocp_muscles.so"))
+    assert np.abs(np.asarray(ext(q)) - np.asarray(f(q))).max() < 1e-12
+    ctypes.CDLL(str(out / "libhand_ocp_muscles.so"))  # a plain shared library
+    assert (out / "hand_ocp_muscles.c").stat().st_size > 0
+
+
+def test_validate_command(tmp_path, capsys):
+    assert main(["validate", "--out", str(tmp_path)]) == 0
+    text = (tmp_path / "moment_arm_validation.md").read_text()
+    assert "Ketchum et al. 1978" in text and "| FDP2 |" in text
+    for name in ("fig3_23_index_mcp.png", "fig3_24_thumb_cmc.png", "fig3_25_thumb_mcp_ip.png"):
+        assert (tmp_path / name).stat().st_size > 0
+    assert "similarity s (Eq 3.18): n.a." in capsys.readouterr().out

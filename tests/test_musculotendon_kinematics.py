@@ -7,20 +7,12 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from hand_ocp import Hand, muscle_design
+from hand_ocp import Hand, muscle_design, validation
 from hand_ocp.musculotendon_paths import wrap_length, tangent_points, similarity
 from conftest import random_states
 
 
-def _crossed_dofs(hand, path):
-    m = hand.pinocchio_model
-    out = set()
-    bodies = [pt.body for pt in path.points]
-    for a, b in zip(bodies[:-1], bodies[1:]):
-        sa = set(m.supports[m.frames[m.getFrameId(a)].parentJoint])
-        sb = set(m.supports[m.frames[m.getFrameId(b)].parentJoint])
-        out |= sa ^ sb
-    return sorted(m.names[j] for j in out if j > 0)
+_crossed_dofs = validation.crossed_dofs
 
 
 def test_47_paths_named_as_table_3_2(hand):
@@ -218,6 +210,24 @@ def test_flexors_positive_extensors_negative(hand, posture):
                 assert (value > 0) if path.role == "flexor" else (value < 0), f"{path.name} about {dof}: {value * 1e3:.2f} mm"
                 checked.add(dof.split("_")[0])
     assert checked == {"thumb", "index", "middle", "ring", "little"}
+
+
+def test_signs_hold_over_each_range_of_motion(hand):
+    # each F/E DoF swept over its range with the others at 0; interossei and lumbricals flex the MCP
+    model = hand.pinocchio_model
+    for i, path in enumerate(hand.muscle_paths):
+        for dof in _crossed_dofs(hand, path):
+            j = hand.joint_names.index(dof)
+            intrinsic_mcp = path.name[:2] in ("LU", "DI", "PI") and dof.endswith("mcp_flex")
+            if not dof.endswith("_flex") or (path.role == "intrinsic" and not intrinsic_mcp):
+                continue
+            q = np.zeros((40, hand.nq))
+            q[:, j] = np.linspace(model.lowerPositionLimit[j], model.upperPositionLimit[j], 40)
+            J = hand.moment_arms(q)[:, i, j]
+            if path.role == "extensor":
+                assert J.max() < 0, f"{path.name} about {dof}: {J.max() * 1e3:+.2f} mm"
+            else:
+                assert J.min() > 0, f"{path.name} about {dof}: {J.min() * 1e3:+.2f} mm"
 
 
 KETCHUM_1978_CM = {  # ../shared/reference/ketchum1978_flexor_moment_arms.csv (cm)

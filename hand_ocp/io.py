@@ -1,0 +1,161 @@
+"""Motion and result files: OpenSim Storage (.mot/.sto) and CSV. No CasADi here.
+
+Units at this boundary: angles in radians unless a file says ``inDegrees=yes`` (OpenSim) or
+the caller passes ``degrees=True`` (CSV); everything returned is SI/radians. Writers write to
+a temporary file and rename it, so an output is either complete or absent.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+from pathlib import Path
+
+import numpy as np
+
+
+class MotionFileError(ValueError):
+    """A motion file that cannot be used; the message says why."""
+
+
+def _read_storage(path):
+    header, in_degrees = [], None
+    with open(path) as handle:
+        lines = handle.read().splitlines()
+    for k, line in enumerate(lines):
+        if line.strip().lower() == "endheader":
+            body = lines[k + 1 :]
+            break
+        header.append(line)
+        key, _, value = line.partition("=")
+        if key.strip() == "inDegrees":
+            in_degrees = value.strip().lower() == "yes"
+    else:
+        raise MotionFileError(f"{path}: no 'endheader' line; not an OpenSim Storage (.mot/.sto) file")
+    body = [b for b in body if b.strip()]
+    if not body:
+        raise MotionFileError(f"{path}: no column labels after 'endheader'")
+    labels = body[0].split()
+    try:
+        data = np.array([[float(x) for x in row.split()] for row in body[1:]], dtype=float)
+    except ValueError as exc:
+        raise MotionFileError(f"{path}: a data row is not numeric ({exc})") from None
+    if data.ndim != 2 or data.shape[0] == 0 or data.shape[1] != len(labels):
+        raise MotionFileError(f"{path}: {len(labels)} column labels but rows of other lengths (or no rows)")
+    if in_degrees is None:
+        raise MotionFileError(f"{path}: the header has no 'inDegrees=yes|no' line; hand_ocp will not guess the angle unit")
+    return labels, data, in_degrees
+
+
+def _read_csv(path, degrees):
+    with open(path, newline="") as handle:
+        rows = [r for r in csv.reader(handle) if r and not r[0].startswith("#")]
+    if len(rows) < 2:
+        raise MotionFileError(f"{path}: needs a header row and at least one data row")
+    labels = [x.strip() for x in rows[0]]
+    try:
+        data = np.array([[float(x) for x in r] for r in rows[1:]], dtype=float)
+    except ValueError as exc:
+        raise MotionFileError(f"{path}: a data row is not numeric ({exc})") from None
+    if data.shape[1] != len(labels):
+        raise MotionFileError(f"{path}: rows do not have {len(labels)} columns")
+    return labels, data, bool(degrees)
+
+
+def read_motion(path, joint_names, degrees=None):
+    """Read joint angles over time.
+
+    Parameters
+    ----------
+    path : str or Path
+        ``.mot``/``.sto`` (OpenSim Storage; its ``inDegrees`` header is honoured) or ``.csv``
+        (a ``time`` column and joint-name columns; radians unless ``degrees=True``).
+    joint_names : list of str
+        The model's joints; columns must be a subset. Joints absent from the file are 0.
+    degrees : bool, optional
+        CSV only; for Storage files the header decides and this must be None or agree.
+
+    Returns
+    -------
+    t : numpy.ndarray, shape (T,)
+        s, strictly increasing.
+    q : numpy.ndarray, shape (T, nq)
+        rad.
+    missing : list of str
+        Joints not in the file (held at 0).
+    """
+    path = Path(path)
+    if not path.exists():
+        raise MotionFileError(f"motion file {path} does not exist")
+    suffix = path.suffix.lower()
+    if suffix in (".mot", ".sto"):
+        labels, data, in_degrees = _read_storage(path)
+        if degrees is not None and bool(degrees) != in_degrees:
+            raise MotionFileError(f"{path}: --degrees contradicts the file's inDegrees={'yes' if in_degrees else 'no'}")
+    elif suffix == ".csv":
+        labels, data, in_degrees = _read_csv(path, degrees)
+    else:
+        raise MotionFileError(f"{path}: unknown motion format '{suffix}' (use .mot, .sto or .csv)")
+    if "time" not in labels:
+        raise MotionFileError(f"{path}: no 'time' column")
+    unknown = [c for c in labels if c != "time" and c not in joint_names]
+    if unknown:
+        raise MotionFileError(f"{path}: unknown joint column(s) {unknown[:5]}; the model's joints are {joint_names[:4]} ...")
+    if not np.all(np.isfinite(data)):
+        row, col = np.argwhere(~np.isfinite(data))[0]
+        raise MotionFileError(f"{path}: non-finite value in column '{labels[col]}' at row {row + 1}")
+    t = data[:, labels.index("time")]
+    if t.size > 1 and np.any(np.diff(t) <= 0):
+        raise MotionFileError(f"{path}: time must be strictly increasing")
+    q = np.zeros((t.size, len(joint_names)))
+    scale = np.pi / 180.0 if in_degrees else 1.0
+    for c, label in enumerate(labels):
+        if label != "time":
+            q[:, joint_names.index(label)] = data[:, c] * scale
+    missing = [n for n in joint_names if n not in labels]
+    return t, q, missing
+
+
+def _atomic_open(path):
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return path, path.with_name(path.name + ".tmp")
+
+
+def write_storage(path, t, columns, name="hand_ocp", in_degrees=False):
+    """Write an OpenSim Storage file (.sto/.mot): ``time`` then ``columns`` (dict of (T,) arrays)."""
+    path, tmp = _atomic_open(path)
+    labels = ["time", *columns]
+    data = np.column_stack([np.asarray(t, float), *[np.asarray(v, float) for v in columns.values()]])
+    with open(tmp, "w") as handle:
+        handle.write(f"{name}\nversion=1\nnRows={data.shape[0]}\nnColumns={data.shape[1]}\n")
+        handle.write(f"inDegrees={'yes' if in_degrees else 'no'}\nendheader\n")
+        handle.write("\t".join(labels) + "\n")
+        for row in data:
+            handle.write("\t".join(f"{x:.10g}" for x in row) + "\n")
+    os.replace(tmp, path)
+    return path
+
+
+def write_csv(path, t, columns, comment=""):
+    """Write ``time`` + named columns as CSV (``#`` comment lines first)."""
+    path, tmp = _atomic_open(path)
+    data = np.column_stack([np.asarray(t, float), *[np.asarray(v, float) for v in columns.values()]])
+    with open(tmp, "w", newline="") as handle:
+        for line in comment.strip().splitlines():
+            handle.write(f"# {line}\n")
+        writer = csv.writer(handle)
+        writer.writerow(["time", *columns])
+        for row in data:
+            writer.writerow([f"{x:.12g}" for x in row])
+    os.replace(tmp, path)
+    return path
+
+
+def write_npz(path, **arrays):
+    """``numpy.savez_compressed`` written atomically."""
+    path, tmp = _atomic_open(path)
+    with open(tmp, "wb") as handle:
+        np.savez_compressed(handle, **arrays)
+    os.replace(tmp, path)
+    return path
