@@ -123,7 +123,8 @@ def cmd_export_functions(args):
             f.save(str(tmp / f"{f.name()}.casadi"))
             cg.add(f)
         cg.generate(str(tmp) + "/")
-        codegen.compile_shared(tmp / "hand_ocp_muscles.c", tmp / "libhand_ocp_muscles.so")
+        # portable build (no -march=native): the library is meant to be shipped
+        codegen.compile_shared(tmp / "hand_ocp_muscles.c", tmp / "libhand_ocp_muscles.so", flags=("-O2",))
         manifest = {
             "model": hand.description,
             "units": "SI: q [rad], l_mt [m], J = -dl_mt/dq [m], dJ_dq [m/rad]",

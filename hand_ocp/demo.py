@@ -143,5 +143,13 @@ def run(hand, out_dir, log=print):
         "thesis Eq 2.29b as printed: τ_Link + K q̇ + τ_s": report["tau_joint_thesis"][:, j],
     }
     files.append(plots.save(plots.torque_components(t, report["q"][:, j], components, totals), out / "fig2_21_index_mcp_components.png"))
+    if hand.muscle_paths:
+        from hand_ocp import validation
+
+        log(f"musculotendon kinematics: {hand.n_paths} paths, exact moment arms by AD")
+        rows = [r for r in validation.reference_comparison(hand) if r[0].startswith("Ketchum")]
+        ratios = np.array([r[5] for r in rows])
+        log(f"  FDP/FDS moment arms near neutral vs Ketchum et al. (1978): ratio {ratios.min():.2f}-{ratios.max():.2f} over {len(rows)} values")
+        files += validation.plot_figures(hand, validation.sweep(hand), out)
     log("wrote: " + ", ".join(str(f) for f in [out / "eq_2_34_torques.csv", *files]))
     return report

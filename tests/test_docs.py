@@ -10,3 +10,12 @@ def test_dof_table_matches_model(hand):
     rows = re.findall(r"^\| (\d+) \| `([a-z_]+)` \|", DOC.read_text(), flags=re.M)
     assert [name for _, name in rows] == hand.joint_names
     assert [int(i) for i, _ in rows] == list(range(1, 27))
+
+
+def test_sign_table_in_docs_is_current(hand):
+    from hand_ocp import validation
+
+    text = (DOC.parent / "muscles.md").read_text()
+    table = text.split("<!-- sign table begin -->\n")[1].split("\n<!-- sign table end -->")[0]
+    assert table == validation.sign_table_markdown(hand)
+    assert "| NO |" not in table
