@@ -2,6 +2,7 @@
 
 import numpy as np
 import pinocchio as pin
+import pytest
 
 from hand_ocp.cli import main
 
@@ -109,3 +110,26 @@ def test_validate_command(tmp_path, capsys):
     for name in ("fig3_23_index_mcp.png", "fig3_24_thumb_cmc.png", "fig3_25_thumb_mcp_ip.png"):
         assert (tmp_path / name).stat().st_size > 0
     assert "similarity s (Eq 3.18): n.a." in capsys.readouterr().out
+
+
+def test_commands_work_on_a_user_model(tmp_path):
+    urdf = tmp_path / "hinge.urdf"
+    urdf.write_text(
+        "<robot name='hinge'><link name='base'/><link name='arm'><inertial><mass value='0.1'/>"
+        "<inertia ixx='1e-4' iyy='1e-4' izz='1e-4' ixy='0' ixz='0' iyz='0'/></inertial></link>"
+        "<joint name='hinge_flex' type='revolute'><parent link='base'/><child link='arm'/>"
+        "<axis xyz='0 0 1'/><limit lower='-2' upper='2' effort='1' velocity='1'/></joint></robot>"
+    )
+    muscles = tmp_path / "m.toml"
+    muscles.write_text(
+        'format = "hand_ocp.muscles"\nversion = 1\n[reference_lengths]\narm = 0.05\n[[paths]]\nname = "M"\nmuscle = "M"\nrole = "flexor"\n'
+        'points = [ { body = "base", position = [-0.03, 0.01, 0.0] }, { body = "arm", scaled = [0.4, 0.2, 0.0] } ]\n'
+    )
+    motion = tmp_path / "m.csv"
+    motion.write_text("time,hinge_flex\n0,0\n0.1,0.5\n")
+    args = ["--urdf", str(urdf), "--muscles", str(muscles)]
+    assert main(["moment-arms", "--motion", str(motion), "--out", str(tmp_path / "ma"), *args]) == 0
+    data = np.load(tmp_path / "ma.npz")
+    assert data["J"].shape == (2, 1, 1)
+    assert data["J"][0, 0, 0] == pytest.approx(0.01, abs=1e-12)  # flexor 10 mm below the hinge at q = 0
+    assert main(["export-functions", "--out", str(tmp_path / "ex"), *args]) == 0
