@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 OUT ?= demo_output
 
-.PHONY: demo test bench clean-cache
+.PHONY: demo test bench docs clean-cache
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -24,6 +24,10 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	for b in benchmarks/bench_*.py; do $(BIN)/python $$b || exit 1; done
+
+docs: $(STAMP)  # regenerate the generated data and tables (muscle file, docs tables)
+	$(BIN)/python -m hand_ocp.muscle_design
+	$(BIN)/python -c "from hand_ocp import Hand, validation; validation.update_docs(Hand.default(), 'docs/muscles.md')"
 
 clean-cache:
 	rm -rf $${HAND_OCP_CACHE:-$${XDG_CACHE_HOME:-$$HOME/.cache}/hand_ocp}

@@ -9,7 +9,15 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from hand_ocp import anthropometry, muscle_file, musculotendon_paths, skeletal_dynamics, symbolic, urdf
+from hand_ocp import (
+    anthropometry,
+    muscle_file,
+    musculotendon_dynamics,
+    musculotendon_paths,
+    skeletal_dynamics,
+    symbolic,
+    urdf,
+)
 from hand_ocp.symbolic import bridge, codegen
 
 DEFAULT_GRAVITY = (0.0, 0.0, -9.81)
@@ -541,6 +549,67 @@ class Hand:
             return ca.Function("wrapping", [q], [ca.vertcat(*flags)], ["q"], ["w"])
 
         return self._cached("wrapping", build)
+
+    # -- musculotendon dynamics (model 4) ----------------------------------------------
+    @property
+    def rest_posture(self):
+        """Rest posture of Eq 3.28 (Task S1: relaxed, all joints extended): q = 0, rad."""
+        return np.zeros(self.nq)
+
+    @property
+    def hill_parameters(self):
+        """:class:`~hand_ocp.musculotendon_dynamics.HillParameters` of every path (l_t,o by Eq 3.28)."""
+        if getattr(self, "_hill", None) is None:
+            self._require_muscles()
+            missing = [p.name for p in self.muscle_paths if not p.hill]
+            if missing:
+                raise ValueError(f"paths without Hill parameters in the muscle file: {', '.join(missing[:6])}")
+            F = np.array([p.hill["max_isometric_force"] for p in self.muscle_paths])
+            l_mo = np.array([p.hill["optimal_fiber_length"] for p in self.muscle_paths])
+            l_to = musculotendon_dynamics.tendon_slack_lengths(self.musculotendon_length(self.rest_posture), l_mo)
+            self._hill = musculotendon_dynamics.HillParameters(F, l_mo, l_to)
+        return self._hill
+
+    def normalised_muscle_length_fun(self):
+        """``normalised_muscle_length(q) -> l_m / l_m,o`` (Eqs 3.19a, 3.24)."""
+
+        def build():
+            q = ca.SX.sym("q", self.nq)
+            hp = self.hill_parameters
+            l_m = self._length_expr(q)[0] - ca.DM(hp.tendon_slack_length)
+            return ca.Function("normalised_muscle_length", [q], [l_m / ca.DM(hp.optimal_fiber_length)], ["q"], ["l_m_norm"])
+
+        return self._cached("normalised_muscle_length", build)
+
+    def normalised_muscle_length(self, q):
+        """``l_m / l_m,o`` of every path, shape (n_paths,) or (T, n_paths)."""
+        return self._evaluate(self.normalised_muscle_length_fun(), q)
+
+    def muscle_force_fun(self, model="hill"):
+        """``muscle_force(u, q, v) -> F_mt`` (n_paths,), N: Eq 3.21 (``model="ideal"``: u F_max)."""
+
+        def build():
+            u = ca.SX.sym("u", self.n_paths)
+            q, v, _ = self._symbols()
+            length = self._length_expr(q)[0]
+            F = musculotendon_dynamics.muscle_force_expr(u, length, ca.jtimes(length, q, v), self.hill_parameters, model)
+            return ca.Function(f"muscle_force_{model}", [u, q, v], [F], ["u", "q", "v"], ["F_mt"])
+
+        return self._cached(f"muscle_force_{model}", build)
+
+    def muscle_force(self, u, q, v, model="hill"):
+        """Musculotendon forces for activations ``u`` (n_paths,) at state (q, v), N (Eq 3.21)."""
+        u = np.asarray(u, dtype=float)
+        if u.shape != (self.n_paths,) or not np.all(np.isfinite(u)):
+            raise ValueError(f"u must be {self.n_paths} finite activations in Hand.muscle_names order, got shape {u.shape}")
+        q, v = self._vector(q, "q"), self._vector(v, "v")
+        return np.asarray(self.muscle_force_fun(model)(u, q, v).full()).ravel()
+
+    def estimate_activations(self, t, q, v=None, a=None, mode="frame", dofs=None, **options):
+        """Muscle activations by static optimisation (Eq 3.31); see :mod:`hand_ocp.activation_estimation`."""
+        from hand_ocp import activation_estimation
+
+        return activation_estimation.estimate(self, t, q, v, a, mode=mode, dofs=dofs, **options)
 
     # -- tables ------------------------------------------------------------------------
     def dof_table(self):

@@ -64,3 +64,21 @@ def eq_2_34(joint_names, t, fingers=FINGERS):
         f"{finger}_{dof}": (amp * DEG, offset * DEG) for finger in fingers for dof, (amp, offset) in EQ_2_34.items()
     }
     return sinusoid(joint_names, t, amplitudes, EQ_2_34_OMEGA, EQ_2_34_PHASE)
+
+
+def grasp_release(joint_names, lower, upper, t, duration=None, closure=0.6):
+    """A whole-hand grasp and release: every DoF moves from 0 toward ``closure`` of its
+    flexion (upper) limit and back, ``q(t) = closure q_max (1 - cos(2 pi t / D)) / 2``.
+
+    Ab/Ad and P/S DoFs close to ``closure / 4`` of their upper limit; ``D`` defaults to the
+    span of ``t``. Returns ``q, v, a`` of shape (T, nq) with analytic derivatives.
+    """
+    t = np.asarray(t, dtype=float)
+    D = (t[-1] - t[0]) if duration is None else duration
+    w = 2 * np.pi / D
+    s = 0.5 * (1 - np.cos(w * (t - t[0])))
+    ds = 0.5 * w * np.sin(w * (t - t[0]))
+    dds = 0.5 * w**2 * np.cos(w * (t - t[0]))
+    target = np.array([(closure if n.endswith("_flex") else closure / 4) * max(hi, 0.0) for n, hi in zip(joint_names, upper)])
+    target = np.clip(target, lower, upper)
+    return np.outer(s, target), np.outer(ds, target), np.outer(dds, target)

@@ -15,7 +15,8 @@ Design rules
     middle phalanx; hand_ocp multiplies the normalised values by ``k_level x l_MP`` (the
     finger's medial phalanx), where the one factor per joint level (MCP, PIP, DIP) is chosen
     so that the *index* FDP moment arm at q = 0 equals Ketchum et al. (1978) (10.1, 9.8,
-    6.5 mm). Every other flexor moment arm (index FDS, and FDP/FDS of digits 3-5) then
+    6.5 mm); dorsal tendons (extensor mechanism) keep An's values x ``l_MP``, for which no
+    measured moment arm is available here. Every other flexor moment arm (index FDS, and FDP/FDS of digits 3-5) then
     follows from An's profile and the bone lengths, and is checked against Ketchum in the
     tests. Flexors run through via points (the pulleys); extensors (and the lumbricals'
     dorsal bands) wrap a cylinder at each joint they cross dorsally: centred on the joint,
@@ -165,8 +166,9 @@ class Designer:
         neutral moment arm ``m`` (the chord of An's two points), ``PULLEY_RATIO x m`` from the
         joint along each bone, with An's radial offsets. Dorsal tendons keep An's points.
         """
-        s = self.k[level] * self.u[digit]
         (dp, yp, zp), (dd, yd, zd) = AN_1979[level][tendon]
+        # the per-level Ketchum scale k applies to palmar tendons; dorsal ones keep An x l_MP
+        s = self.u[digit] * (self.k[level] if yp < 0 or yd < 0 else 1.0)
         if yp < 0 and yd < 0:
             m = chord_moment_arm((dp, yp, zp), (dd, yd, zd))
             dp = dd = PULLEY_RATIO[level] * m
@@ -179,7 +181,7 @@ class Designer:
 
     def dorsal_cylinder(self, digit, level, tendon, segment):
         """Obstacle dict for a dorsal wrap at a finger joint (sense fixed later)."""
-        s = self.k[level] * self.u[digit]
+        s = self.u[digit]  # dorsal tendons: An et al. x l_MP (see an_points)
         (_, yp, _), (_, yd, _) = AN_1979[level][tendon]
         # at the MCP the cylinder rides on the Ab/Ad link, so its axis is the F/E axis in any abduction
         body = f"{digit}_mcp_abd_link" if level == "MCP" else f"{digit}_{_BONES[level][0]}"
@@ -313,7 +315,7 @@ def design_paths(hand):
         s = D.k["MCP"] * D.u[origin]
         tendon = D.joint(origin, "MCP") + np.array([-0.4 * mc, shift * 0.25 * s, -0.55 * s])
         points = [D.point(f"{origin}_metacarpal", tendon)]
-        points += D.an_points(insertion, "MCP", "LU") + D.an_points(insertion, "PIP", "RB") + D.an_points(insertion, "DIP", "TE", 0.1 * D.k["DIP"] * D.u[insertion])
+        points += D.an_points(insertion, "MCP", "LU") + D.an_points(insertion, "PIP", "RB") + D.an_points(insertion, "DIP", "TE", 0.1 * D.u[insertion])
         obstacles = [D.dorsal_cylinder(insertion, "PIP", "RB", 3), D.dorsal_cylinder(insertion, "DIP", "TE", 5)]
         paths.append({"name": name, "muscle": muscle, "role": "intrinsic", "points": points, "obstacles": obstacles})
 
@@ -401,6 +403,7 @@ def design_paths(hand):
         D.hand_base(T("CMC", 0.0, 0.35 * u, 0.3 * u)), D.point(mc, T("CMC", 0.6 * l_mc1, 0.1 * u, 0.3 * u)),
     ]})  # fmt: skip
     _choose_wrap_senses(D, paths)
+    hill_parameters(paths)
     return _table_3_2_order(paths)
 
 
@@ -463,6 +466,65 @@ def _choose_wrap_senses(D, paths):
             ob["radius_scaled"] = best[1] * abs(ob["radius_scaled"])
 
 
+# -- Hill parameters (model 4) ------------------------------------------------------------
+#: S of Eq 3.22, N/m². 96 N/cm² makes the thesis' index PCSA choices (Lieber et al. 1992,
+#: Table 3.4) reproduce Holzbaur et al.'s (2005) index forces on average (FDS 95, FDP 111,
+#: EDC 94, EIP 84 N/cm²); it lies in the 22-137 N/cm² range the thesis cites.
+MAX_STRESS = 96e4
+
+_HOLZBAUR = {  # Holzbaur et al. 2005 (MoBL-ARMS): F_max [N], l_m,o [m]
+    "FDS3": (258.8, 0.0749), "FDS4": (171.2, 0.0736), "FDS5": (75.3, 0.0515),
+    "FDP3": (212.4, 0.0835), "FDP4": (172.9, 0.0798), "FDP5": (236.8, 0.0749),
+    "EDC3": (94.4, 0.0724), "EDC4": (109.2, 0.0626), "EDC5": (39.4, 0.065),
+    "EDM": (72.4, 0.0675), "FPL": (201.0, 0.0552), "EPL": (88.3, 0.054), "EPB": (46.0, 0.0675), "AbPL": (116.7, 0.0713),
+}  # fmt: skip
+_INDEX = {  # thesis Table 3.4 choices: PCSA [mm²] (Lieber et al. 1992; Jacobson et al. 1992), l_m,o [mm]
+    "FDS2": (171, 84.0, "PCSA Lieber et al. 1992, l_m,o Holzbaur et al. 2005 (thesis Table 3.4)"),
+    "FDP2": (177, 75.0, "PCSA Lieber et al. 1992, l_m,o Holzbaur et al. 2005 (thesis Table 3.4)"),
+    "EDC2": (52, 70.0, "PCSA Lieber et al. 1992, l_m,o Holzbaur et al. 2005 (thesis Table 3.4)"),
+    "EIP": (56, 59.0, "PCSA Lieber et al. 1992, l_m,o Holzbaur et al. 2005 (thesis Table 3.4)"),
+    "DI1": (150, 38.9, "Jacobson et al. 1992 (thesis Table 3.4), split equally between the heads"),
+    "PI1": (75, 30.7, "Jacobson et al. 1992 (thesis Table 3.4)"),
+    "LU1": (11, 68.0, "Jacobson et al. 1992 (thesis Table 3.4)"),
+}
+_CHOICE = "hand_ocp choice of the order of Jacobson et al. 1992 (no value in the references); split equally between the heads"
+_OTHER = {  # muscle: (PCSA of the whole muscle [mm²], l_m,o [mm], source)
+    "DI2": (150, 38.9, "index DI1 values (Jacobson et al. 1992) assumed; split equally between the heads"),
+    "DI3": (150, 38.9, "index DI1 values (Jacobson et al. 1992) assumed; split equally between the heads"),
+    "DI4": (150, 38.9, "index DI1 values (Jacobson et al. 1992) assumed; split equally between the heads"),
+    "PI2": (75, 30.7, "index PI1 values (Jacobson et al. 1992) assumed"),
+    "PI3": (75, 30.7, "index PI1 values (Jacobson et al. 1992) assumed"),
+    "LU2": (11, 68.0, "index LU1 values (Jacobson et al. 1992) assumed"),
+    "LU3": (11, 68.0, "index LU1 values (Jacobson et al. 1992) assumed; split equally between the heads"),
+    "LU4": (11, 60.0, "index LU1 PCSA (Jacobson et al. 1992) assumed, l_m,o shortened to fit the little-finger path; split equally"),
+    "FPB": (90, 36.0, _CHOICE), "AbPB": (70, 37.0, _CHOICE), "AdP": (200, 36.0, _CHOICE),
+    "OP": (100, 25.0, _CHOICE + "; l_m,o 25 mm to fit the 33-mm path"),
+    "FDM": (35, 34.0, _CHOICE), "AbDM": (90, 41.0, _CHOICE),
+    "ODM": (95, 24.0, _CHOICE + "; l_m,o 24 mm to fit the 30-mm path"),
+}  # fmt: skip
+
+
+def hill_parameters(paths):
+    """Hill parameters (PCSA m², l_m,o m, source) of every path, by the rules above."""
+    heads = {}
+    for p in paths:
+        heads[p["muscle"]] = heads.get(p["muscle"], 0) + 1
+    for p in paths:
+        name, muscle = p["name"], p["muscle"]
+        if name in _HOLZBAUR:
+            force, l_mo = _HOLZBAUR[name]
+            p["hill"] = {"pcsa": force / MAX_STRESS, "optimal_fiber_length": l_mo,
+                         "source": f"Holzbaur et al. 2005: F_max {force} N (PCSA = F_max / S), l_m,o {l_mo * 1e3:.1f} mm"}  # fmt: skip
+            continue
+        if name in _INDEX:  # one path per finger compartment: no split
+            pcsa, l_mo, source = _INDEX[name]
+            share = 1
+        else:  # a muscle's PCSA is shared equally by its heads/paths
+            pcsa, l_mo, source = _INDEX.get(muscle) or _OTHER[muscle]
+            share = heads[muscle]
+        p["hill"] = {"pcsa": pcsa * 1e-6 / share, "optimal_fiber_length": l_mo / 1000.0, "source": source}
+
+
 HEADER = """hand_ocp default muscle geometry: 27 muscles as 47 musculotendon paths (thesis Table 3.2).
 Generated by `python -m hand_ocp.muscle_design` (design rules in hand_ocp/muscle_design.py).
 Units: SI. Points are 'scaled' by their link's reference length (bone length; third
@@ -470,7 +532,9 @@ metacarpal for hand_base; thumb metacarpal for thumb_base), so the file scales w
 Sources: An et al. (1979) J Biomech 12:775-788 normative tendon locations (middle finger, as
 tabulated in Synek et al. 2019 PeerJ 7:e7470), scaled per joint level so the index FDP matches
 Ketchum et al. (1978) J Hand Surg 3:571-578; origins and insertions after Lippert (2011) as
-listed in thesis Table 3.2. Points on humerus/ulna/radius are used by the 33-DoF model only."""
+listed in thesis Table 3.2. Points on humerus/ulna/radius are used by the 33-DoF model only.
+Hill parameters: PCSA and optimal fibre length per path with their sources (each [paths.hill]
+table); max_stress is S of Eq 3.22 (see hand_ocp/muscle_design.py for the choice)."""
 
 
 def default_file_text():
@@ -483,7 +547,7 @@ def default_file_text():
         for pt in p["points"]:
             if "position" in pt:
                 pt["position"] = [float(v) for v in pt["position"]]
-    return muscle_file.dumps(paths, header=HEADER, optional_bodies=ARM_BODIES)
+    return muscle_file.dumps(paths, header=HEADER, optional_bodies=ARM_BODIES, max_stress=MAX_STRESS)
 
 
 def main():

@@ -22,6 +22,12 @@ A muscle file holds the geometry of every musculotendon path, in SI units::
     centre = [0.0646, 0.0, 0.0]  # or centre_scaled; m, a point of the axis
     axis = [0.0, 1.0, 0.0]       # axis direction in the link frame
     radius = 0.008               # or radius_scaled; m, signed: wrapping sense (Eqs 3.4-3.5)
+    [paths.hill]                 # optional Hill parameters (models 4-5)
+    pcsa = 1.77e-4               # m², F_max = max_stress * pcsa (Eq 3.22)
+    optimal_fiber_length = 0.075 # m
+    source = "Lieber et al. 1992; Holzbaur et al. 2005"
+
+with a top-level ``max_stress`` (N/m², the S of Eq 3.22) when any path has Hill parameters.
 
 ``scaled`` coordinates are multiplied by the link's reference length (the bone length for
 the hand's bones, the third-metacarpal length for ``hand_base``, the thumb-metacarpal length
@@ -187,7 +193,20 @@ def parse(data, bodies, reference_lengths=None, side="right", source="muscle fil
             if radius == 0:
                 raise MuscleFileError(f"{ow}, field 'radius': must not be zero")
             obstacles[index_map[segment]] = Obstacle(body, flip @ centre, flip @ (axis / np.linalg.norm(axis)), sense * radius)
-        out.append(MusclePath(name, muscle, role, points, obstacles))
+        hill = None
+        if "hill" in raw:
+            hw = f"{where}, hill"
+            rh = raw["hill"]
+            stress = _scalar(_require(data, "max_stress", f"{source} (needed by the hill table of path '{name}')"), f"{source}: max_stress")
+            pcsa = _scalar(_require(rh, "pcsa", hw), f"{hw}, field 'pcsa'")
+            l_mo = _scalar(_require(rh, "optimal_fiber_length", hw), f"{hw}, field 'optimal_fiber_length'")
+            for key, value in (("pcsa", pcsa), ("optimal_fiber_length", l_mo)):
+                if value <= 0:
+                    raise MuscleFileError(f"{hw}, field '{key}': must be positive, got {value}")
+            if stress <= 0:
+                raise MuscleFileError(f"{source}: max_stress must be positive, got {stress}")
+            hill = {"pcsa": pcsa, "optimal_fiber_length": l_mo, "max_isometric_force": stress * pcsa, "source": str(rh.get("source", ""))}
+        out.append(MusclePath(name, muscle, role, points, obstacles, hill))
     return out
 
 
@@ -208,10 +227,12 @@ def _fmt(values):
     return "[" + ", ".join(repr(round(float(v), 12)) for v in values) + "]"
 
 
-def dumps(paths, header="", reference_lengths=None, optional_bodies=()):
+def dumps(paths, header="", reference_lengths=None, optional_bodies=(), max_stress=None):
     """TOML text of a list of path dictionaries (the inverse of :func:`parse`, for writers)."""
     lines = [f"# {line}" if line else "#" for line in header.strip().splitlines()]
     lines += [f'format = "{FORMAT}"', f"version = {VERSION}"]
+    if max_stress is not None:
+        lines.append(f"max_stress = {float(max_stress)!r}  # N/m², S of Eq 3.22")
     if optional_bodies:
         lines.append("optional_bodies = [" + ", ".join(f'"{b}"' for b in optional_bodies) + "]")
     if reference_lengths:
@@ -230,6 +251,10 @@ def dumps(paths, header="", reference_lengths=None, optional_bodies=()):
             ckey = "centre_scaled" if "centre_scaled" in ob else "centre"
             rkey = "radius_scaled" if "radius_scaled" in ob else "radius"
             lines += [f"{ckey} = {_fmt(ob[ckey])}", f"axis = {_fmt(ob['axis'])}", f"{rkey} = {round(float(ob[rkey]), 12)!r}"]
+        if p.get("hill"):
+            h = p["hill"]
+            lines += ["[paths.hill]", f"pcsa = {float(h['pcsa'])!r}", f"optimal_fiber_length = {float(h['optimal_fiber_length'])!r}"]
+            lines.append(f'source = "{h["source"]}"')
     return "\n".join(lines) + "\n"
 
 

@@ -89,6 +89,9 @@ class MusclePath:
     points : list of Point
     obstacles : dict of int -> Obstacle
         Keyed by segment index ``n`` (the segment from ``points[n]`` to ``points[n + 1]``).
+    hill : dict or None
+        Hill parameters from the muscle file (``max_isometric_force`` N = S PCSA,
+        ``optimal_fiber_length`` m, ``pcsa`` m², ``source``).
     """
 
     name: str
@@ -96,6 +99,7 @@ class MusclePath:
     role: str
     points: list
     obstacles: dict = field(default_factory=dict)
+    hill: dict = None  # max_isometric_force [N], optimal_fiber_length [m], pcsa [m²], source
 
 
 def _planar_angle(a, b):

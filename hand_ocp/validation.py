@@ -198,3 +198,29 @@ def plot_figures(hand, result, out_dir):
         fig.tight_layout()
         files.append(plots.save(fig, Path(out_dir) / f"{stem}.png"))
     return files
+
+
+def ketchum_table_markdown(hand):
+    lines = ["| path | DoF | hand_ocp [mm] | Ketchum [mm] | ratio |", "|---|---|---:|---:|---:|"]
+    for src, name, dof, value, ref, ratio in reference_comparison(hand):
+        if src.startswith("Ketchum"):
+            lines.append(f"| {name} | `{dof}` | {value * 1e3:.2f} | {ref * 1e3:.2f} | {ratio:.2f} |")
+    return "\n".join(lines)
+
+
+def _replace_between(text, name, body):
+    begin, end = f"<!-- {name} begin -->\n", f"\n<!-- {name} end -->"
+    head, rest = text.split(begin)
+    return head + begin + body + end + rest.split(end)[1]
+
+
+def update_docs(hand, path):
+    """Regenerate the generated tables of ``docs/muscles.md`` in place (``make docs``)."""
+    from pathlib import Path
+
+    path = Path(path)
+    text = _replace_between(path.read_text(), "sign table", sign_table_markdown(hand))
+    text = _replace_between(text, "ketchum table", ketchum_table_markdown(hand))
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    tmp.replace(path)

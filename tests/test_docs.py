@@ -17,5 +17,7 @@ def test_sign_table_in_docs_is_current(hand):
 
     text = (DOC.parent / "muscles.md").read_text()
     table = text.split("<!-- sign table begin -->\n")[1].split("\n<!-- sign table end -->")[0]
-    assert table == validation.sign_table_markdown(hand)
+    assert table == validation.sign_table_markdown(hand), "docs/muscles.md is stale: run `make docs`"
     assert "| NO |" not in table
+    ketchum = text.split("<!-- ketchum table begin -->\n")[1].split("\n<!-- ketchum table end -->")[0]
+    assert ketchum == validation.ketchum_table_markdown(hand), "docs/muscles.md is stale: run `make docs`"

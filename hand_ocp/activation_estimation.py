@@ -1,0 +1,400 @@
+"""Model 5, activation estimation: static optimisation with IPOPT (thesis §3.2.2 C, Eq 3.31).
+
+One formulation, two modes. For each frame ``k``::
+
+    minimise    sum_i w_i u_i^p  +  W_r sum_j r_j^2
+    subject to  J(q_k)^T F_mt(u, l_mt(q_k), ldot_mt(q_k, v_k)) + r = tau(q_k, v_k, a_k)
+                0 <= u <= 1
+
+with ``tau`` from :meth:`Hand.joint_torque` (the torque the muscles must supply, Eq 2.29),
+``F_mt`` the Hill model of Eq 3.21 (or ``model="ideal"``), one reserve actuator ``r_j`` per
+DoF with a heavy penalty ``W_r`` (N·m⁻²), default exponent ``p = 2`` and weights ``w = 1``.
+
+``mode="frame"``
+    The NLP is built once with the frame data as parameters and solved frame after frame,
+    warm-started from the previous solution (primal and multipliers).
+``mode="trajectory"``
+    One sparse NLP over all frames with exact Hessians (``hessian="exact"``, or IPOPT's
+    ``limited-memory``). Options couple the frames: ``activation_dynamics=True`` makes ``u`` a
+    state driven by excitations ``e`` (the controls, which then replace ``u`` in the cost)
+    through first-order dynamics ``u' = (e - u) / tau_a(e, u)`` (backward Euler; activation
+    and deactivation time constants ``tau_act = 15 ms``, ``tau_deact = 60 ms``, smoothly blended,
+    after Thelen 2003 / Winters 1995); ``smoothness=lambda`` adds
+    ``lambda sum_k h_k ((u_{k+1} - u_k)/h_k)^2``. With both off the NLP separates by frame and
+    reproduces the per-frame solution.
+
+``dofs`` restricts the torque balance to some DoFs (e.g. ``["index_mcp_flex"]``, the thesis'
+case); only the paths with a moment arm about them take part, and every other joint is held
+at the given ``q``. ``v`` and ``a`` default to the first and second derivatives of a cubic
+smoothing spline of ``q`` (``scipy.interpolate.make_smoothing_spline``, smoothing chosen by
+generalised cross-validation; ``spline_lambda`` fixes it).
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from hand_ocp import musculotendon_dynamics
+
+TAU_ACT = 0.015  # s
+TAU_DEACT = 0.060  # s
+
+
+@dataclass
+class ActivationResult:
+    """Estimated activations and everything needed to judge them.
+
+    Attributes
+    ----------
+    t : numpy.ndarray, shape (T,)
+        s.
+    u : numpy.ndarray, shape (T, n_paths)
+        Activations (0 for paths that do not cross the selected DoFs).
+    e : numpy.ndarray or None
+        Excitations when activation dynamics were on.
+    muscle_names : list of str
+    dof_names : list of str
+        The DoFs the torque balance was imposed on.
+    F_mt : numpy.ndarray, shape (T, n_paths)
+        N.
+    tau_mt, tau, reserve : numpy.ndarray, shape (T, n_dofs)
+        Muscle torque ``J^T F_mt``, required torque and reserve torque, N·m.
+    status : list of str
+        IPOPT return status per frame (the same for all frames in trajectory mode).
+    success : numpy.ndarray of bool, shape (T,)
+    iterations : numpy.ndarray of int, shape (T,)
+    timing : dict
+        ``setup``, ``solve`` (s), ``per_frame`` (s, frame mode: one entry per frame).
+    """
+
+    t: np.ndarray
+    u: np.ndarray
+    muscle_names: list
+    dof_names: list
+    F_mt: np.ndarray
+    tau_mt: np.ndarray
+    tau: np.ndarray
+    reserve: np.ndarray
+    status: list
+    success: np.ndarray
+    iterations: np.ndarray
+    timing: dict
+    mode: str
+    e: np.ndarray = None
+    warnings: list = field(default_factory=list)
+
+
+def derivatives_from_spline(t, q, spline_lambda=None):
+    """``(v, a)`` from a cubic smoothing spline of each joint angle.
+
+    Parameters
+    ----------
+    t : numpy.ndarray, shape (T,)
+        s, strictly increasing, T >= 5.
+    q : numpy.ndarray, shape (T, nq)
+        rad.
+    spline_lambda : float, optional
+        Smoothing parameter of ``scipy.interpolate.make_smoothing_spline``; default GCV.
+    """
+    from scipy.interpolate import make_smoothing_spline
+
+    if t.size < 5:
+        raise ValueError("v and a from a smoothing spline need at least 5 frames; pass v and a")
+    v, a = np.zeros_like(q), np.zeros_like(q)
+    for j in range(q.shape[1]):
+        if np.ptp(q[:, j]) == 0:
+            continue
+        s = make_smoothing_spline(t, q[:, j], lam=spline_lambda)
+        v[:, j], a[:, j] = s.derivative(1)(t), s.derivative(2)(t)
+    return v, a
+
+
+def _check_inputs(hand, t, q, v, a):
+    t = np.asarray(t, dtype=float).ravel()
+    q = np.atleast_2d(hand._vector(q, "q"))
+    if t.shape[0] != q.shape[0]:
+        raise ValueError(f"t has {t.shape[0]} samples but q has {q.shape[0]} rows")
+    if not np.all(np.isfinite(t)):
+        raise ValueError("t has non-finite values")
+    if t.size > 1 and np.any(np.diff(t) <= 0):
+        raise ValueError("t must be strictly increasing")
+    if v is None and a is None:
+        v, a = derivatives_from_spline(t, q)
+    elif v is None or a is None:
+        raise ValueError("give both v and a, or neither (they are then taken from a smoothing spline of q)")
+    v, a = np.atleast_2d(hand._vector(v, "v")), np.atleast_2d(hand._vector(a, "a"))
+    if v.shape != q.shape or a.shape != q.shape:
+        raise ValueError("v and a must have the shape of q")
+    return t, q, v, a
+
+
+class _Problem:
+    """The per-frame pieces shared by both modes (built once, on SX)."""
+
+    def __init__(self, hand, dofs, model, exponent, weights, reserve_weight):
+        if dofs is None:
+            dofs = list(hand.joint_names)
+        unknown = [d for d in dofs if d not in hand.joint_names]
+        if unknown:
+            raise ValueError(f"unknown DoF(s) {unknown}; see Hand.joint_names")
+        self.dof_index = [hand.joint_names.index(d) for d in dofs]
+        self.dofs = list(dofs)
+        pattern = hand.moment_arm_fun().sparsity_out(0)
+        J_struct = np.zeros((hand.n_paths, hand.nq), dtype=bool)
+        for r, c in zip(*pattern.get_triplet()):
+            J_struct[r, c] = True
+        self.paths = [i for i in range(hand.n_paths) if J_struct[i, self.dof_index].any()]
+        if not self.paths:
+            raise ValueError(f"no muscle path crosses {dofs}")
+        n, nd = len(self.paths), len(self.dof_index)
+        self.n, self.nd = n, nd
+        sub = J_struct[np.ix_(self.paths, self.dof_index)]
+        rows, cols = np.nonzero(sub)
+        self.J_rows, self.J_cols = rows, cols
+        self.sparsity = ca.Sparsity.triplet(n, nd, rows.tolist(), cols.tolist())
+        hp = hand.hill_parameters
+        self.params = musculotendon_dynamics.HillParameters(
+            hp.max_isometric_force[self.paths], hp.optimal_fiber_length[self.paths], hp.tendon_slack_length[self.paths]
+        )
+        weights = np.ones(n) if weights is None else np.asarray(weights, float)[self.paths]
+        u, r = ca.SX.sym("u", n), ca.SX.sym("r", nd)
+        tau, l, ld = ca.SX.sym("tau", nd), ca.SX.sym("l_mt", n), ca.SX.sym("ldot_mt", n)
+        Jnz = ca.SX.sym("J", self.sparsity.nnz())
+        J = ca.SX(self.sparsity, Jnz)
+        F = musculotendon_dynamics.muscle_force_expr(u, l, ld, self.params, model)
+        p = ca.vertcat(tau, l, ld, Jnz)
+        self.np = p.shape[0]
+        # reserves are solved for in units of 1/sqrt(W_r) N·m, so their cost is r^2 (conditioning)
+        self.reserve_unit = 1.0 / np.sqrt(reserve_weight)
+        self.force = ca.Function("force", [u, p], [F])
+        self.constraint = ca.Function("torque_balance", [u, r, p], [ca.mtimes(J.T, F) + self.reserve_unit * r - tau])
+        self.cost = ca.Function("cost", [u, r], [ca.dot(ca.DM(weights), u**exponent) + ca.sumsqr(r)])
+
+    def frame_parameters(self, tau, l, ld, J):
+        """(np, T) parameter matrix from per-frame numeric data."""
+        T = tau.shape[0]
+        Jsel = J[:, self.paths][:, :, self.dof_index]
+        # casadi nonzeros are column-major: sort by (column, row)
+        order = np.lexsort((self.J_rows, self.J_cols))
+        nz = Jsel[:, self.J_rows[order], self.J_cols[order]]
+        return np.concatenate([tau[:, self.dof_index], l[:, self.paths], ld[:, self.paths], nz], axis=1).T.reshape(self.np, T)
+
+
+def _ipopt_options(hessian, derivatives, tol, max_iter):
+    opts = {
+        "print_time": False,
+        "ipopt": {"print_level": 0, "sb": "yes", "tol": tol, "max_iter": max_iter, "hessian_approximation": hessian, "mu_strategy": "adaptive"},
+    }
+    if derivatives == "fd":
+        opts["enable_fd"] = True
+        opts["enable_forward"] = False
+        opts["enable_reverse"] = False
+        opts["enable_jacobian"] = False
+        opts["fd_method"] = "forward"
+    elif derivatives != "ad":
+        raise ValueError(f"derivatives must be 'ad' or 'fd', got {derivatives!r}")
+    return opts
+
+
+def estimate(
+    hand,
+    t,
+    q,
+    v=None,
+    a=None,
+    mode="frame",
+    dofs=None,
+    model="hill",
+    exponent=2,
+    weights=None,
+    reserve_weight=1e6,
+    reserves=True,
+    activation_dynamics=False,
+    tau_act=TAU_ACT,
+    tau_deact=TAU_DEACT,
+    smoothness=0.0,
+    convention="physical",
+    hessian="exact",
+    derivatives="ad",
+    tol=1e-10,
+    max_iter=500,
+    reserve_warning=1e-3,
+    progress=None,
+):
+    """Estimate activations over a motion (see the module docstring for the problem).
+
+    Parameters
+    ----------
+    hand : Hand
+    t : array_like, shape (T,)
+        s.
+    q, v, a : array_like, shape (T, nq)
+        rad, rad/s, rad/s²; ``v`` and ``a`` default to a smoothing spline of ``q``.
+    mode : {"frame", "trajectory"}
+    dofs : list of str, optional
+        DoFs whose torque balance is imposed; default all.
+    model : {"hill", "ideal"}
+    exponent, weights : the cost ``sum w_i u_i^exponent``.
+    reserve_weight : float
+        ``W_r``, per (N·m)² (default 1e6: a 1e-3 N·m reserve costs as much as one path at u = 1).
+    reserves : bool
+        False fixes every reserve at 0 (the muscles alone must balance the torque).
+    activation_dynamics, tau_act, tau_deact, smoothness : trajectory-mode coupling options.
+    convention : {"physical", "thesis"}
+        Sign of the passive torques in ``tau`` (:meth:`Hand.joint_torque`).
+    hessian : {"exact", "limited-memory"}
+    derivatives : {"ad", "fd"}
+        ``fd``: CasADi finite differences instead of AD (the thesis' approach, for comparison).
+    reserve_warning : float
+        N·m; a warning names the frames and DoFs whose reserve exceeds it.
+    progress : callable, optional
+        ``progress(k, T)`` after each frame (frame mode).
+
+    Returns
+    -------
+    ActivationResult
+    """
+    if mode not in ("frame", "trajectory"):
+        raise ValueError(f"mode must be 'frame' or 'trajectory', got {mode!r}")
+    if mode == "frame" and (activation_dynamics or smoothness):
+        raise ValueError("activation_dynamics and smoothness couple frames: use mode='trajectory'")
+    t, q, v, a = _check_inputs(hand, t, q, v, a)
+    start = time.perf_counter()
+    prob = _Problem(hand, dofs, model, exponent, weights, reserve_weight)
+    tau_all = hand.joint_torque(q, v, a, convention=convention)
+    lengths = hand.musculotendon_length(q)
+    J = hand.moment_arms(q)
+    ldot = -np.einsum("tij,tj->ti", J, v)
+    P = prob.frame_parameters(tau_all, lengths, ldot, J)
+    T, n, nd = t.size, prob.n, prob.nd
+    opts = _ipopt_options(hessian, derivatives, tol, max_iter)
+    timing = {"setup": 0.0, "solve": 0.0}
+    if mode == "frame":
+        x, r, p = ca.SX.sym("x", n), ca.SX.sym("r", nd), ca.SX.sym("p", prob.np)
+        nlp = {"x": ca.vertcat(x, r), "p": p, "f": prob.cost(x, r), "g": prob.constraint(x, r, p)}
+        solver = ca.nlpsol("static_optimisation", "ipopt", nlp, opts)
+        timing["setup"] = time.perf_counter() - start
+        r_bound = np.inf if reserves else 0.0
+        lbx = np.concatenate([np.zeros(n), np.full(nd, -r_bound)])
+        ubx = np.concatenate([np.ones(n), np.full(nd, r_bound)])
+        X = np.zeros((n + nd, T))
+        status, iters, per_frame = [], np.zeros(T, int), np.zeros(T)
+        x0, lam_x, lam_g = np.concatenate([np.full(n, 0.01), np.zeros(nd)]), None, None
+        warm = dict(opts)
+        warm["ipopt"] = {**opts["ipopt"], "warm_start_init_point": "yes", "warm_start_bound_push": 1e-9, "warm_start_mult_bound_push": 1e-9, "mu_init": 1e-4}
+        warm_solver = None
+        for k in range(T):
+            s = solver if k == 0 else warm_solver
+            kwargs = {"x0": x0, "p": P[:, k], "lbx": lbx, "ubx": ubx, "lbg": 0, "ubg": 0}
+            if lam_x is not None:
+                kwargs.update(lam_x0=lam_x, lam_g0=lam_g)
+            tic = time.perf_counter()
+            sol = s(**kwargs)
+            per_frame[k] = time.perf_counter() - tic
+            stats = s.stats()
+            status.append(stats["return_status"])
+            iters[k] = stats["iter_count"]
+            X[:, k] = np.asarray(sol["x"]).ravel()
+            if stats["success"]:
+                x0, lam_x, lam_g = X[:, k], np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel()
+            if k == 0:
+                warm_solver = ca.nlpsol("static_optimisation_warm", "ipopt", nlp, warm)
+            if progress is not None:
+                progress(k + 1, T)
+        timing["solve"] = float(per_frame.sum())
+        timing["per_frame"] = per_frame
+        U, R, E = X[:n].T, X[n:].T * prob.reserve_unit, None
+        success = np.array([st in ("Solve_Succeeded", "Solved_To_Acceptable_Level") for st in status])
+    else:
+        U, R, E, status, success, iters, timing = _trajectory(prob, t, P, opts, activation_dynamics, tau_act, tau_deact, smoothness, start, reserves)
+        R = R * prob.reserve_unit  # N·m
+    F = np.asarray(prob.force.map(T)(U.T, P).full()).T
+    u_full, F_full = np.zeros((T, hand.n_paths)), np.zeros((T, hand.n_paths))
+    u_full[:, prob.paths], F_full[:, prob.paths] = U, F
+    e_full = None
+    if E is not None:
+        e_full = np.zeros((T, hand.n_paths))
+        e_full[:, prob.paths] = E
+    tau = tau_all[:, prob.dof_index]
+    tau_mt = np.einsum("tij,ti->tj", J[:, prob.paths][:, :, prob.dof_index], F)
+    result = ActivationResult(
+        t=t, u=u_full, e=e_full, muscle_names=list(hand.muscle_names), dof_names=prob.dofs, F_mt=F_full,
+        tau_mt=tau_mt, tau=tau, reserve=R, status=status, success=success, iterations=iters, timing=timing, mode=mode,
+    )  # fmt: skip
+    _warn(result, reserve_warning)
+    return result
+
+
+def _warn(result, threshold):
+    bad = np.argwhere(np.abs(result.reserve) > threshold)
+    if bad.size:
+        frames = sorted(set(bad[:, 0].tolist()))
+        dofs = sorted({result.dof_names[j] for j in bad[:, 1]})
+        peak = np.abs(result.reserve).max()
+        msg = (
+            f"reserve actuators above {threshold:g} N·m in {len(frames)} frame(s) "
+            f"(first: {frames[:5]}) at {', '.join(dofs[:6])}; peak {peak:.3g} N·m: the demand exceeds what the muscles can supply"
+        )
+        result.warnings.append(msg)
+        warnings.warn(msg, RuntimeWarning, stacklevel=3)
+    failed = [k for k, ok in enumerate(result.success) if not ok]
+    if failed:
+        msg = f"IPOPT did not converge in {len(failed)} frame(s) (first: {failed[:5]}, status {result.status[failed[0]]})"
+        result.warnings.append(msg)
+        warnings.warn(msg, RuntimeWarning, stacklevel=3)
+
+
+def _trajectory(prob, t, P, opts, activation_dynamics, tau_act, tau_deact, smoothness, start, reserves=True):
+    T, n, nd = t.size, prob.n, prob.nd
+    U = ca.MX.sym("U", n, T)
+    R = ca.MX.sym("R", nd, T)
+    Pm = ca.MX.sym("P", prob.np, T)
+    g = [ca.vec(prob.constraint.map(T)(U, R, Pm))]
+    lbg, ubg = [np.zeros(nd * T)], [np.zeros(nd * T)]
+    r_bound = np.inf if reserves else 0.0
+    variables, lbx, ubx = [ca.vec(U), ca.vec(R)], [np.zeros(n * T), np.full(nd * T, -r_bound)], [np.ones(n * T), np.full(nd * T, r_bound)]
+    if activation_dynamics:
+        if T < 2:
+            raise ValueError("activation dynamics need at least 2 frames")
+        E = ca.MX.sym("E", n, T)
+        variables.append(ca.vec(E))
+        lbx.append(np.zeros(n * T))
+        ubx.append(np.ones(n * T))
+        h = np.diff(t)
+        e_, u_ = ca.SX.sym("e", n), ca.SX.sym("u", n)
+        blend = 0.5 + 0.5 * ca.tanh((e_ - u_) / 0.01)
+        rate = ca.Function("activation_rate", [e_, u_], [(e_ - u_) / (tau_deact + (tau_act - tau_deact) * blend)])
+        # backward Euler: u_{k+1} - u_k = h_k udot(e_{k+1}, u_{k+1})
+        defect = U[:, 1:] - U[:, :-1] - ca.repmat(ca.DM(h).T, n, 1) * rate.map(T - 1)(E[:, 1:], U[:, 1:])
+        g.append(ca.vec(defect))
+        lbg.append(np.zeros(n * (T - 1)))
+        ubg.append(np.zeros(n * (T - 1)))
+        cost = ca.sum2(prob.cost.map(T)(E, R))
+    else:
+        cost = ca.sum2(prob.cost.map(T)(U, R))
+    if smoothness:
+        if T < 2:
+            raise ValueError("the smoothness penalty needs at least 2 frames")
+        h = ca.DM(np.diff(t)).T
+        du = (U[:, 1:] - U[:, :-1]) / ca.repmat(h, n, 1)
+        cost = cost + smoothness * ca.sum2(ca.sum1(du**2) * h)
+    nlp = {"x": ca.vertcat(*variables), "p": ca.vec(Pm), "f": cost, "g": ca.vertcat(*g)}
+    solver = ca.nlpsol("trajectory_static_optimisation", "ipopt", nlp, opts)
+    setup = time.perf_counter() - start
+    x0 = [np.full(n * T, 0.01), np.zeros(nd * T)] + ([np.full(n * T, 0.01)] if activation_dynamics else [])
+    tic = time.perf_counter()
+    sol = solver(x0=np.concatenate(x0), p=P.T.ravel(), lbx=np.concatenate(lbx), ubx=np.concatenate(ubx), lbg=np.concatenate(lbg), ubg=np.concatenate(ubg))
+    solve = time.perf_counter() - tic
+    stats = solver.stats()
+    x = np.asarray(sol["x"]).ravel()
+    Uv = x[: n * T].reshape(T, n)
+    Rv = x[n * T : n * T + nd * T].reshape(T, nd)
+    Ev = x[n * T + nd * T :].reshape(T, n) if activation_dynamics else None
+    ok = stats["return_status"] in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+    timing = {"setup": setup, "solve": solve}
+    return Uv, Rv, Ev, [stats["return_status"]] * T, np.full(T, ok), np.full(T, stats["iter_count"]), timing

@@ -1,0 +1,126 @@
+"""Model 4, musculotendon dynamics: the rigid-tendon Hill model of thesis §3.2.2 A-B.
+
+With a rigid tendon and zero pennation (Eq 3.19) ``l_m = l_mt - l_t,o`` and
+``ldot_m = ldot_mt``; the force of one musculotendon path is (Eq 3.21)
+
+    F_mt = F_max (u f_l^ce(l_m) f_v^ce(u, ldot_m) + f_l^pe(l_m)),
+
+with ``F_max = S PCSA`` (Eq 3.22), the piecewise active force-length curve with sigmoid
+tails of Eq 3.23 (Hu 2016), the force-velocity curve of Eq 3.25 (Winters 1990) with the
+activation-dependent ``ldot_max(u) = 5/2 (u + 1) l_m,o`` per second (Eq 3.26), and the
+passive curve of Eq 3.27 (Thelen 2003) with ``k_pe = 5`` and ``eps_m,o = 0.6`` (Thelen's
+values, among the thesis' candidates 3/5 and 0.5/0.6). Sign: ``ldot_m > 0`` is lengthening,
+which raises the force (eccentric), as Eq 3.25 gives ``f_v(0) = 1``-ish and increases with
+``ldot_m``. Tendon slack lengths come from the rest posture (Eq 3.28) and the operating range
+check ``0.5 <= l_m / l_m,o <= 1.7`` (Eq 3.29) is :func:`normalised_length_report`.
+
+An ``ideal`` actuator (``F_mt = u F_max``) is available for comparison.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+#: Eq 3.27 shape parameter and passive strain at F_max (Thelen 2003).
+K_PE = 5.0
+EPS_MO = 0.6
+
+
+def active_force_length(l_norm):
+    """``f_l^ce`` of Eq 3.23 (Hu 2016): normalised active force at normalised length ``l_m / l_m,o``.
+
+    Works on numbers, numpy arrays (via ``casadi.DM``) and ``casadi.SX``.
+    """
+    x = l_norm
+    return ca.if_else(
+        x < 0.545,
+        0.7 / (1 + ca.exp(-23.3 * (x - 0.545))),
+        ca.if_else(
+            x < 0.625,
+            4.436 * x - 2.0674,
+            ca.if_else(
+                x < 0.969,
+                0.8697 * x + 0.1574,
+                ca.if_else(x < 1.032, 1.0, ca.if_else(x < 1.4, -1.9056 * x + 2.965, 0.6 - 0.6 / (1 + ca.exp(-12 * (x - 1.40))))),
+            ),
+        ),
+    )
+
+
+def max_contraction_velocity(u, l_mo):
+    """``ldot_max(u) = 5/2 (u + 1) l_m,o`` (Eq 3.26), m/s."""
+    return 2.5 * (u + 1) * l_mo
+
+
+def force_velocity(u, ldot_m, l_mo):
+    """``f_v^ce`` of Eq 3.25 (Winters 1990; Cavallaro et al. 2005); ``ldot_m`` in m/s, > 0 lengthening."""
+    return 0.1433 / (0.1074 + ca.exp(-1.3 * ca.sinh(2.8 * ldot_m / max_contraction_velocity(u, l_mo) + 1.64)))
+
+
+def passive_force_length(l_norm, k_pe=K_PE, eps=EPS_MO):
+    """``f_l^pe`` of Eq 3.27: zero below the optimal length, exponential above."""
+    return ca.if_else(l_norm >= 1, (ca.exp(k_pe / eps * (l_norm - 1)) - 1) / (math.exp(k_pe) - 1), 0.0)
+
+
+@dataclass(frozen=True)
+class HillParameters:
+    """Per-path Hill parameters, SI.
+
+    Attributes
+    ----------
+    max_isometric_force : numpy.ndarray, shape (n,)
+        ``F_max = S PCSA`` (Eq 3.22), N.
+    optimal_fiber_length : numpy.ndarray, shape (n,)
+        ``l_m,o``, m.
+    tendon_slack_length : numpy.ndarray, shape (n,)
+        ``l_t,o`` (Eq 3.28), m.
+    """
+
+    max_isometric_force: np.ndarray
+    optimal_fiber_length: np.ndarray
+    tendon_slack_length: np.ndarray
+
+
+def tendon_slack_lengths(l_mt_rest, optimal_fiber_length):
+    """``l_t,o = l_mt(q_rest) - l_m,o`` so that ``l_m / l_m,o = 1`` at rest (Eq 3.28), m."""
+    return np.asarray(l_mt_rest, float) - np.asarray(optimal_fiber_length, float)
+
+
+def muscle_force_expr(u, l_mt, ldot_mt, params, model="hill"):
+    """Musculotendon forces ``F_mt`` (Eq 3.21), N, as a CasADi expression.
+
+    Parameters
+    ----------
+    u : casadi.SX, shape (n, 1)
+        Activations in [0, 1].
+    l_mt, ldot_mt : casadi.SX, shape (n, 1)
+        Musculotendon lengths (m) and their rates (m/s, Eq 3.16).
+    params : HillParameters
+    model : {"hill", "ideal"}
+        ``ideal``: ``F = u F_max``.
+    """
+    F_max = ca.DM(params.max_isometric_force)
+    if model == "ideal":
+        return F_max * u
+    if model != "hill":
+        raise ValueError(f"model must be 'hill' or 'ideal', got {model!r}")
+    l_mo = ca.DM(params.optimal_fiber_length)
+    l_norm = (l_mt - ca.DM(params.tendon_slack_length)) / l_mo  # Eqs 3.19a, 3.24
+    out = []
+    for i in range(u.shape[0]):
+        fl = active_force_length(l_norm[i])
+        fv = force_velocity(u[i], ldot_mt[i], l_mo[i])  # Eq 3.19b: ldot_m = ldot_mt
+        out.append(F_max[i] * (u[i] * fl * fv + passive_force_length(l_norm[i])))
+    return ca.vertcat(*out)
+
+
+def normalised_length_report(names, l_norm_min, l_norm_max, rest, low=0.5, high=1.7):
+    """Rows (name, min, max, at rest, within) of the Eq 3.29 check."""
+    return [
+        (n, float(a), float(b), float(r), bool(a >= low - 1e-12 and b <= high + 1e-12))
+        for n, a, b, r in zip(names, l_norm_min, l_norm_max, rest)
+    ]
