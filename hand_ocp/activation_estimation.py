@@ -18,10 +18,11 @@ DoF with a heavy penalty ``W_r`` (N·m⁻²), default exponent ``p = 2`` and wei
     ``limited-memory``). Options couple the frames: ``activation_dynamics=True`` makes ``u`` a
     state driven by excitations ``e`` (the controls, which then replace ``u`` in the cost)
     through first-order dynamics ``u' = (e - u) / tau_a(e, u)`` (backward Euler; activation
-    and deactivation time constants ``tau_act = 15 ms``, ``tau_deact = 60 ms``, smoothly blended,
-    after Thelen 2003 / Winters 1995); ``smoothness=lambda`` adds
-    ``lambda sum_k h_k ((u_{k+1} - u_k)/h_k)^2``. With both off the NLP separates by frame and
-    reproduces the per-frame solution.
+    and deactivation time constants ``tau_act = 15 ms``, ``tau_deact = 60 ms``, blended by
+    ``tanh((e - u) / 0.1)``, after Thelen 2003 / Winters 1995); ``smoothness=lambda`` adds
+    ``lambda sum_k h_k ((u_{k+1} - u_k)/h_k)^2``. A coupled problem is started from the
+    uncoupled optimum. With both off the NLP separates by frame and reproduces the per-frame
+    solution.
 
 ``dofs`` restricts the torque balance to some DoFs (e.g. ``["index_mcp_flex"]``, the thesis'
 case); only the paths with a moment arm about them take part, and every other joint is held
@@ -58,6 +59,8 @@ class ActivationResult:
     e : numpy.ndarray or None
         Excitations when activation dynamics were on.
     muscle_names : list of str
+    paths : list of str
+        The paths that took part (those crossing ``dof_names``).
     dof_names : list of str
         The DoFs the torque balance was imposed on.
     F_mt : numpy.ndarray, shape (T, n_paths)
@@ -69,7 +72,7 @@ class ActivationResult:
     success : numpy.ndarray of bool, shape (T,)
     iterations : numpy.ndarray of int, shape (T,)
     timing : dict
-        ``setup``, ``solve`` (s), ``per_frame`` (s, frame mode: one entry per frame).
+        ``setup``, ``solve``, ``moment_arms`` (s), ``per_frame`` (s, frame mode: one entry per frame).
     """
 
     t: np.ndarray
@@ -87,6 +90,7 @@ class ActivationResult:
     mode: str
     e: np.ndarray = None
     warnings: list = field(default_factory=list)
+    paths: list = field(default_factory=list)
 
 
 def derivatives_from_spline(t, q, spline_lambda=None):
@@ -185,20 +189,11 @@ class _Problem:
         return np.concatenate([tau[:, self.dof_index], l[:, self.paths], ld[:, self.paths], nz], axis=1).T.reshape(self.np, T)
 
 
-def _ipopt_options(hessian, derivatives, tol, max_iter):
-    opts = {
+def _ipopt_options(hessian, tol, max_iter):
+    return {
         "print_time": False,
-        "ipopt": {"print_level": 0, "sb": "yes", "tol": tol, "max_iter": max_iter, "hessian_approximation": hessian, "mu_strategy": "adaptive"},
+        "ipopt": {"print_level": 0, "sb": "yes", "tol": tol, "max_iter": max_iter, "hessian_approximation": hessian, "mu_strategy": "adaptive", "bound_relax_factor": 0.0},
     }
-    if derivatives == "fd":
-        opts["enable_fd"] = True
-        opts["enable_forward"] = False
-        opts["enable_reverse"] = False
-        opts["enable_jacobian"] = False
-        opts["fd_method"] = "forward"
-    elif derivatives != "ad":
-        raise ValueError(f"derivatives must be 'ad' or 'fd', got {derivatives!r}")
-    return opts
 
 
 def estimate(
@@ -220,7 +215,7 @@ def estimate(
     smoothness=0.0,
     convention="physical",
     hessian="exact",
-    derivatives="ad",
+    moment_arm_method="ad",
     tol=1e-10,
     max_iter=500,
     reserve_warning=1e-3,
@@ -248,8 +243,9 @@ def estimate(
     convention : {"physical", "thesis"}
         Sign of the passive torques in ``tau`` (:meth:`Hand.joint_torque`).
     hessian : {"exact", "limited-memory"}
-    derivatives : {"ad", "fd"}
-        ``fd``: CasADi finite differences instead of AD (the thesis' approach, for comparison).
+    moment_arm_method : {"ad", "fd"}
+        Moment arms ``J`` by exact AD (default) or by the thesis' forward differences
+        (Eq 3.15, delta = 1e-5 rad) of the same lengths, for comparison.
     reserve_warning : float
         N·m; a warning names the frames and DoFs whose reserve exceeds it.
     progress : callable, optional
@@ -261,6 +257,8 @@ def estimate(
     """
     if mode not in ("frame", "trajectory"):
         raise ValueError(f"mode must be 'frame' or 'trajectory', got {mode!r}")
+    if moment_arm_method not in ("ad", "fd"):
+        raise ValueError(f"moment_arm_method must be 'ad' or 'fd', got {moment_arm_method!r}")
     if mode == "frame" and (activation_dynamics or smoothness):
         raise ValueError("activation_dynamics and smoothness couple frames: use mode='trajectory'")
     t, q, v, a = _check_inputs(hand, t, q, v, a)
@@ -268,11 +266,13 @@ def estimate(
     prob = _Problem(hand, dofs, model, exponent, weights, reserve_weight)
     tau_all = hand.joint_torque(q, v, a, convention=convention)
     lengths = hand.musculotendon_length(q)
-    J = hand.moment_arms(q)
+    tic = time.perf_counter()
+    J = hand.moment_arms(q) if moment_arm_method == "ad" else np.stack([hand.moment_arms_fd(qk) for qk in q])
+    moment_arm_time = time.perf_counter() - tic
     ldot = -np.einsum("tij,tj->ti", J, v)
     P = prob.frame_parameters(tau_all, lengths, ldot, J)
     T, n, nd = t.size, prob.n, prob.nd
-    opts = _ipopt_options(hessian, derivatives, tol, max_iter)
+    opts = _ipopt_options(hessian, tol, max_iter)
     timing = {"setup": 0.0, "solve": 0.0}
     if mode == "frame":
         x, r, p = ca.SX.sym("x", n), ca.SX.sym("r", nd), ca.SX.sym("p", prob.np)
@@ -313,6 +313,7 @@ def estimate(
     else:
         U, R, E, status, success, iters, timing = _trajectory(prob, t, P, opts, activation_dynamics, tau_act, tau_deact, smoothness, start, reserves)
         R = R * prob.reserve_unit  # N·m
+    timing["moment_arms"] = moment_arm_time
     F = np.asarray(prob.force.map(T)(U.T, P).full()).T
     u_full, F_full = np.zeros((T, hand.n_paths)), np.zeros((T, hand.n_paths))
     u_full[:, prob.paths], F_full[:, prob.paths] = U, F
@@ -325,6 +326,7 @@ def estimate(
     result = ActivationResult(
         t=t, u=u_full, e=e_full, muscle_names=list(hand.muscle_names), dof_names=prob.dofs, F_mt=F_full,
         tau_mt=tau_mt, tau=tau, reserve=R, status=status, success=success, iterations=iters, timing=timing, mode=mode,
+        paths=[hand.muscle_names[i] for i in prob.paths],
     )  # fmt: skip
     _warn(result, reserve_warning)
     return result
@@ -367,7 +369,7 @@ def _trajectory(prob, t, P, opts, activation_dynamics, tau_act, tau_deact, smoot
         ubx.append(np.ones(n * T))
         h = np.diff(t)
         e_, u_ = ca.SX.sym("e", n), ca.SX.sym("u", n)
-        blend = 0.5 + 0.5 * ca.tanh((e_ - u_) / 0.01)
+        blend = 0.5 + 0.5 * ca.tanh((e_ - u_) / 0.1)
         rate = ca.Function("activation_rate", [e_, u_], [(e_ - u_) / (tau_deact + (tau_act - tau_deact) * blend)])
         # backward Euler: u_{k+1} - u_k = h_k udot(e_{k+1}, u_{k+1})
         defect = U[:, 1:] - U[:, :-1] - ca.repmat(ca.DM(h).T, n, 1) * rate.map(T - 1)(E[:, 1:], U[:, 1:])
@@ -387,6 +389,10 @@ def _trajectory(prob, t, P, opts, activation_dynamics, tau_act, tau_deact, smoot
     solver = ca.nlpsol("trajectory_static_optimisation", "ipopt", nlp, opts)
     setup = time.perf_counter() - start
     x0 = [np.full(n * T, 0.01), np.zeros(nd * T)] + ([np.full(n * T, 0.01)] if activation_dynamics else [])
+    if activation_dynamics or smoothness:
+        # start the coupled problem from the uncoupled (per-frame) optimum
+        U0, R0, *_ = _trajectory(prob, t, P, opts, False, tau_act, tau_deact, 0.0, time.perf_counter(), reserves)
+        x0 = [U0.ravel(), R0.ravel()] + ([U0.ravel()] if activation_dynamics else [])
     tic = time.perf_counter()
     sol = solver(x0=np.concatenate(x0), p=P.T.ravel(), lbx=np.concatenate(lbx), ubx=np.concatenate(ubx), lbg=np.concatenate(lbg), ubg=np.concatenate(ubg))
     solve = time.perf_counter() - tic

@@ -163,6 +163,57 @@ def cmd_validate(args):
     print(f"wrote {out / 'moment_arm_validation.md'}, " + ", ".join(str(f) for f in files))
 
 
+def cmd_activations(args):
+    import warnings
+
+    import numpy as np
+
+    from hand_ocp import io
+
+    hand = _muscle_hand(args)
+    t, q, missing = io.read_motion(args.motion, hand.joint_names, degrees=True if args.degrees else None)
+    outside = hand.out_of_range(q)
+    if outside and not args.allow_out_of_range:
+        raise UserError(f"{args.motion}: angles outside the range of motion for {', '.join(outside[:6])} (pass --allow-out-of-range to evaluate anyway)")
+    if len(t) < 5:
+        raise UserError(f"{args.motion}: at least 5 frames are needed (velocities and accelerations come from a smoothing spline)")
+    dofs = args.dofs.split(",") if args.dofs else None
+    options = {"mode": args.mode, "dofs": dofs, "convention": args.convention}
+    if args.mode == "trajectory":
+        options.update(activation_dynamics=args.activation_dynamics, smoothness=args.smoothness)
+    bar = None
+    if args.mode == "frame":
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(t), unit="frame", desc="static optimisation", file=sys.stderr, disable=None)
+        options["progress"] = lambda k, n: bar.update(1)
+    else:
+        print(f"solving one NLP over {len(t)} frames ...", file=sys.stderr)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        res = hand.estimate_activations(t, q, **options)
+    if bar is not None:
+        bar.close()
+    out = Path(args.out)
+    stem = out.with_suffix("")
+    names = [hand.muscle_names[i] for i in range(hand.n_paths)]
+    act = io.write_storage(stem.with_name(stem.name + "_activation.sto"), t, {n: res.u[:, i] for i, n in enumerate(names)}, name="Static Optimization activations")
+    force = io.write_storage(stem.with_name(stem.name + "_force.sto"), t, {n: res.F_mt[:, i] for i, n in enumerate(names)}, name="Static Optimization forces (N)")
+    reserve = io.write_storage(
+        stem.with_name(stem.name + "_reserve.sto"), t, {f"{d}_reserve": res.reserve[:, j] for j, d in enumerate(res.dof_names)}, name="reserve torques (N·m)"
+    )
+    print(f"wrote {act}, {force}, {reserve}")
+    ok = int(res.success.sum())
+    print(f"{ok}/{len(t)} frames converged ({res.mode} mode, {res.timing['solve']:.2f} s solve); {len(res.paths)} paths over {len(res.dof_names)} DoFs")
+    peak = np.abs(res.reserve).max(axis=0)
+    worst = np.argsort(-peak)[:5]
+    print("largest reserves [N·m]: " + ", ".join(f"{res.dof_names[j]} {peak[j]:.2e}" for j in worst))
+    for w in caught:
+        print(f"warning: {w.message}")
+    if ok < len(t):
+        raise UserError(f"IPOPT failed in {len(t) - ok} frame(s); statuses: {sorted(set(res.status))}")
+
+
 def build_parser():
     parser = argparse.ArgumentParser(prog="hand-ocp", description="Human-hand neuromusculoskeletal estimation (Pinocchio + CasADi).")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -200,6 +251,18 @@ def build_parser():
     muscle_model_options(p)
     p.add_argument("--out", required=True, help="output directory")
     p.set_defaults(func=cmd_export_functions)
+    p = sub.add_parser("activations", help="estimate muscle activations over a motion (OpenSim-style .sto outputs)")
+    muscle_model_options(p)
+    p.add_argument("--motion", required=True, help=".mot/.sto (inDegrees honoured) or .csv (time + joint columns)")
+    p.add_argument("--out", required=True, help="output stem: <stem>_activation.sto, <stem>_force.sto, <stem>_reserve.sto")
+    p.add_argument("--mode", choices=("frame", "trajectory"), default="frame")
+    p.add_argument("--dofs", help="comma-separated DoFs to balance (default: all), e.g. index_mcp_flex")
+    p.add_argument("--convention", choices=("physical", "thesis"), default="physical", help="sign of the passive torques")
+    p.add_argument("--activation-dynamics", action="store_true", help="trajectory mode: first-order activation dynamics")
+    p.add_argument("--smoothness", type=float, default=0.0, help="trajectory mode: weight of the activation-rate penalty")
+    p.add_argument("--degrees", action="store_true", help="CSV angles are in degrees")
+    p.add_argument("--allow-out-of-range", action="store_true")
+    p.set_defaults(func=cmd_activations)
     p = sub.add_parser("validate", help="moment-arm validation report and plots like Figs 3.23-3.25")
     muscle_model_options(p)
     p.add_argument("--out", default="validation_output", help="output directory")

@@ -62,6 +62,20 @@ def skeletal_dynamics_report(hand, t=None):
     return out
 
 
+def thesis_activation_scenario(hand, duration=2 * np.pi, rate=50.0):
+    """The thesis' activation scenario: Eq 3.17's q8 = 45° sin 2t + 45° at the index MCP, the
+    index muscles, torque balance at the index MCP F/E only; with hand_ocp's passive-torque
+    sign and with the thesis' literal sign (Eq 2.29b as printed).
+    """
+    t = eq_2_34_time(duration, rate)
+    amplitudes = {"index_mcp_flex": (np.radians(45.0), np.radians(45.0))}
+    q, v, a = motions.sinusoid(hand.joint_names, t, amplitudes, 2.0)
+    results = {}
+    for label, convention in (("passive sign of hand_ocp", "physical"), ("thesis' literal sign (Eq 2.29b)", "thesis")):
+        results[label] = hand.estimate_activations(t, q, v, a, dofs=["index_mcp_flex"], convention=convention)
+    return {"t": t, "q": q[:, hand.joint_names.index("index_mcp_flex")], "results": results}
+
+
 def format_dof_table(hand):
     """The DoF table as fixed-width text."""
     lines = [f"{'q':>3}  {'joint':<17} {'thesis DoF':<18} {'range [deg]':>15}  passive torque"]
@@ -151,5 +165,12 @@ def run(hand, out_dir, log=print):
         ratios = np.array([r[5] for r in rows])
         log(f"  FDP/FDS moment arms near neutral vs Ketchum et al. (1978): ratio {ratios.min():.2f}-{ratios.max():.2f} over {len(rows)} values")
         files += validation.plot_figures(hand, validation.sweep(hand), out)
+        scenario = thesis_activation_scenario(hand)
+        for label, res in scenario["results"].items():
+            idx = [res.muscle_names.index(n) for n in res.paths]
+            peaks = ", ".join(f"{res.muscle_names[i]} {res.u[:, i].max():.2f}" for i in idx)
+            log(f"  Eq 3.17 index MCP F/E, {label}: peak u {peaks}; {int(res.success.sum())}/{len(res.t)} frames converged")
+        fig = plots.activations(scenario["t"], np.degrees(scenario["q"]), scenario["results"], "Index MCP F/E of Eq 3.17: activations (cf. thesis Fig 3.30)")
+        files.append(plots.save(fig, out / "fig3_30_index_mcp_activations.png"))
     log("wrote: " + ", ".join(str(f) for f in [out / "eq_2_34_torques.csv", *files]))
     return report

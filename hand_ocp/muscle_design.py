@@ -325,9 +325,9 @@ def design_paths(hand):
     pisiform = (D.wrist_x * 0.6, D.ray_y["little"] - 0.002, -0.008)
     paths.append({"name": "FDM", "muscle": "FDM", "role": "flexor", "points": [
         D.hand_base(hamate),
-        # pulley points (see PULLEY_RATIO) at a 0.4 s moment arm
-        D.point("little_metacarpal", D.finger("little", "MCP", -0.6 * s5, -0.4 * s5, -0.15 * s5)),
-        D.point("little_proximal", D.finger("little", "MCP", 0.6 * s5, -0.4 * s5, -0.2 * s5)),
+        # pulley points (see PULLEY_RATIO) at a 0.3 s moment arm
+        D.point("little_metacarpal", D.finger("little", "MCP", -0.45 * s5, -0.3 * s5, -0.15 * s5)),
+        D.point("little_proximal", D.finger("little", "MCP", 0.45 * s5, -0.3 * s5, -0.2 * s5)),
     ]})  # fmt: skip
     paths.append({"name": "AbDM", "muscle": "AbDM", "role": "intrinsic", "points": [
         D.hand_base(pisiform),
@@ -392,7 +392,7 @@ def design_paths(hand):
     insertion = D.point(pp, T("MCP", 0.15 * u, 0.2 * u, -0.25 * u))
     l_mc3 = D.seg[("middle", "MC")].length
     adductor_origins = (
-        ("AdPt", D.point("middle_metacarpal", (0.6 * l_mc3, 0.0, -0.008))),
+        ("AdPt", D.point("middle_metacarpal", (0.45 * l_mc3, 0.0, -0.008))),
         ("AdPo1", D.hand_base((0.002, 0.004, -0.012))),
         ("AdPo2", D.point("index_metacarpal", (0.008, D.ray_y["index"], -0.010))),
         ("AdPo3", D.point("middle_metacarpal", (0.015, 0.0, -0.010))),
@@ -492,7 +492,7 @@ _OTHER = {  # muscle: (PCSA of the whole muscle [mm²], l_m,o [mm], source)
     "DI2": (150, 38.9, "index DI1 values (Jacobson et al. 1992) assumed; split equally between the heads"),
     "DI3": (150, 38.9, "index DI1 values (Jacobson et al. 1992) assumed; split equally between the heads"),
     "DI4": (150, 38.9, "index DI1 values (Jacobson et al. 1992) assumed; split equally between the heads"),
-    "PI2": (75, 30.7, "index PI1 values (Jacobson et al. 1992) assumed"),
+    "PI2": (75, 36.0, "index PI1 PCSA (Jacobson et al. 1992) assumed; l_m,o 36 mm keeps l_m/l_m,o >= 0.5 at 90° MCP flexion (Eq 3.29)"),
     "PI3": (75, 30.7, "index PI1 values (Jacobson et al. 1992) assumed"),
     "LU2": (11, 68.0, "index LU1 values (Jacobson et al. 1992) assumed"),
     "LU3": (11, 68.0, "index LU1 values (Jacobson et al. 1992) assumed; split equally between the heads"),

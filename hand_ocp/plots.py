@@ -123,3 +123,74 @@ def save(fig, path):
     plt.close(fig)
     tmp.replace(path)
     return path
+
+
+def activations(t, q_deg, results, title):
+    """Fig 3.30: joint angle, activations, forces and torques of one or more estimations.
+
+    Parameters
+    ----------
+    t : numpy.ndarray, shape (T,)
+    q_deg : numpy.ndarray, shape (T,)
+        The driven joint angle, °.
+    results : dict of label -> ActivationResult
+        Each on the same DoF subset; its paths are plotted.
+    """
+    plt = _plt()
+    labels = list(results)
+    fig, axes = plt.subplots(4, len(labels), figsize=(6.5 * len(labels), 10), sharex=True, squeeze=False)
+    for c, label in enumerate(labels):
+        res = results[label]
+        idx = [res.muscle_names.index(n) for n in res.paths]
+        axes[0, c].plot(t, q_deg)
+        axes[0, c].set_ylabel("q [°]")
+        axes[0, c].set_title(label, fontsize=10)
+        for i in idx:
+            axes[1, c].plot(t, res.u[:, i], label=res.muscle_names[i])
+            axes[2, c].plot(t, res.F_mt[:, i], label=res.muscle_names[i])
+        axes[1, c].set_ylabel("activation u")
+        axes[2, c].set_ylabel("F_mt [N]")
+        axes[1, c].legend(fontsize=7, ncol=2)
+        axes[3, c].plot(t, res.tau[:, 0], label="τ required (joint_torque)")
+        axes[3, c].plot(t, res.tau_mt[:, 0], "--", label="τ_mt = Jᵀ F_mt")
+        axes[3, c].set_ylabel("torque [N·m]")
+        axes[3, c].set_xlabel("t [s]")
+        axes[3, c].legend(fontsize=7)
+        for ax in axes[:, c]:
+            ax.grid(alpha=0.3)
+    fig.suptitle(title)
+    fig.tight_layout()
+    return fig
+
+
+def hill_curves():
+    """Fig 3.26: active and passive force-length and force-velocity curves (Eqs 3.23-3.27)."""
+    import casadi as ca
+
+    from hand_ocp import musculotendon_dynamics as md
+
+    plt = _plt()
+    x = np.linspace(0.3, 1.8, 400)
+    fl = np.array([float(ca.evalf(md.active_force_length(ca.SX(v)))) for v in x])
+    fpe = np.array([float(ca.evalf(md.passive_force_length(ca.SX(v)))) for v in x])
+    w = np.linspace(-1.0, 1.0, 400)  # ldot_m / ldot_max(u = 1)
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
+    ax1.plot(x, fl, label="active f_l^ce (Eq 3.23)")
+    ax1.plot(x, fpe, label="passive f_l^pe (Eq 3.27)")
+    ax1.plot(x, fl + fpe, "--", label="total at u = 1")
+    ax1.set_xlabel("l_m / l_m,o")
+    ax1.set_ylabel("F / F_max")
+    ax1.set_ylim(0, 1.6)
+    for u in (1.0, 0.5, 0.1):
+        l_mo = 1.0
+        vmax1 = float(md.max_contraction_velocity(1.0, l_mo))
+        fv = [float(ca.evalf(md.force_velocity(ca.SX(u), ca.SX(s * vmax1), ca.SX(l_mo)))) for s in w]
+        ax2.plot(w, fv, label=f"u = {u}")
+    ax2.set_xlabel("ldot_m / ldot_max(u = 1)   (< 0 shortening)")
+    ax2.set_ylabel("f_v^ce (Eq 3.25)")
+    for ax in (ax1, ax2):
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle("Hill model characteristics (cf. thesis Fig 3.26)")
+    fig.tight_layout()
+    return fig

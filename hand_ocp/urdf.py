@@ -122,7 +122,7 @@ _CHOICE = "hand_ocp choice (no range given in the thesis; order of magnitude of 
 #: Ranges of motion [°] and their source, per (digit, dof).
 RANGE_OF_MOTION_DEG = {
     ("thumb", "cmc_abd"): (-10.0, 50.0, _CHOICE),
-    ("thumb", "cmc_flex"): (-20.0, 50.0, _CHOICE),
+    ("thumb", "cmc_flex"): (-25.0, 30.0, "hand_ocp choice: the 53° F/E arc of Cooney et al. (1981)"),
     ("thumb", "mcp_abd"): (-15.0, 15.0, _CHOICE),
     ("thumb", "mcp_flex"): (-10.0, 60.0, _CHOICE),
     ("thumb", "ip_ps"): (-15.0, 15.0, _CHOICE),

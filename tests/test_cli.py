@@ -133,3 +133,29 @@ def test_commands_work_on_a_user_model(tmp_path):
     assert data["J"].shape == (2, 1, 1)
     assert data["J"][0, 0, 0] == pytest.approx(0.01, abs=1e-12)  # flexor 10 mm below the hinge at q = 0
     assert main(["export-functions", "--out", str(tmp_path / "ex"), *args]) == 0
+
+
+def test_activations_command(tmp_path, capsys):
+    from hand_ocp import io
+
+    t = np.linspace(0, np.pi, 40)
+    motion = io.write_storage(tmp_path / "mcp.mot", t, {"index_mcp_flex": 45 * np.sin(2 * t) + 45}, in_degrees=True)
+    assert main(["activations", "--motion", str(motion), "--dofs", "index_mcp_flex", "--out", str(tmp_path / "so")]) == 0
+    out = capsys.readouterr().out
+    assert "40/40 frames converged" in out and "largest reserves" in out
+    labels, data, in_degrees = io._read_storage(tmp_path / "so_activation.sto")
+    assert labels[0] == "time" and len(labels) == 48 and data.shape == (40, 48) and in_degrees is False
+    assert data[:, labels.index("EDC2")].max() > 0.05
+    assert data[:, labels.index("FDS3")].max() == 0  # does not cross the index MCP
+    assert (tmp_path / "so_force.sto").exists() and (tmp_path / "so_reserve.sto").exists()
+    assert main(["activations", "--motion", str(motion), "--dofs", "index_mcp_flex", "--mode", "trajectory", "--out", str(tmp_path / "tr")]) == 0
+    assert main(["activations", "--motion", str(motion), "--dofs", "index_mcp_flexx", "--out", str(tmp_path / "x")]) == 2
+    assert "unknown DoF" in capsys.readouterr().err
+
+
+def test_help_lists_every_subcommand(capsys):
+    with pytest.raises(SystemExit):
+        main(["--help"])
+    text = capsys.readouterr().out
+    for command in ("demo", "model", "info", "moment-arms", "export-functions", "activations", "validate"):
+        assert command in text

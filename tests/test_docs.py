@@ -21,3 +21,9 @@ def test_sign_table_in_docs_is_current(hand):
     assert "| NO |" not in table
     ketchum = text.split("<!-- ketchum table begin -->\n")[1].split("\n<!-- ketchum table end -->")[0]
     assert ketchum == validation.ketchum_table_markdown(hand), "docs/muscles.md is stale: run `make docs`"
+
+
+def test_muscle_dynamics_doc_is_current(hand):
+    from hand_ocp import validation
+
+    assert (DOC.parent / "muscle_dynamics.md").read_text() == validation.muscle_dynamics_markdown(hand), "run `make docs`"

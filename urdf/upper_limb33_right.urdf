@@ -250,7 +250,7 @@
     <child link="thumb_metacarpal"/>
     <origin xyz="0 0 0" rpy="1.5707963267948966 0 0"/>
     <axis xyz="0 0 1.0"/>
-    <limit lower="-0.3490658503988659" upper="0.8726646259971648" effort="100" velocity="100"/>
+    <limit lower="-0.4363323129985824" upper="0.5235987755982988" effort="100" velocity="100"/>
   </joint>
   <joint name="thumb_mcp_abd" type="revolute">
     <parent link="thumb_metacarpal"/>
