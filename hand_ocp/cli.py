@@ -66,18 +66,26 @@ def _muscle_hand(args):
     return _hand(args)
 
 
-def cmd_moment_arms(args):
-    import numpy as np
-
+def _read_motion(args, hand):
+    """Joint angles of ``--motion`` (rad), refusing postures outside the range of motion."""
     from hand_ocp import io
 
-    hand = _muscle_hand(args)
     t, q, missing = io.read_motion(args.motion, hand.joint_names, degrees=True if args.degrees else None)
     outside = hand.out_of_range(q)
     if outside and not args.allow_out_of_range:
         raise UserError(f"{args.motion}: angles outside the range of motion for {', '.join(outside[:6])} (pass --allow-out-of-range to evaluate anyway)")
     if missing:
         print(f"note: {len(missing)} joint(s) not in the motion file are held at 0: {', '.join(missing[:6])}{' ...' if len(missing) > 6 else ''}")
+    return t, q
+
+
+def cmd_moment_arms(args):
+    import numpy as np
+
+    from hand_ocp import io
+
+    hand = _muscle_hand(args)
+    t, q = _read_motion(args, hand)
     lengths = hand.musculotendon_length(q)
     if args.method == "ad":
         J = hand.moment_arms(q)
@@ -171,10 +179,7 @@ def cmd_activations(args):
     from hand_ocp import io
 
     hand = _muscle_hand(args)
-    t, q, missing = io.read_motion(args.motion, hand.joint_names, degrees=True if args.degrees else None)
-    outside = hand.out_of_range(q)
-    if outside and not args.allow_out_of_range:
-        raise UserError(f"{args.motion}: angles outside the range of motion for {', '.join(outside[:6])} (pass --allow-out-of-range to evaluate anyway)")
+    t, q = _read_motion(args, hand)
     if len(t) < 5:
         raise UserError(f"{args.motion}: at least 5 frames are needed (velocities and accelerations come from a smoothing spline)")
     dofs = args.dofs.split(",") if args.dofs else None

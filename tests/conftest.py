@@ -22,3 +22,18 @@ def random_states(hand, n, seed):
     v = rng.normal(0.0, 2.0, size=(n, hand.nq))
     a = rng.normal(0.0, 20.0, size=(n, hand.nq))
     return q, v, a
+
+
+HINGE_URDF = (
+    "<robot name='hinge'><link name='base'/><link name='arm'><inertial><mass value='0.1'/>"
+    "<inertia ixx='1e-4' iyy='1e-4' izz='1e-4' ixy='0' ixz='0' iyz='0'/></inertial></link>"
+    "<joint name='hinge_flex' type='revolute'><parent link='base'/><child link='arm'/>"
+    "<axis xyz='0 0 1'/><limit lower='-2' upper='2' effort='1' velocity='1'/></joint></robot>"
+)
+
+
+def hinge_urdf(directory):
+    """A one-hinge URDF (revolute about z at the origin) written into ``directory``."""
+    path = directory / "hinge.urdf"
+    path.write_text(HINGE_URDF)
+    return path

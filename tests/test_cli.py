@@ -4,6 +4,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from conftest import hinge_urdf
+
 from hand_ocp.cli import main
 
 
@@ -113,13 +115,7 @@ def test_validate_command(tmp_path, capsys):
 
 
 def test_commands_work_on_a_user_model(tmp_path):
-    urdf = tmp_path / "hinge.urdf"
-    urdf.write_text(
-        "<robot name='hinge'><link name='base'/><link name='arm'><inertial><mass value='0.1'/>"
-        "<inertia ixx='1e-4' iyy='1e-4' izz='1e-4' ixy='0' ixz='0' iyz='0'/></inertial></link>"
-        "<joint name='hinge_flex' type='revolute'><parent link='base'/><child link='arm'/>"
-        "<axis xyz='0 0 1'/><limit lower='-2' upper='2' effort='1' velocity='1'/></joint></robot>"
-    )
+    urdf = hinge_urdf(tmp_path)
     muscles = tmp_path / "m.toml"
     muscles.write_text(
         'format = "hand_ocp.muscles"\nversion = 1\n[reference_lengths]\narm = 0.05\n[[paths]]\nname = "M"\nmuscle = "M"\nrole = "flexor"\n'

@@ -9,7 +9,7 @@ import pytest
 
 from hand_ocp import Hand, muscle_design, validation
 from hand_ocp.musculotendon_paths import wrap_length, tangent_points, similarity
-from conftest import random_states
+from conftest import hinge_urdf, random_states
 
 
 _crossed_dofs = validation.crossed_dofs
@@ -120,13 +120,7 @@ def test_moment_arm_derivative_matches_differences_of_J(hand):
 
 def test_straight_segment_closed_form(tmp_path):
     # one hinge about z at the origin; A fixed on the base, B on the link: l = |R(q) B - A|
-    urdf = tmp_path / "hinge.urdf"
-    urdf.write_text(
-        "<robot name='hinge'><link name='base'/><link name='arm'><inertial><mass value='0.1'/>"
-        "<inertia ixx='1e-4' iyy='1e-4' izz='1e-4' ixy='0' ixz='0' iyz='0'/></inertial></link>"
-        "<joint name='hinge_flex' type='revolute'><parent link='base'/><child link='arm'/>"
-        "<axis xyz='0 0 1'/><limit lower='-2' upper='2' effort='1' velocity='1'/></joint></robot>"
-    )
+    urdf = hinge_urdf(tmp_path)
     muscles = tmp_path / "m.toml"
     muscles.write_text(
         'format = "hand_ocp.muscles"\nversion = 1\n[[paths]]\nname = "M"\nmuscle = "M"\nrole = "flexor"\n'
