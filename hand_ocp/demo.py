@@ -165,6 +165,7 @@ def run(hand, out_dir, log=print):
         ratios = np.array([r[5] for r in rows])
         log(f"  FDP/FDS moment arms near neutral vs Ketchum et al. (1978): ratio {ratios.min():.2f}-{ratios.max():.2f} over {len(rows)} values")
         files += validation.plot_figures(hand, validation.sweep(hand), out)
+        files.append(plots.save(plots.hill_curves(), out / "fig3_26_hill_curves.png"))
         scenario = thesis_activation_scenario(hand)
         for label, res in scenario["results"].items():
             idx = [res.muscle_names.index(n) for n in res.paths]

@@ -319,6 +319,36 @@ def muscle_dynamics_markdown(hand):
         "anatomical one; a natural grasp does not flex every joint to its limit with the wrist neutral.",
         "",
         operating_range_markdown(hand),
+    ]
+    from hand_ocp import demo
+
+    scenario = demo.thesis_activation_scenario(hand)
+    lines += [
+        "",
+        "## The thesis' activation scenario (Fig 3.30)",
+        "",
+        "Eq 3.17's `q8 = 45° sin 2t + 45°` at the index MCP, torque balance at the index MCP F/E only",
+        "(the 8 index paths), 0-2π s at 50 Hz; `make demo` draws `fig3_30_index_mcp_activations.png`.",
+        "",
+        "| passive-torque sign | peak u flexors (FDS2, FDP2) | peak u extensors (EDC2, EIP) | required torque [N·m] | frames converged |",
+        "|---|---|---|---|---|",
+    ]
+    for label, res in scenario["results"].items():
+        pk = {n: res.u[:, res.muscle_names.index(n)].max() for n in ("FDS2", "FDP2", "EDC2", "EIP")}
+        lines.append(
+            f"| {label} | {pk['FDS2']:.2f}, {pk['FDP2']:.2f} | {pk['EDC2']:.2f}, {pk['EIP']:.2f} | "
+            f"{res.tau.min():+.3f} to {res.tau.max():+.3f} | {int(res.success.sum())}/{len(res.t)} |"
+        )
+    lines += [
+        "",
+        "The thesis reports flexor activations up to about 0.1 while the finger flexes and extensor",
+        "activations up to about 0.6 while it extends, and a muscle torque between -0.26 and 0.14 N·m.",
+        "hand_ocp reproduces the pattern -- extensors well above flexors, flexors active while the",
+        "finger flexes, extensors while it extends -- at lower activations: its forces come from",
+        "S x PCSA with S = 96 N/cm², and its required torque range is smaller. With the thesis' literal",
+        "sign (Eq 2.29b adds the stiffness torque the tissues apply) the extensors work harder, because",
+        "the passive extension torque of a flexed MCP is then added to, instead of subtracted from, the",
+        "demand; hand_ocp's default subtracts it (docs/model.md).",
         "",
         "## Sources of the parameters",
         "",
