@@ -72,9 +72,12 @@ def crossed_dofs(hand, path):
 
 
 def eq_3_17(hand, n=181):
-    """The validation motion of Eq 3.17 over one period (t in [0, pi] s): (t, q, v, a)."""
+    """The validation motion of Eq 3.17 over one period (t in [0, pi] s): (t, q, v, a).
+
+    Joints of Eq 3.17 that the model does not have are left out (user models).
+    """
     t = np.linspace(0.0, np.pi, n)
-    amplitudes = {k: (a * DEG, b * DEG) for k, (a, b) in EQ_3_17.items()}
+    amplitudes = {k: (a * DEG, b * DEG) for k, (a, b) in EQ_3_17.items() if k in hand.joint_names}
     return (t, *motions.sinusoid(hand.joint_names, t, amplitudes, 2.0))
 
 
@@ -111,9 +114,13 @@ def reference_comparison(hand):
     rows = []
     for (muscle, digit, joint), ref in KETCHUM_1978.items():
         name, dof = f"{muscle}{number[digit]}", f"{digit}_{joint}_flex"
+        if name not in hand.muscle_names or dof not in hand.joint_names:
+            continue
         value = J[hand.muscle_names.index(name), hand.joint_names.index(dof)]
         rows.append(("Ketchum et al. 1978", name, dof, float(value), ref, float(value / ref)))
     for name, (flex, abd) in AN_1979_INDEX_MCP.items():
+        if name not in hand.muscle_names or "index_mcp_flex" not in hand.joint_names:
+            continue
         i = hand.muscle_names.index(name)
         for dof, ref in (("index_mcp_flex", flex), ("index_mcp_abd", abd)):
             value = abs(J[i, hand.joint_names.index(dof)])
@@ -162,7 +169,7 @@ def report_markdown(hand, result=None):
         "|---|---|---:|---:|---:|",
     ]
     J0 = hand.moment_arms(np.zeros(hand.nq))
-    for dof in EQ_3_17:
+    for dof in [d for d in EQ_3_17 if d in hand.joint_names]:
         j = hand.joint_names.index(dof)
         for i, path in enumerate(hand.muscle_paths):
             if dof in crossed_dofs(hand, path):
@@ -181,6 +188,9 @@ def plot_figures(hand, result, out_dir):
     plt = plots._plt()
     files = []
     for stem, dofs in FIGURES.items():
+        dofs = [d for d in dofs if d in hand.joint_names]
+        if not dofs:
+            continue
         fig, axes = plt.subplots(1, len(dofs), figsize=(6 * len(dofs), 4.5), squeeze=False)
         for ax, dof in zip(axes[0], dofs):
             j = hand.joint_names.index(dof)

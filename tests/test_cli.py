@@ -129,6 +129,8 @@ def test_commands_work_on_a_user_model(tmp_path):
     assert data["J"].shape == (2, 1, 1)
     assert data["J"][0, 0, 0] == pytest.approx(0.01, abs=1e-12)  # flexor 10 mm below the hinge at q = 0
     assert main(["export-functions", "--out", str(tmp_path / "ex"), *args]) == 0
+    assert main(["validate", "--out", str(tmp_path / "val"), *args]) == 0
+    assert (tmp_path / "val" / "moment_arm_validation.md").exists()
 
 
 def test_activations_command(tmp_path, capsys):

@@ -99,6 +99,15 @@ def test_forward_differences_of_the_thesis_are_close_but_not_exact(hand):
     assert 0 < err < 1e-5  # m: the O(delta l''/2) bias of forward differences, |l''| < 2 m/rad²
 
 
+def test_compiled_moment_arms_equal_the_vm(hand):
+    q, _, _ = random_states(hand, 3, seed=17)
+    vm, c = hand.lengths_and_moment_arms_fun(), hand.lengths_and_moment_arms_fun(compiled=True)
+    for k in range(3):
+        l_vm, J_vm = (np.asarray(x) for x in vm(q[k]))
+        l_c, J_c = (np.asarray(x) for x in c(q[k]))
+        assert np.abs(l_c - l_vm).max() < 1e-15 and np.abs(J_c - J_vm).max() < 1e-14  # m
+
+
 def test_velocity_is_minus_J_qdot(hand):
     q, v, _ = random_states(hand, 3, seed=14)
     for k in range(3):
