@@ -23,7 +23,7 @@ test: $(STAMP)
 	MPLBACKEND=Agg $(BIN)/python -m pytest
 
 bench: $(STAMP)
-	for b in benchmarks/bench_*.py; do $(BIN)/python $$b || exit 1; done
+	$(BIN)/python benchmarks/run_all.py
 
 docs: $(STAMP)  # regenerate the generated data and tables (muscle file, docs tables)
 	$(BIN)/python -m hand_ocp.muscle_design

@@ -67,6 +67,16 @@ def main(argv=None):
     ad, fd = res.timing["moment_arms"], r_fd.timing["moment_arms"]
     print(f"moment arms for 500 frames: AD {ad:.3f} s vs forward differences {fd:.3f} s ({fd / ad:.1f}x); "
           f"max |du| between the two estimations {np.abs(res.u - r_fd.u).max():.1e}")
+    summary = {
+        "activations per frame, median [ms]": (f"{med * 1e3:.2f}", "<= 2"),
+        "limited-memory / exact Hessian time, trajectory 200 frames": (f"{t_lbfgs / t_exact:.2f}", ""),
+        "moment arms by forward differences / AD, 500 frames": (f"{fd / ad:.1f}", ""),
+    }
+    if 500 in times:
+        summary["trajectory mode, 500 frames [s]"] = (f"{times[500]:.1f}", "<= 10")
+    if 500 in times and 1000 in times:
+        summary["trajectory mode, 1000 / 500 frames"] = (f"{times[1000] / times[500]:.2f}", "<= 2.5")
+    return summary
 
 
 if __name__ == "__main__":

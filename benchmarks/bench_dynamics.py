@@ -66,6 +66,7 @@ def main(argv=None):
     args = parser.parse_args(argv)
     print("# bench_dynamics: one RNEA evaluation")
     print(f"command: .venv/bin/python benchmarks/bench_dynamics.py --n {args.n}")
+    summary = {}
     for label, hand in (("26-DoF hand", Hand.default()), ("33-DoF upper limb", Hand.upper_limb())):
         rows, err = bench(hand, args.n)
         base = rows["pin.rnea (numeric, single)"]
@@ -76,6 +77,9 @@ def main(argv=None):
             print(f"| {name} | {sec * 1e6:.2f} | {sec / base:.2f} |")
         ratio = rows["compiled C (batch map)"] / base
         print(f"\ncompiled symbolic RNEA (batch) / numeric pin.rnea = {ratio:.2f} (target <= 3)")
+        summary[f"RNEA {label}: compiled C (batch) / pin.rnea"] = (f"{ratio:.2f}", "<= 3")
+        summary[f"RNEA {label}: CasADi VM (batch) / pin.rnea"] = (f"{rows['CasADi VM (batch map)'] / base:.2f}", "")
+    return summary
 
 
 if __name__ == "__main__":

@@ -106,6 +106,12 @@ def main(argv=None):
     print(f"compiled C vs CasADi VM (single call): {rows['CasADi VM, single call'] / rows['compiled C, single call']:.1f}x")
     print(f"max |FD - AD| over {n} postures: forward {err_fwd:.2e} m, central {err_cen:.2e} m")
     print(f"forward difference across the EDC2 wrap onset at the index MCP ({np.degrees(hi_t):.2f}°): |FD - AD| = {onset_fd:.2e} m")
+    return {
+        "l_mt + J per frame, compiled C batch [µs]": (f"{ad * 1e6:.1f}", "<= 20"),
+        "MuJoCo tendon Jacobian / hand_ocp, per path x DoF entry": (f"{MUJOCO_NS_PER_ENTRY / ns_entry:.1f}", ">= 2"),
+        "forward differences (Eq 3.15) / exact AD, per frame": (f"{fd / ad:.1f}", ">= 10"),
+        "compiled C / CasADi VM speed-up, single call": (f"{rows['CasADi VM, single call'] / rows['compiled C, single call']:.1f}", ""),
+    }
 
 
 if __name__ == "__main__":

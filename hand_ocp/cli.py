@@ -94,21 +94,12 @@ def cmd_moment_arms(args):
         J = np.stack([hand.moment_arms_fd(qk, delta=delta, scheme=scheme) for qk in q])
     v = np.gradient(q, t, axis=0) if len(t) > 1 else np.zeros_like(q)
     ldot = -np.einsum("tij,tj->ti", J, v)
-    names, joints = hand.muscle_names, hand.joint_names
-    columns = {f"l_mt_{n}": lengths[:, i] for i, n in enumerate(names)}
-    columns.update({f"ldot_mt_{n}": ldot[:, i] for i, n in enumerate(names)})
-    columns.update({f"J_{n}__{d}": J[:, i, j] for i, n in enumerate(names) for j, d in enumerate(joints)})
     out = Path(args.out)
-    comment = (
-        f"hand_ocp moment arms ({args.method}); SI units: l_mt_<path> [m], ldot_mt_<path> [m/s], "
-        "J_<path>__<joint> = -d l_mt / d q [m]. ldot uses q' from central differences of the motion."
-    )
-    csv_path = io.write_csv(out.with_suffix(".csv"), t, columns, comment=comment)
-    npz_path = io.write_npz(
-        out.with_suffix(".npz"), time=t, q=q, l_mt=lengths, ldot_mt=ldot, J=J,
-        muscle_names=np.array(names), joint_names=np.array(joints), method=np.array(args.method),
+    csv_path, npz_path = io.write_moment_arms(
+        out.with_suffix(""), t, q, lengths, ldot, J, hand.muscle_names, hand.joint_names, args.method,
+        velocity_note="ldot uses q' from central differences of the motion.",
     )  # fmt: skip
-    print(f"wrote {csv_path} and {npz_path}: {len(t)} frames, {len(names)} paths x {len(joints)} DoFs ({args.method})")
+    print(f"wrote {csv_path} and {npz_path}: {len(t)} frames, {hand.n_paths} paths x {hand.nq} DoFs ({args.method})")
 
 
 def cmd_export_functions(args):
@@ -199,14 +190,7 @@ def cmd_activations(args):
         res = hand.estimate_activations(t, q, **options)
     if bar is not None:
         bar.close()
-    out = Path(args.out)
-    stem = out.with_suffix("")
-    names = [hand.muscle_names[i] for i in range(hand.n_paths)]
-    act = io.write_storage(stem.with_name(stem.name + "_activation.sto"), t, {n: res.u[:, i] for i, n in enumerate(names)}, name="Static Optimization activations")
-    force = io.write_storage(stem.with_name(stem.name + "_force.sto"), t, {n: res.F_mt[:, i] for i, n in enumerate(names)}, name="Static Optimization forces (N)")
-    reserve = io.write_storage(
-        stem.with_name(stem.name + "_reserve.sto"), t, {f"{d}_reserve": res.reserve[:, j] for j, d in enumerate(res.dof_names)}, name="reserve torques (N·m)"
-    )
+    act, force, reserve = io.write_activations(Path(args.out).with_suffix(""), res)
     print(f"wrote {act}, {force}, {reserve}")
     ok = int(res.success.sum())
     print(f"{ok}/{len(t)} frames converged ({res.mode} mode, {res.timing['solve']:.2f} s solve); {len(res.paths)} paths over {len(res.dof_names)} DoFs")
@@ -217,6 +201,33 @@ def cmd_activations(args):
         print(f"warning: {w.message}")
     if ok < len(t):
         raise UserError(f"IPOPT failed in {len(t) - ok} frame(s); statuses: {sorted(set(res.status))}")
+
+
+def cmd_pipeline(args):
+    from tqdm import tqdm
+
+    from hand_ocp import pipeline
+
+    hand = _muscle_hand(args)
+    t, q = _read_motion(args, hand)
+    if len(t) < 5:
+        raise UserError(f"{args.motion}: at least 5 frames are needed (velocities and accelerations come from a smoothing spline)")
+    dofs = args.dofs.split(",") if args.dofs else None
+    bar = tqdm(total=len(t), unit="frame", desc="activations", file=sys.stderr, disable=None) if args.mode == "frame" else None
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # reported below from res.warnings
+        rows, res = pipeline.run(
+            hand, t, q, args.out, mode=args.mode, dofs=dofs, convention=args.convention,
+            progress=(lambda k, n: bar.update(1)) if bar else None, stage=lambda name: print(f"-> {name}", file=sys.stderr),
+        )  # fmt: skip
+    if bar is not None:
+        bar.close()
+    print(pipeline.format_summary(rows))
+    print(f"outputs in {args.out}: " + ", ".join(Path(p).name for r in rows for p in r["outputs"]))
+    for w in res.warnings:
+        print(f"warning: {w}")
 
 
 def build_parser():
@@ -268,6 +279,16 @@ def build_parser():
     p.add_argument("--degrees", action="store_true", help="CSV angles are in degrees")
     p.add_argument("--allow-out-of-range", action="store_true")
     p.set_defaults(func=cmd_activations)
+    p = sub.add_parser("pipeline", help="joint angles -> torques -> moment arms -> activations, every stage written and plotted")
+    muscle_model_options(p)
+    p.add_argument("--motion", required=True, help=".mot/.sto (inDegrees honoured) or .csv (time + joint columns)")
+    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--mode", choices=("frame", "trajectory"), default="frame")
+    p.add_argument("--dofs", help="comma-separated DoFs to balance (default: all)")
+    p.add_argument("--convention", choices=("physical", "thesis"), default="physical")
+    p.add_argument("--degrees", action="store_true", help="CSV angles are in degrees")
+    p.add_argument("--allow-out-of-range", action="store_true")
+    p.set_defaults(func=cmd_pipeline)
     p = sub.add_parser("validate", help="moment-arm validation report and plots like Figs 3.23-3.25")
     muscle_model_options(p)
     p.add_argument("--out", default="validation_output", help="output directory")

@@ -159,3 +159,38 @@ def write_npz(path, **arrays):
         np.savez_compressed(handle, **arrays)
     os.replace(tmp, path)
     return path
+
+
+def write_moment_arms(stem, t, q, lengths, ldot, J, muscle_names, joint_names, method, velocity_note=""):
+    """``<stem>.csv`` and ``<stem>.npz`` of l_mt [m], ldot_mt [m/s] and J [m] over a motion.
+
+    CSV columns: ``time``, ``l_mt_<path>``, ``ldot_mt_<path>``, ``J_<path>__<joint>``.
+    NPZ arrays: ``time, q, l_mt, ldot_mt, J (T, n_paths, nq), muscle_names, joint_names, method``.
+    """
+    stem = Path(stem)
+    columns = {f"l_mt_{n}": lengths[:, i] for i, n in enumerate(muscle_names)}
+    columns.update({f"ldot_mt_{n}": ldot[:, i] for i, n in enumerate(muscle_names)})
+    columns.update({f"J_{n}__{d}": J[:, i, j] for i, n in enumerate(muscle_names) for j, d in enumerate(joint_names)})
+    comment = (
+        f"hand_ocp moment arms ({method}); SI units: l_mt_<path> [m], ldot_mt_<path> [m/s], "
+        f"J_<path>__<joint> = -d l_mt / d q [m]. {velocity_note}"
+    )
+    csv_path = write_csv(stem.with_name(stem.name + ".csv"), t, columns, comment=comment)
+    npz_path = write_npz(
+        stem.with_name(stem.name + ".npz"), time=t, q=q, l_mt=lengths, ldot_mt=ldot, J=J,
+        muscle_names=np.array(muscle_names), joint_names=np.array(joint_names), method=np.array(method),
+    )  # fmt: skip
+    return csv_path, npz_path
+
+
+def write_activations(stem, result):
+    """OpenSim Static Optimization-style outputs of an ActivationResult:
+    ``<stem>_activation.sto``, ``<stem>_force.sto`` (N) and ``<stem>_reserve.sto`` (N·m)."""
+    stem = Path(stem)
+    t, names = result.t, result.muscle_names
+    act = write_storage(stem.with_name(stem.name + "_activation.sto"), t, {n: result.u[:, i] for i, n in enumerate(names)}, name="Static Optimization activations")
+    force = write_storage(stem.with_name(stem.name + "_force.sto"), t, {n: result.F_mt[:, i] for i, n in enumerate(names)}, name="Static Optimization forces (N)")
+    reserve = write_storage(
+        stem.with_name(stem.name + "_reserve.sto"), t, {f"{d}_reserve": result.reserve[:, j] for j, d in enumerate(result.dof_names)}, name="reserve torques (N·m)"
+    )
+    return act, force, reserve

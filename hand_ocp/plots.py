@@ -194,3 +194,34 @@ def hill_curves():
     fig.suptitle("Hill model characteristics (cf. thesis Fig 3.26)")
     fig.tight_layout()
     return fig
+
+
+def pipeline_summary(t, q, tau, l_norm, result, joint_names, muscle_names, top=8):
+    """Four panels: joint angles, required torques, l_m / l_m,o and the most active paths' activations."""
+    plt = _plt()
+    fig, axes = plt.subplots(4, 1, figsize=(10, 12), sharex=True)
+    moving = [j for j in range(q.shape[1]) if np.ptp(q[:, j]) > 0]
+    for j in moving:
+        axes[0].plot(t, np.degrees(q[:, j]), lw=0.8)
+    axes[0].set_ylabel("q [°]")
+    order = np.argsort(-np.abs(tau).max(axis=0))[:top]
+    for j in order:
+        axes[1].plot(t, tau[:, j], label=joint_names[j])
+    axes[1].set_ylabel("required τ [N·m]")
+    axes[1].legend(fontsize=7, ncol=2)
+    for i in range(l_norm.shape[1]):
+        axes[2].plot(t, l_norm[:, i], lw=0.6, color="0.4")
+    axes[2].axhline(0.5, color="r", lw=0.8)
+    axes[2].axhline(1.7, color="r", lw=0.8)
+    axes[2].set_ylabel("l_m / l_m,o")
+    active = np.argsort(-result.u.max(axis=0))[:top]
+    for i in active:
+        axes[3].plot(t, result.u[:, i], label=muscle_names[i])
+    axes[3].set_ylabel("activation u")
+    axes[3].set_xlabel("t [s]")
+    axes[3].legend(fontsize=7, ncol=2)
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    fig.suptitle("hand_ocp pipeline: joint angles -> torques -> muscle lengths -> activations")
+    fig.tight_layout()
+    return fig

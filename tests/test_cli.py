@@ -157,3 +157,28 @@ def test_help_lists_every_subcommand(capsys):
     text = capsys.readouterr().out
     for command in ("demo", "model", "info", "moment-arms", "export-functions", "activations", "validate"):
         assert command in text
+
+
+def test_pipeline_command(tmp_path, capsys):
+    from hand_ocp import Hand, io, motions
+
+    hand = Hand.default()
+    model = hand.pinocchio_model
+    t = np.linspace(0, 1, 21)
+    q, _, _ = motions.grasp_release(hand.joint_names, model.lowerPositionLimit, model.upperPositionLimit, t)
+    motion = io.write_storage(tmp_path / "grasp.mot", t, {n: np.degrees(q[:, j]) for j, n in enumerate(hand.joint_names)}, in_degrees=True)
+    out = tmp_path / "run"
+    assert main(["pipeline", "--motion", str(motion), "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "21/21 frames converged" in text
+    for name in ("joint_angles.mot", "joint_velocities.sto", "joint_torques.sto", "musculotendon.csv", "musculotendon.npz",
+                 "activations_activation.sto", "activations_force.sto", "activations_reserve.sto", "pipeline_summary.png"):  # fmt: skip
+        assert (out / name).stat().st_size > 0, name
+    labels, data, in_degrees = io._read_storage(out / "joint_angles.mot")
+    assert in_degrees and np.allclose(np.radians(data[:, 1:]), q, atol=1e-9)
+    labels, data, _ = io._read_storage(out / "joint_torques.sto")
+    col = {name: labels.index(f"index_mcp_flex_{name}") for name in ("link", "passive", "required")}
+    # Eq 2.29 with hand_ocp's sign: required = link - passive (N·m, 10 significant digits written)
+    assert np.abs(data[:, col["required"]] - (data[:, col["link"]] - data[:, col["passive"]])).max() < 1e-9
+    npz = np.load(out / "musculotendon.npz")
+    assert np.abs(npz["J"][5] - hand.moment_arms(q[5])).max() < 1e-12

@@ -1,0 +1,116 @@
+"""Joint angles -> torques -> lengths and moment arms -> activations and forces, every stage written.
+
+The data flow of the thesis' block diagram (Fig 1.2) from model 2 on: :func:`run` takes a
+motion (joint angles over time) and writes
+
+* ``joint_angles.mot`` (OpenSim motion, degrees) with the smoothing-spline ``v`` and ``a`` in
+  ``joint_velocities.sto`` / ``joint_accelerations.sto`` (rad/s, rad/s²);
+* ``joint_torques.sto``: per joint ``<joint>_link`` (Eq 2.29b), ``<joint>_passive`` (applied by
+  the tissues) and ``<joint>_required`` (what the muscles must supply), N·m;
+* ``musculotendon.csv`` / ``.npz``: ``l_mt``, ``ldot_mt`` and ``J`` (exact AD);
+* ``activations_activation.sto``, ``activations_force.sto``, ``activations_reserve.sto``;
+* ``pipeline_summary.png`` and the summary rows it returns.
+
+Marker input (model 1) is not part of the pipeline yet.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from hand_ocp import io, plots
+from hand_ocp.activation_estimation import derivatives_from_spline
+
+
+def run(hand, t, q, out_dir, mode="frame", dofs=None, convention="physical", progress=None, stage=None):
+    """Run every stage on a motion and write its outputs into ``out_dir``.
+
+    Parameters
+    ----------
+    hand : Hand
+        With muscle paths and Hill parameters.
+    t : numpy.ndarray, shape (T,)
+        s, T >= 5.
+    q : numpy.ndarray, shape (T, nq)
+        rad.
+    out_dir : str or Path
+    mode, dofs, convention : passed to :meth:`Hand.estimate_activations`.
+    progress : callable, optional
+        Per-frame callback of the estimation (frame mode).
+    stage : callable, optional
+        ``stage(name)`` when a stage starts.
+
+    Returns
+    -------
+    list of dict
+        One summary row per stage: ``stage``, ``seconds``, ``outputs``, ``figures`` (text).
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    say = stage or (lambda name: None)
+    rows = []
+
+    def record(name, start, outputs, figures):
+        rows.append({"stage": name, "seconds": time.perf_counter() - start, "outputs": [str(p) for p in outputs], "figures": figures})
+
+    say("kinematics: joint velocities and accelerations")
+    tic = time.perf_counter()
+    q = np.atleast_2d(hand._vector(q, "q"))
+    v, a = derivatives_from_spline(np.asarray(t, float), q)
+    names = hand.joint_names
+    files = [
+        io.write_storage(out / "joint_angles.mot", t, {n: np.degrees(q[:, j]) for j, n in enumerate(names)}, name="joint angles", in_degrees=True),
+        io.write_storage(out / "joint_velocities.sto", t, {n: v[:, j] for j, n in enumerate(names)}, name="joint velocities (rad/s)"),
+        io.write_storage(out / "joint_accelerations.sto", t, {n: a[:, j] for j, n in enumerate(names)}, name="joint accelerations (rad/s2)"),
+    ]
+    record("joint angles -> v, a (smoothing spline)", tic, files, f"{len(t)} frames, {hand.nq} DoFs")
+
+    say("skeletal dynamics: link, passive and required torques")
+    tic = time.perf_counter()
+    tau_link = hand.inverse_dynamics(q, v, a)
+    tau_passive = hand.passive_torque(q, v)
+    tau = hand.joint_torque(q, v, a, convention=convention)
+    columns = {}
+    for j, n in enumerate(names):
+        columns[f"{n}_link"], columns[f"{n}_passive"], columns[f"{n}_required"] = tau_link[:, j], tau_passive[:, j], tau[:, j]
+    files = [io.write_storage(out / "joint_torques.sto", t, columns, name="joint torques (N·m)")]
+    jmax = int(np.argmax(np.abs(tau).max(axis=0)))
+    record("torques (Eq 2.29)", tic, files, f"max |required| {np.abs(tau).max():.3f} N·m at {names[jmax]}")
+
+    say("musculotendon kinematics: lengths and exact moment arms")
+    tic = time.perf_counter()
+    lengths = hand.musculotendon_length(q)
+    J = hand.moment_arms(q)
+    ldot = -np.einsum("tij,tj->ti", J, v)
+    files = list(io.write_moment_arms(out / "musculotendon", t, q, lengths, ldot, J, hand.muscle_names, names, "ad", "ldot uses q' of the smoothing spline."))
+    record("lengths, moment arms (Eqs 3.1, 3.13, 3.16)", tic, files, f"l_mt {lengths.min() * 1e3:.1f}-{lengths.max() * 1e3:.1f} mm, max |J| {np.abs(J).max() * 1e3:.1f} mm")
+
+    say(f"activation estimation ({mode} mode)")
+    tic = time.perf_counter()
+    res = hand.estimate_activations(t, q, v, a, mode=mode, dofs=dofs, convention=convention, progress=progress)
+    files = list(io.write_activations(out / "activations", res))
+    record(
+        "activations, forces (Eq 3.31)",
+        tic,
+        files,
+        f"{int(res.success.sum())}/{len(t)} frames converged, peak u {res.u.max():.2f}, peak |reserve| {np.abs(res.reserve).max():.2e} N·m",
+    )
+
+    say("plots")
+    tic = time.perf_counter()
+    l_norm = hand.normalised_muscle_length(q)
+    fig = plots.pipeline_summary(t, q, tau, l_norm, res, names, hand.muscle_names)
+    files = [plots.save(fig, out / "pipeline_summary.png")]
+    record("summary figure", tic, files, "angles, torques, l_m/l_m,o, activations")
+    return rows, res
+
+
+def format_summary(rows):
+    """The summary rows as a fixed-width table."""
+    lines = [f"{'stage':<44} {'time [s]':>9}  result"]
+    for r in rows:
+        lines.append(f"{r['stage']:<44} {r['seconds']:9.2f}  {r['figures']}")
+    return "\n".join(lines)
