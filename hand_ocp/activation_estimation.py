@@ -192,7 +192,7 @@ class _Problem:
 def _ipopt_options(hessian, tol, max_iter):
     return {
         "print_time": False,
-        "ipopt": {"print_level": 0, "sb": "yes", "tol": tol, "max_iter": max_iter, "hessian_approximation": hessian, "mu_strategy": "adaptive", "bound_relax_factor": 0.0},
+        "ipopt": {"print_level": 0, "sb": "yes", "tol": tol, "max_iter": max_iter, "hessian_approximation": hessian, "mu_strategy": "adaptive", "bound_relax_factor": 0.0, "nlp_scaling_method": "none"},
     }
 
 
