@@ -25,7 +25,8 @@ DoF with a heavy penalty ``W_r`` (N·m⁻²), default exponent ``p = 2`` and wei
     solution.
 
 ``dofs`` restricts the torque balance to some DoFs (e.g. ``["index_mcp_flex"]``, the thesis'
-case); only the paths with a moment arm about them take part, and every other joint is held
+case); by default it covers every actuated DoF (all but the passive thumb IP P/S, which
+contact drives, thesis §2.2.1 A; name it in ``dofs`` to include it). Only the paths with a moment arm about them take part, and every other joint is held
 at the given ``q``. ``v`` and ``a`` default to the first and second derivatives of a cubic
 smoothing spline of ``q`` (``scipy.interpolate.make_smoothing_spline``, smoothing chosen by
 generalised cross-validation; ``spline_lambda`` fixes it).
@@ -141,8 +142,9 @@ class _Problem:
     """The per-frame pieces shared by both modes (built once, on SX)."""
 
     def __init__(self, hand, dofs, model, exponent, weights, reserve_weight):
-        if dofs is None:
-            dofs = list(hand.joint_names)
+        if dofs is None:  # every actuated DoF: the passive thumb IP P/S is driven by contact, not muscles
+            passive = {d.name for d in (hand.dofs or []) if d.passive}
+            dofs = [n for n in hand.joint_names if n not in passive]
         unknown = [d for d in dofs if d not in hand.joint_names]
         if unknown:
             raise ValueError(f"unknown DoF(s) {unknown}; see Hand.joint_names")
@@ -232,7 +234,7 @@ def estimate(
         rad, rad/s, rad/s²; ``v`` and ``a`` default to a smoothing spline of ``q``.
     mode : {"frame", "trajectory"}
     dofs : list of str, optional
-        DoFs whose torque balance is imposed; default all.
+        DoFs whose torque balance is imposed; default all actuated DoFs (not thumb_ip_ps).
     model : {"hill", "ideal"}
     exponent, weights : the cost ``sum w_i u_i^exponent``.
     reserve_weight : float

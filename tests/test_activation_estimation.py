@@ -136,7 +136,8 @@ def test_full_hand_grasp_both_modes(hand):
         traj = hand.estimate_activations(t, q, v, a, mode="trajectory")
     for res in (frame, traj):
         assert res.success.all(), set(res.status)
-        assert res.u.shape == (201, 47) and res.reserve.shape == (201, 26)
+        assert res.u.shape == (201, 47) and res.reserve.shape == (201, 25)
+        assert "thumb_ip_ps" not in res.dof_names  # passive DoF: driven by contact
         assert np.abs(res.tau_mt + res.reserve - res.tau).max() < 1e-6
         assert res.u.min() >= 0 and res.u.max() <= 1
     assert np.abs(frame.u - traj.u).max() < 1e-3
