@@ -12,6 +12,13 @@ class UserError(Exception):
     """An error in the user's input: printed as one line, exit code 2."""
 
 
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line (``hand-ocp <cmd>: error: ...``), exit code 2."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
+
+
 def _hand(args):
     from hand_ocp import Hand
 
@@ -203,15 +210,50 @@ def cmd_activations(args):
         raise UserError(f"IPOPT failed in {len(t) - ok} frame(s); statuses: {sorted(set(res.status))}")
 
 
+def cmd_kinematics(args):
+    import numpy as np
+
+    from hand_ocp import io
+    from hand_ocp.skeletal_kinematics import MarkerData
+
+    hand = _hand(args)
+    names, X, rate = io.read_markers(args.markers, units=args.units)
+    res = hand.markers_to_angles(MarkerData(names, X, rate), method=args.method, mode=args.mode)
+    out = Path(args.out)
+    path = io.write_storage(out, res.t, {n: np.degrees(res.q[:, j]) for j, n in enumerate(hand.joint_names)}, name="joint angles (markers_to_angles)", in_degrees=True)
+    print(f"wrote {path}: {len(res.t)} frames, {hand.nq} DoFs, method {res.method} ({args.mode}), status {sorted(set(res.status))}")
+    print(f"{'marker':<6} {'RMS E_i [mm]':>12} {'max E_i [mm]':>12} {'missing frames':>15}")
+    for i, name in enumerate(res.marker_names):
+        e = res.marker_error[:, i]
+        seen = np.isfinite(e)
+        rms = np.sqrt(np.mean(e[seen] ** 2)) * 1e3 if seen.any() else float("nan")
+        mx = np.max(e[seen]) * 1e3 if seen.any() else float("nan")
+        print(f"{name:<6} {rms:12.3f} {mx:12.3f} {int((~seen).sum()):15d}")
+
+
 def cmd_pipeline(args):
+    import numpy as np
     from tqdm import tqdm
 
     from hand_ocp import pipeline
 
     hand = _muscle_hand(args)
-    t, q = _read_motion(args, hand)
+    if (args.motion is None) == (args.markers is None):
+        raise UserError("give exactly one of --motion (joint angles) or --markers (marker trajectories)")
+    if args.markers:
+        from hand_ocp import io
+        from hand_ocp.skeletal_kinematics import MarkerData
+
+        names, X, rate = io.read_markers(args.markers, units=args.units)
+        print(f"-> skeletal kinematics: optimal marker IK over {X.shape[0]} frames", file=sys.stderr)
+        kin = hand.markers_to_angles(MarkerData(names, X, rate))
+        t, q = kin.t, kin.q
+        print(f"markers -> joint angles: RMS E_i {np.sqrt(np.nanmean(kin.marker_error ** 2)) * 1e3:.2f} mm, status {sorted(set(kin.status))}")
+    else:
+        t, q = _read_motion(args, hand)
+    source = args.markers or args.motion
     if len(t) < 5:
-        raise UserError(f"{args.motion}: at least 5 frames are needed (velocities and accelerations come from a smoothing spline)")
+        raise UserError(f"{source}: at least 5 frames are needed (velocities and accelerations come from a smoothing spline)")
     dofs = args.dofs.split(",") if args.dofs else None
     bar = tqdm(total=len(t), unit="frame", desc="activations", file=sys.stderr, disable=None) if args.mode == "frame" else None
     import warnings
@@ -231,8 +273,8 @@ def cmd_pipeline(args):
 
 
 def build_parser():
-    parser = argparse.ArgumentParser(prog="hand-ocp", description="Human-hand neuromusculoskeletal estimation (Pinocchio + CasADi).")
-    sub = parser.add_subparsers(dest="command", required=True)
+    parser = _Parser(prog="hand-ocp", description="Human-hand neuromusculoskeletal estimation (Pinocchio + CasADi).")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     def model_options(p):
         p.add_argument("--hand-length", type=float, metavar="MM", help="hand length in millimetres (Buchholz et al. 1992 scaling)")
@@ -279,9 +321,19 @@ def build_parser():
     p.add_argument("--degrees", action="store_true", help="CSV angles are in degrees")
     p.add_argument("--allow-out-of-range", action="store_true")
     p.set_defaults(func=cmd_activations)
-    p = sub.add_parser("pipeline", help="joint angles -> torques -> moment arms -> activations, every stage written and plotted")
+    p = sub.add_parser("kinematics", help="joint angles from markers (optimal marker IK), written as an OpenSim .mot")
+    model_options(p)
+    p.add_argument("--markers", required=True, help=".c3d (ezc3d), .trc or .csv (time + <marker>_x/_y/_z)")
+    p.add_argument("--method", choices=("optimal",), default="optimal", help="marker least squares with joint limits (the thesis' surface-skeleton method is not implemented yet)")
+    p.add_argument("--mode", choices=("trajectory", "frame"), default="trajectory")
+    p.add_argument("--units", choices=("m", "mm"), help="marker units of a CSV file when it does not say")
+    p.add_argument("--out", required=True, help="output .mot file")
+    p.set_defaults(func=cmd_kinematics)
+    p = sub.add_parser("pipeline", help="markers or joint angles -> torques -> moment arms -> activations, every stage written and plotted")
     muscle_model_options(p)
-    p.add_argument("--motion", required=True, help=".mot/.sto (inDegrees honoured) or .csv (time + joint columns)")
+    p.add_argument("--motion", help=".mot/.sto (inDegrees honoured) or .csv (time + joint columns)")
+    p.add_argument("--markers", help=".c3d, .trc or .csv markers: joint angles by optimal marker IK first")
+    p.add_argument("--units", choices=("m", "mm"), help="marker units of a CSV file when it does not say")
     p.add_argument("--out", required=True, help="output directory")
     p.add_argument("--mode", choices=("frame", "trajectory"), default="frame")
     p.add_argument("--dofs", help="comma-separated DoFs to balance (default: all)")

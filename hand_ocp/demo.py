@@ -62,6 +62,39 @@ def skeletal_dynamics_report(hand, t=None):
     return out
 
 
+def full_pipeline(hand, out_dir, log=print, duration=2.0, rate=50.0, noise=0.0005):
+    """Synthetic markers of a whole-hand grasp -> optimal IK -> the whole pipeline.
+
+    The markers (Fig 2.7 set, 0.5 mm noise, a moving hand base) are written to
+    ``out_dir/grasp_markers.c3d`` first, then read back as a user's file would be.
+    """
+    from hand_ocp import io, pipeline
+    from hand_ocp.skeletal_kinematics import MarkerData
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    model = hand.pinocchio_model
+    t = np.arange(int(duration * rate) + 1) / rate
+    q, _, _ = motions.grasp_release(hand.joint_names, model.lowerPositionLimit, model.upperPositionLimit, t)
+    base = np.tile(np.eye(4), (t.size, 1, 1))
+    base[:, :3, 3] = np.array([0.35, 0.10, 0.80]) + 0.01 * np.sin(np.pi * t)[:, None]  # the forearm drifts 1 cm
+    synthetic = hand.synthesize_markers(q, rate=rate, noise=noise, seed=0, base_pose=base)
+    c3d = io.write_c3d(out / "grasp_markers.c3d", synthetic.names, synthetic.positions, rate)
+    names, X, rate = io.read_markers(c3d)
+    kin = hand.markers_to_angles(MarkerData(names, X, rate), smoothness=1e-4)
+    rms = np.degrees(np.sqrt(np.mean((kin.q - q) ** 2)))
+    log(f"full pipeline: {len(names)} synthetic markers ({noise * 1e3:.1f} mm noise) of a {duration:.0f} s grasp -> "
+        f"optimal IK: RMS E_i {np.sqrt(np.nanmean(kin.marker_error ** 2)) * 1e3:.2f} mm, joint-angle RMS error {rms:.2f}° vs the truth")  # fmt: skip
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # reserves are in the summary
+        rows, _ = pipeline.run(hand, kin.t, kin.q, out)
+    for line in pipeline.format_summary(rows).splitlines():
+        log("  " + line)
+    return [c3d] + [Path(p) for r in rows for p in r["outputs"]]
+
+
 def thesis_activation_scenario(hand, duration=2 * np.pi, rate=50.0):
     """The thesis' activation scenario: Eq 3.17's q8 = 45° sin 2t + 45° at the index MCP, the
     index muscles, torque balance at the index MCP F/E only; with hand_ocp's passive-torque
@@ -173,5 +206,13 @@ def run(hand, out_dir, log=print):
             log(f"  Eq 3.17 index MCP F/E, {label}: peak u {peaks}; {int(res.success.sum())}/{len(res.t)} frames converged")
         fig = plots.activations(scenario["t"], np.degrees(scenario["q"]), scenario["results"], "Index MCP F/E of Eq 3.17: activations (cf. thesis Fig 3.30)")
         files.append(plots.save(fig, out / "fig3_30_index_mcp_activations.png"))
+        t3 = scenario["t"]
+        q3 = np.zeros((t3.size, hand.nq))
+        q3[:, names.index("index_mcp_flex")] = scenario["q"]
+        groups = {"extrinsic": ["FDS2", "FDP2", "EDC2", "EIP"], "intrinsic": ["DI1-I", "DI1-T", "PI1", "LU1"]}
+        fig = plots.normalised_lengths(t3, np.degrees(scenario["q"]), hand.normalised_muscle_length(q3), hand.muscle_names, groups,
+                                       "Normalised muscle lengths over the Eq 3.17 index MCP motion (cf. thesis Fig 3.28)")  # fmt: skip
+        files.append(plots.save(fig, out / "fig3_28_normalised_lengths.png"))
+        files += full_pipeline(hand, out / "pipeline", log)
     log("wrote: " + ", ".join(str(f) for f in [out / "eq_2_34_torques.csv", *files]))
     return report

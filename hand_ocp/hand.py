@@ -409,6 +409,44 @@ class Hand:
         """
         return self._evaluate(self.joint_torque_fun(convention), q, v, a)
 
+    # -- skeletal kinematics (model 1) -------------------------------------------------
+    @property
+    def marker_set(self):
+        """The Fig 2.7 markers on this hand (:func:`hand_ocp.skeletal_kinematics.default_marker_set`)."""
+        if getattr(self, "_marker_set", None) is None:
+            from hand_ocp import skeletal_kinematics
+
+            if not hasattr(self, "geometry"):
+                raise ValueError("the default marker set needs a generated hand (Hand.default, from_hand_length, upper_limb)")
+            self._marker_set = skeletal_kinematics.default_marker_set(self)
+        return self._marker_set
+
+    def marker_positions_fun(self, markers=None):
+        """``marker_positions(q) -> X`` (3, n_markers): markers in the base frame, m."""
+        markers = self.marker_set if markers is None else list(markers)
+        key = "marker_positions:" + ",".join(f"{m.name}@{m.body}:{m.position.tolist()}" for m in markers)
+
+        def build():
+            q = ca.SX.sym("q", self.nq)
+            p, R = self._pinocchio()["body_placements"](q)
+            col = {name: k for k, name in enumerate(self.body_names)}
+            X = ca.horzcat(*[p[:, col[m.body]] + ca.mtimes(R[:, 3 * col[m.body] : 3 * col[m.body] + 3], ca.DM(m.position)) for m in markers])
+            return ca.Function("marker_positions", [q], [X], ["q"], ["X"])
+
+        return self._cached(key, build)
+
+    def synthesize_markers(self, q, **options):
+        """Synthetic marker trajectories from joint angles; see :func:`hand_ocp.skeletal_kinematics.synthesize_markers`."""
+        from hand_ocp import skeletal_kinematics
+
+        return skeletal_kinematics.synthesize_markers(self, q, **options)
+
+    def markers_to_angles(self, markers, method="optimal", **options):
+        """Joint angles from markers; see :func:`hand_ocp.skeletal_kinematics.markers_to_angles`."""
+        from hand_ocp import skeletal_kinematics
+
+        return skeletal_kinematics.markers_to_angles(self, markers, method=method, **options)
+
     # -- musculotendon kinematics (model 3) --------------------------------------------
     @property
     def muscle_names(self):

@@ -194,3 +194,169 @@ def write_activations(stem, result):
         stem.with_name(stem.name + "_reserve.sto"), t, {f"{d}_reserve": result.reserve[:, j] for j, d in enumerate(result.dof_names)}, name="reserve torques (N·m)"
     )
     return act, force, reserve
+
+
+# -- markers ---------------------------------------------------------------------------------
+_UNIT = {"m": 1.0, "mm": 1e-3}
+
+
+def _check_units(positions, units, source):
+    """Positions in metres from a file's ``units`` (m or mm); refuse an implausible scale."""
+    if units not in _UNIT:
+        raise MotionFileError(f"{source}: unknown marker units {units!r} (use m or mm)")
+    X = np.asarray(positions, float) * _UNIT[units]
+    finite = X[np.isfinite(X).all(axis=-1)]
+    if finite.size:
+        spread = np.linalg.norm(finite - np.median(finite, axis=0), axis=-1).max()
+        if not 0.01 <= spread <= 3.0:
+            raise MotionFileError(
+                f"{source}: markers spread over {spread:.3g} m in the declared units '{units}'; a hand spans 0.01-3 m: "
+                "the units look wrong (m vs mm)"
+            )
+    return X
+
+
+def _guess_units(positions, source):
+    finite = np.asarray(positions, float)
+    finite = finite[np.isfinite(finite).all(axis=-1)]
+    spread = np.linalg.norm(finite - np.median(finite, axis=0), axis=-1).max() if finite.size else 0.0
+    if 0.01 <= spread <= 3.0:
+        return "m"
+    if 10.0 <= spread <= 3000.0:
+        return "mm"
+    raise MotionFileError(f"{source}: cannot tell whether the markers are in m or mm (spread {spread:.3g}); declare the units")
+
+
+def write_trc(path, names, positions, rate, units="mm"):
+    """Write markers (T, n, 3) m to a TRC file (Motion Analysis format) in ``units``."""
+    path, tmp = _atomic_open(path)
+    X = np.asarray(positions, float) / _UNIT[units]
+    T = X.shape[0]
+    with open(tmp, "w") as handle:
+        handle.write(f"PathFileType\t4\t(X/Y/Z)\t{path.name}\n")
+        handle.write("DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames\n")
+        handle.write(f"{rate:g}\t{rate:g}\t{T}\t{len(names)}\t{units}\t{rate:g}\t1\t{T}\n")
+        handle.write("Frame#\tTime\t" + "\t".join(f"{n}\t\t" for n in names).rstrip("\t") + "\n")
+        handle.write("\t\t" + "\t".join(f"X{i + 1}\tY{i + 1}\tZ{i + 1}" for i in range(len(names))) + "\n\n")
+        for k in range(T):
+            values = "\t".join("" if not np.isfinite(v) else f"{v:.6f}" for v in X[k].ravel())
+            handle.write(f"{k + 1}\t{k / rate:.6f}\t{values}\n")
+    os.replace(tmp, path)
+    return path
+
+
+def read_trc(path):
+    """Read a TRC file: ``(names, positions (T, n, 3) m, rate)``; empty cells are NaN."""
+    path = Path(path)
+    lines = path.read_text().splitlines()
+    if len(lines) < 6 or not lines[0].startswith("PathFileType"):
+        raise MotionFileError(f"{path}: not a TRC file (no PathFileType header)")
+    keys, values = lines[1].split("\t"), lines[2].split("\t")
+    header = dict(zip(keys, values))
+    try:
+        rate, n = float(header["DataRate"]), int(header["NumMarkers"])
+        units = header["Units"].strip()
+    except (KeyError, ValueError) as exc:
+        raise MotionFileError(f"{path}: malformed TRC header ({exc})") from None
+    names = [x for x in lines[3].split("\t")[2:] if x.strip()]
+    if len(names) != n:
+        raise MotionFileError(f"{path}: header says {n} markers, the label row has {len(names)}")
+    rows = []
+    for line in lines[5:]:
+        if not line.strip():
+            continue
+        cells = line.split("\t")[2 : 2 + 3 * n]
+        cells += [""] * (3 * n - len(cells))
+        rows.append([float(c) if c.strip() else np.nan for c in cells])
+    X = np.array(rows, float).reshape(len(rows), n, 3)
+    return names, _check_units(X, units, path), rate
+
+
+def write_c3d(path, names, positions, rate, units="mm"):
+    """Write markers (T, n, 3) m to a C3D file with ezc3d (missing markers are NaN, residual -1)."""
+    import ezc3d
+
+    path, tmp = _atomic_open(path)
+    X = np.asarray(positions, float) / _UNIT[units]
+    c3d = ezc3d.c3d()
+    c3d["parameters"]["POINT"]["RATE"]["value"] = [float(rate)]
+    c3d["parameters"]["POINT"]["LABELS"]["value"] = list(names)
+    c3d["parameters"]["POINT"]["UNITS"]["value"] = [units]
+    points = np.ones((4, len(names), X.shape[0]))
+    points[:3] = X.transpose(2, 1, 0)
+    c3d["data"]["points"] = points
+    c3d.write(str(tmp.with_suffix(".c3d")))
+    os.replace(tmp.with_suffix(".c3d"), path)
+    return path
+
+
+def read_c3d(path):
+    """Read markers from a C3D file with ezc3d: ``(names, positions (T, n, 3) m, rate)``."""
+    import ezc3d
+
+    path = Path(path)
+    try:
+        c3d = ezc3d.c3d(str(path))
+    except Exception as exc:  # ezc3d raises RuntimeError/IOError variants
+        raise MotionFileError(f"{path}: cannot read C3D ({exc})") from None
+    point = c3d["parameters"]["POINT"]
+    names = [str(n).strip() for n in point["LABELS"]["value"]]
+    rate = float(point["RATE"]["value"][0])
+    units = str(point["UNITS"]["value"][0]).strip() if point.get("UNITS", {}).get("value") else ""
+    X = np.asarray(c3d["data"]["points"][:3]).transpose(2, 1, 0).astype(float)
+    if not units:
+        units = _guess_units(X, path)
+    return names, _check_units(X, units, path), rate
+
+
+def read_markers(path, units=None):
+    """Markers from ``.c3d`` (ezc3d), ``.trc`` or ``.csv`` (``time`` + ``<marker>_x/_y/_z``; ``units``
+    "m"/"mm", or a ``# units: mm`` comment, else guessed from the spread and refused if ambiguous).
+
+    Returns
+    -------
+    names : list of str
+    positions : numpy.ndarray, shape (T, n, 3)
+        m; NaN where missing.
+    rate : float
+        Hz.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise MotionFileError(f"marker file {path} does not exist")
+    suffix = path.suffix.lower()
+    if suffix == ".c3d":
+        return read_c3d(path)
+    if suffix == ".trc":
+        return read_trc(path)
+    if suffix != ".csv":
+        raise MotionFileError(f"{path}: unknown marker format '{suffix}' (use .c3d, .trc or .csv)")
+    comments = [line for line in path.read_text().splitlines() if line.startswith("#")]
+    for line in comments:
+        if "units:" in line and units is None:
+            units = line.split("units:")[1].split()[0].strip()
+    labels, data, _ = _read_csv(path, False)
+    if "time" not in labels:
+        raise MotionFileError(f"{path}: no 'time' column")
+    t = data[:, labels.index("time")]
+    names = []
+    for label in labels:
+        if label.endswith("_x"):
+            names.append(label[:-2])
+    if not names:
+        raise MotionFileError(f"{path}: no '<marker>_x/_y/_z' columns")
+    try:
+        X = np.stack([np.stack([data[:, labels.index(f"{n}_{c}")] for c in "xyz"], axis=1) for n in names], axis=1)
+    except ValueError:
+        raise MotionFileError(f"{path}: every marker needs _x, _y and _z columns") from None
+    rate = 1.0 / np.median(np.diff(t)) if t.size > 1 else 100.0
+    units = _guess_units(X, path) if units is None else units
+    return names, _check_units(X, units, path), float(rate)
+
+
+def write_markers_csv(path, names, positions, rate, units="m"):
+    """Write markers as CSV (``time``, ``<marker>_x/_y/_z``) with a ``# units:`` comment."""
+    X = np.asarray(positions, float) / _UNIT[units]
+    t = np.arange(X.shape[0]) / rate
+    columns = {f"{n}_{c}": X[:, i, j] for i, n in enumerate(names) for j, c in enumerate("xyz")}
+    return write_csv(path, t, columns, comment=f"units: {units}")

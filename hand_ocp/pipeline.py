@@ -11,7 +11,8 @@ motion (joint angles over time) and writes
 * ``activations_activation.sto``, ``activations_force.sto``, ``activations_reserve.sto``;
 * ``pipeline_summary.png`` and the summary rows it returns.
 
-Marker input (model 1) is not part of the pipeline yet.
+``hand-ocp pipeline --markers`` first turns markers into joint angles with the optimal marker
+IK of :mod:`hand_ocp.skeletal_kinematics`.
 """
 
 from __future__ import annotations

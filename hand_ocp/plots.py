@@ -225,3 +225,24 @@ def pipeline_summary(t, q, tau, l_norm, result, joint_names, muscle_names, top=8
     fig.suptitle("hand_ocp pipeline: joint angles -> torques -> muscle lengths -> activations")
     fig.tight_layout()
     return fig
+
+
+def normalised_lengths(t, q_deg, l_norm, names, groups, title):
+    """Fig 3.28: a joint motion (top) and l_m / l_m,o of groups of paths (one panel each)."""
+    plt = _plt()
+    fig, axes = plt.subplots(1 + len(groups), 1, figsize=(8, 3 + 2.6 * len(groups)), sharex=True)
+    axes[0].plot(t, q_deg)
+    axes[0].set_ylabel("q [°]")
+    for ax, (label, members) in zip(axes[1:], groups.items()):
+        for name in members:
+            ax.plot(t, l_norm[:, names.index(name)], label=name)
+        ax.axhline(0.5, color="r", lw=0.6)
+        ax.axhline(1.7, color="r", lw=0.6)
+        ax.set_ylabel(f"l_m / l_m,o\n{label}")
+        ax.legend(fontsize=7, ncol=4)
+    axes[-1].set_xlabel("t [s]")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    fig.suptitle(title)
+    fig.tight_layout()
+    return fig

@@ -28,7 +28,10 @@ def test_info_prints_backend(capsys):
 def test_demo_writes_outputs(tmp_path, capsys):
     assert main(["demo", "--out", str(tmp_path)]) == 0
     for name in ("hand26_right.urdf", "eq_2_34_torques.csv", "fig2_18_link_torque.png", "fig2_19_damping_torque.png",
-                 "fig2_20_stiffness_torque.png", "fig2_21_index_mcp_components.png"):  # fmt: skip
+                 "fig2_20_stiffness_torque.png", "fig2_21_index_mcp_components.png", "fig3_23_index_mcp.png",
+                 "fig3_26_hill_curves.png", "fig3_28_normalised_lengths.png", "fig3_30_index_mcp_activations.png",
+                 "pipeline/grasp_markers.c3d", "pipeline/joint_angles.mot", "pipeline/activations_activation.sto",
+                 "pipeline/pipeline_summary.png"):  # fmt: skip
         assert (tmp_path / name).stat().st_size > 0, name
     data = np.genfromtxt(tmp_path / "eq_2_34_torques.csv", delimiter=",", names=True)
     assert len(data) == 1001
@@ -155,7 +158,7 @@ def test_help_lists_every_subcommand(capsys):
     with pytest.raises(SystemExit):
         main(["--help"])
     text = capsys.readouterr().out
-    for command in ("demo", "model", "info", "moment-arms", "export-functions", "activations", "validate"):
+    for command in ("demo", "model", "info", "kinematics", "moment-arms", "export-functions", "activations", "pipeline", "validate"):
         assert command in text
 
 
@@ -182,3 +185,19 @@ def test_pipeline_command(tmp_path, capsys):
     assert np.abs(data[:, col["required"]] - (data[:, col["link"]] - data[:, col["passive"]])).max() < 1e-9
     npz = np.load(out / "musculotendon.npz")
     assert np.abs(npz["J"][5] - hand.moment_arms(q[5])).max() < 1e-12
+
+
+def test_pipeline_from_markers(tmp_path, capsys):
+    from hand_ocp import Hand, io, motions
+
+    hand = Hand.default()
+    model = hand.pinocchio_model
+    t = np.arange(15) / 50.0
+    q, _, _ = motions.grasp_release(hand.joint_names, model.lowerPositionLimit, model.upperPositionLimit, t)
+    markers = hand.synthesize_markers(q, rate=50.0)
+    path = io.write_trc(tmp_path / "grasp.trc", markers.names, markers.positions, 50.0)
+    assert main(["pipeline", "--markers", str(path), "--out", str(tmp_path / "run")]) == 0
+    assert "markers -> joint angles: RMS E_i 0.00 mm" in capsys.readouterr().out
+    labels, data, _ = io._read_storage(tmp_path / "run" / "joint_angles.mot")
+    assert np.abs(np.radians(data[:, 1:]) - q).max() < 1e-4
+    assert main(["pipeline", "--markers", str(path), "--motion", str(path), "--out", str(tmp_path / "x")]) == 2

@@ -79,3 +79,23 @@ def test_missing_compiler_says_what_to_install(monkeypatch, tmp_path):
 def test_unknown_convention(hand):
     with pytest.raises(ValueError, match="convention must be"):
         hand.joint_torque_fun(convention="opensim")
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["model", "--side", "up", "--out", "x.urdf"],
+        ["nonsense"],
+        ["moment-arms", "--out", "x"],
+        ["kinematics", "--markers", "missing.c3d", "--out", "q.mot"],
+        ["activations", "--motion", "missing.mot", "--out", "so"],
+    ],
+)
+def test_bad_arguments_give_one_line_and_exit_2(argv, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    try:
+        code = main(argv)
+    except SystemExit as exc:  # argparse
+        code = exc.code
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "error" in err[0] and "Traceback" not in err[0], err
