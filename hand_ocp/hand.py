@@ -168,29 +168,24 @@ class Hand:
         return cls.from_geometry(geometry, upper_limb=True, gravity=gravity, description=f"33-DoF {side} upper limb")
 
     @classmethod
-    def from_urdf(cls, path, gravity=DEFAULT_GRAVITY, side="right"):
-        """Any URDF with revolute joints. Passive torques apply to joints named as hand_ocp's."""
+    def from_urdf(cls, path, gravity=DEFAULT_GRAVITY, side="right", muscles=None):
+        """Any URDF with revolute joints (and optionally a muscle file).
+
+        Passive torques apply to joints named as hand_ocp's; ``scaled`` muscle-file coordinates
+        need the file's ``[reference_lengths]`` table.
+        """
         path = Path(path)
         try:
             text = path.read_text()
         except OSError as exc:
             raise ValueError(f"cannot read URDF {path}: {exc.strerror}") from exc
         urdf.validate_urdf(text)
-        return cls(text, urdf_path=path, gravity=gravity, side=side, description=f"URDF {path.name}")
+        return cls(text, urdf_path=path, gravity=gravity, side=side, description=f"URDF {path.name}", muscles=muscles)
 
     @classmethod
     def from_files(cls, urdf_path, muscles, gravity=DEFAULT_GRAVITY, side="right"):
-        """Any URDF model with a muscle file (format of :mod:`hand_ocp.muscle_file`).
-
-        ``scaled`` coordinates in the file need its ``[reference_lengths]`` table.
-        """
-        path = Path(urdf_path)
-        try:
-            text = path.read_text()
-        except OSError as exc:
-            raise ValueError(f"cannot read URDF {path}: {exc.strerror}") from exc
-        urdf.validate_urdf(text)
-        return cls(text, urdf_path=path, gravity=gravity, side=side, description=f"URDF {path.name}", muscles=muscles)
+        """A user model: a URDF and a muscle file (format of :mod:`hand_ocp.muscle_file`)."""
+        return cls.from_urdf(urdf_path, gravity=gravity, side=side, muscles=muscles)
 
     def __repr__(self):
         return f"Hand({self.description or self.urdf_path.name}, nq={self.nq}, backend={symbolic.backend_name()!r})"
