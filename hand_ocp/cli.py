@@ -218,17 +218,29 @@ def cmd_kinematics(args):
 
     hand = _hand(args)
     names, X, rate = io.read_markers(args.markers, units=args.units)
-    res = hand.markers_to_angles(MarkerData(names, X, rate), method=args.method, mode=args.mode)
+    thickness = io.read_thickness(args.thickness) if args.thickness else None
+    if thickness and args.method != "thesis":
+        raise UserError("--thickness is an input of the thesis method (--method thesis)")
+    res = hand.markers_to_angles(MarkerData(names, X, rate), method=args.method, mode=args.mode, thickness=thickness)
     out = Path(args.out)
-    path = io.write_storage(out, res.t, {n: np.degrees(res.q[:, j]) for j, n in enumerate(hand.joint_names)}, name="joint angles (markers_to_angles)", in_degrees=True)
-    print(f"wrote {path}: {len(res.t)} frames, {hand.nq} DoFs, method {res.method} ({args.mode}), status {sorted(set(res.status))}")
+    path = io.write_storage(out, res.t, {n: np.degrees(res.q[:, j]) for j, n in enumerate(hand.joint_names)}, name=f"joint angles (markers_to_angles, method {res.method})", in_degrees=True)
+    how = f"{res.method} ({args.mode})" if res.method == "optimal" else "thesis (Algorithm 2.2)"
+    print(f"wrote {path}: {len(res.t)} frames, {hand.nq} DoFs, method {how}; {int(res.converged.sum())}/{len(res.t)} frames solved, in {res.timing['solve']:.2f} s")
     print(f"{'marker':<6} {'RMS E_i [mm]':>12} {'max E_i [mm]':>12} {'missing frames':>15}")
     for i, name in enumerate(res.marker_names):
         e = res.marker_error[:, i]
         seen = np.isfinite(e)
         rms = np.sqrt(np.mean(e[seen] ** 2)) * 1e3 if seen.any() else float("nan")
         mx = np.max(e[seen]) * 1e3 if seen.any() else float("nan")
-        print(f"{name:<6} {rms:12.3f} {mx:12.3f} {int((~seen).sum()):15d}")
+        print(f"{name:<6} {rms:12.3f} {mx:12.3f} {int(np.isnan(X[:, i]).any(axis=1).sum()):15d}")
+    for name, runs in res.gaps.items():
+        print(f"gap: {name} missing in frames " + ", ".join(f"{a}-{b - 1}" for a, b in runs) + (" (those frames of its digit are NaN in the .mot)" if res.method == "thesis" else " (bridged)"))
+    for what, frames in res.singular.items():
+        print(f"note: {what}: {len(frames)} frame(s), first {frames[:5].tolist()}")
+    for joint, frames in res.out_of_range.items():
+        print(f"warning: {joint} is outside its range of motion in {len(frames)} frame(s), first {frames[:5].tolist()}")
+    if res.method == "optimal" and not res.converged.all():
+        raise UserError(f"IPOPT did not converge in {int((~res.converged).sum())} frame(s); statuses: {sorted(set(res.status))}")
 
 
 def cmd_pipeline(args):
@@ -322,11 +334,12 @@ def build_parser():
     p.add_argument("--activation-dynamics", action="store_true", help="trajectory mode: first-order activation dynamics")
     p.add_argument("--smoothness", type=float, default=0.0, help="trajectory mode: weight of the activation-rate penalty")
     p.set_defaults(func=cmd_activations)
-    p = sub.add_parser("kinematics", help="joint angles from markers (optimal marker IK), written as an OpenSim .mot")
+    p = sub.add_parser("kinematics", help="joint angles from markers (thesis method or optimal marker IK), written as an OpenSim .mot")
     model_options(p)
     p.add_argument("--markers", required=True, help=".c3d (ezc3d), .trc or .csv (time + <marker>_x/_y/_z)")
-    p.add_argument("--method", choices=("optimal",), default="optimal", help="marker least squares with joint limits (the thesis' surface-skeleton method is not implemented yet)")
-    p.add_argument("--mode", choices=("trajectory", "frame"), default="trajectory")
+    p.add_argument("--method", choices=("optimal", "thesis"), default="optimal", help="optimal: marker least squares with joint limits (default); thesis: the surface-to-skeleton mapping of Algorithm 2.2")
+    p.add_argument("--mode", choices=("trajectory", "frame"), default="trajectory", help="optimal method: one NLP over the trial or one per frame")
+    p.add_argument("--thickness", metavar="FILE", help="thesis method: CSV 'marker,h_mm' of joint-centre-to-marker distances (default: the model's)")
     p.add_argument("--units", choices=("m", "mm"), help="marker units of a CSV file when it does not say")
     p.add_argument("--out", required=True, help="output .mot file")
     p.set_defaults(func=cmd_kinematics)

@@ -81,10 +81,14 @@ def full_pipeline(hand, out_dir, log=print, duration=2.0, rate=50.0, noise=0.000
     synthetic = hand.synthesize_markers(q, rate=rate, noise=noise, seed=0, base_pose=base)
     c3d = io.write_c3d(out / "grasp_markers.c3d", synthetic.names, synthetic.positions, rate)
     names, X, rate = io.read_markers(c3d)
+    thesis = hand.markers_to_angles(MarkerData(names, X, rate), method="thesis")
     kin = hand.markers_to_angles(MarkerData(names, X, rate), smoothness=1e-4)
-    rms = np.degrees(np.sqrt(np.mean((kin.q - q) ** 2)))
-    log(f"full pipeline: {len(names)} synthetic markers ({noise * 1e3:.1f} mm noise) of a {duration:.0f} s grasp -> "
-        f"optimal IK: RMS E_i {np.sqrt(np.nanmean(kin.marker_error ** 2)) * 1e3:.2f} mm, joint-angle RMS error {rms:.2f}° vs the truth")  # fmt: skip
+    for label, res in (("thesis method (Algorithm 2.2)", thesis), ("optimal IK, whole trajectory", kin)):
+        rms = np.degrees(np.sqrt(np.mean((res.q - q) ** 2)))
+        log(f"full pipeline: {len(names)} synthetic markers ({noise * 1e3:.1f} mm noise) of a {duration:.0f} s grasp -> "
+            f"{label}: RMS E_i {np.sqrt(np.nanmean(res.marker_error ** 2)) * 1e3:.2f} mm, joint-angle RMS error {rms:.2f}° vs the truth, "
+            f"{res.timing['solve'] * 1e3:.0f} ms")  # fmt: skip
+    io.write_storage(out / "grasp_q_thesis.mot", thesis.t, {n: np.degrees(thesis.q[:, j]) for j, n in enumerate(hand.joint_names)}, name="joint angles, thesis method", in_degrees=True)
     import warnings
 
     with warnings.catch_warnings():
@@ -92,7 +96,30 @@ def full_pipeline(hand, out_dir, log=print, duration=2.0, rate=50.0, noise=0.000
         rows, _ = pipeline.run(hand, kin.t, kin.q, out)
     for line in pipeline.format_summary(rows).splitlines():
         log("  " + line)
-    return [c3d] + [Path(p) for r in rows for p in r["outputs"]]
+    return [c3d, out / "grasp_q_thesis.mot"] + [Path(p) for r in rows for p in r["outputs"]]
+
+
+def kinematic_models(hand, out_dir, log=print):
+    """Thesis §2.3.1 B-C on synthetic tasks: surface vs skeletal angles (Figs 2.15-2.16), the
+    palm arc against a rigid palm and 4-/5-/6-DoF thumbs (Figs 2.11-2.13)."""
+    from hand_ocp import skeletal_kinematics as sk
+
+    out = Path(out_dir)
+    model = hand.pinocchio_model
+    t = np.linspace(0.0, 1.0, 41)
+    q, _, _ = motions.grasp_release(hand.joint_names, model.lowerPositionLimit, model.upperPositionLimit, t, closure=0.8)
+    res = hand.markers_to_angles(hand.synthesize_markers(q, rate=40.0), method="thesis")
+    files = [plots.save(plots.surface_vs_skeletal(res, hand.joint_names), out / "fig2_15_surface_vs_skeletal.png")]
+    markers = hand.synthesize_markers(motions.opposition(hand.joint_names, t), rate=40.0)
+    palm = sk.compare_models(hand, markers, sk.PALM_MODELS)
+    thumb = sk.compare_models(hand, markers, sk.THUMB_MODELS)
+    little, first = ["MCP4", "Tip4", "MCP5", "PIP5", "DIP5", "Tip5"], ["CMC1", "MCP1", "IP1", "Tip1"]
+    log("thumb-little finger opposition (synthetic Task S2), max E_i [mm] of the best fit of each model:")
+    for line in (sk.comparison_table(palm, little) + "\n" + sk.comparison_table(thumb, first)).splitlines():
+        log("  " + line)
+    files.append(plots.save(plots.model_comparison(palm, little, "Palm arc against a rigid palm, opposition (cf. thesis Figs 2.11-2.12)"), out / "fig2_12_palm_arc.png"))
+    files.append(plots.save(plots.model_comparison(thumb, first, "Thumb models, opposition (cf. thesis Fig 2.13)"), out / "fig2_13_thumb_models.png"))
+    return files
 
 
 def thesis_activation_scenario(hand, duration=2 * np.pi, rate=50.0):
@@ -190,6 +217,7 @@ def run(hand, out_dir, log=print):
         "thesis Eq 2.29b as printed: τ_Link + K q̇ + τ_s": report["tau_joint_thesis"][:, j],
     }
     files.append(plots.save(plots.torque_components(t, report["q"][:, j], components, totals), out / "fig2_21_index_mcp_components.png"))
+    files += kinematic_models(hand, out, log)
     if hand.muscle_paths:
         from hand_ocp import validation
 

@@ -360,3 +360,30 @@ def write_markers_csv(path, names, positions, rate, units="m"):
     t = np.arange(X.shape[0]) / rate
     columns = {f"{n}_{c}": X[:, i, j] for i, n in enumerate(names) for j, c in enumerate("xyz")}
     return write_csv(path, t, columns, comment=f"units: {units}")
+
+
+def read_thickness(path):
+    """Marker distances ``|h_i|`` (Algorithm 2.2 "joint thickness") from a CSV file.
+
+    Format: a header ``marker,h_mm`` and one row per marker, millimetres, e.g.
+    ``PIP2,9.5``. Returns ``{marker: metres}``.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise MotionFileError(f"{path}: no such file")
+    lines = [ln.strip() for ln in path.read_text().splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
+    if not lines or [c.strip() for c in lines[0].split(",")] != ["marker", "h_mm"]:
+        raise MotionFileError(f"{path}: the first line must be the header 'marker,h_mm' (distances in millimetres)")
+    out = {}
+    for k, line in enumerate(lines[1:], start=2):
+        cells = [c.strip() for c in line.split(",")]
+        try:
+            value = float(cells[1]) if len(cells) == 2 else float("nan")
+        except ValueError:
+            value = float("nan")
+        if not (np.isfinite(value) and 0.0 < value < 50.0):
+            raise MotionFileError(f"{path}: row {k} ({line!r}) must be '<marker>,<h in mm, 0-50>'")
+        if cells[0] in out:
+            raise MotionFileError(f"{path}: marker {cells[0]} is given twice")
+        out[cells[0]] = value / 1000.0
+    return out

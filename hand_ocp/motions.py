@@ -82,3 +82,38 @@ def grasp_release(joint_names, lower, upper, t, duration=None, closure=0.6):
     target = np.array([(closure if n.endswith("_flex") else closure / 4) * max(hi, 0.0) for n, hi in zip(joint_names, upper)])
     target = np.clip(target, lower, upper)
     return np.outer(s, target), np.outer(ds, target), np.outer(dds, target)
+
+
+#: Thumb-little finger opposition posture (Task S2, Fig 2.9), °: thumb across the palm to the
+#: little fingertip with the palm arc cupped. hand_ocp's choice of a plausible posture.
+OPPOSITION_DEG = {
+    "thumb_cmc_abd": 40.0, "thumb_cmc_flex": 25.0, "thumb_mcp_abd": 10.0, "thumb_mcp_flex": 40.0,
+    "thumb_ip_ps": 10.0, "thumb_ip_flex": 40.0,
+    "ring_cmc_abd": 3.0, "ring_cmc_flex": 10.0, "ring_mcp_flex": 30.0, "ring_pip_flex": 30.0,
+    "little_cmc_abd": 8.0, "little_cmc_flex": 20.0, "little_mcp_flex": 50.0, "little_pip_flex": 40.0, "little_dip_flex": 20.0,
+}  # fmt: skip
+
+
+def opposition(joint_names, t, posture=None):
+    """Thumb-little finger opposition: a smooth ramp from q = 0 to ``posture`` and back.
+
+    ``q(t) = q_target (1 - cos(2 pi (t - t_0) / D)) / 2`` with D the span of ``t``.
+
+    Parameters
+    ----------
+    posture : dict of str -> float, optional
+        Target angles, rad; default :data:`OPPOSITION_DEG`.
+
+    Returns
+    -------
+    q : numpy.ndarray, shape (T, nq)
+        rad.
+    """
+    t = np.asarray(t, dtype=float)
+    posture = {k: v * DEG for k, v in OPPOSITION_DEG.items()} if posture is None else posture
+    unknown = sorted(set(posture) - set(joint_names))
+    if unknown:
+        raise ValueError(f"unknown joint(s) {unknown}; the model has {joint_names}")
+    s = 0.5 * (1 - np.cos(2 * np.pi * (t - t[0]) / (t[-1] - t[0])))
+    target = np.array([posture.get(n, 0.0) for n in joint_names])
+    return np.outer(s, target)

@@ -246,3 +246,42 @@ def normalised_lengths(t, q_deg, l_norm, names, groups, title):
     fig.suptitle(title)
     fig.tight_layout()
     return fig
+
+
+def surface_vs_skeletal(res, joint_names, fingers=("index", "middle", "ring", "little")):
+    """Skeletal ``q_k`` against surface ``Q_k`` angles per finger joint (like thesis Figs 2.15-2.16)."""
+    plt = _plt()
+    rows = ("dip_flex", "pip_flex", "mcp_flex")
+    fig, axes = plt.subplots(len(rows), len(fingers), figsize=(3.0 * len(fingers), 2.6 * len(rows)), squeeze=False)
+    for c, finger in enumerate(fingers):
+        for r, dof in enumerate(rows):
+            j = joint_names.index(f"{finger}_{dof}")
+            ax = axes[r][c]
+            Q, q = np.degrees(res.surface_q[:, j]), np.degrees(res.q[:, j])
+            ax.plot(Q, q, ".", ms=3)
+            ok = np.isfinite(Q) & np.isfinite(q)
+            if ok.sum() > 2:
+                slope, icpt = np.polyfit(Q[ok], q[ok], 1)
+                r2 = np.corrcoef(Q[ok], q[ok])[0, 1] ** 2
+                ax.set_title(f"{finger} {dof.split('_')[0].upper()}: q = {slope:.2f} Q {icpt:+.1f}°, R² {r2:.3f}", fontsize=8)
+            ax.set_xlabel("surface Q [°]", fontsize=8)
+            ax.set_ylabel("skeletal q [°]", fontsize=8)
+    fig.suptitle("Thesis method: skeletal against surface rotational angles (cf. thesis Figs 2.15-2.16)")
+    fig.tight_layout()
+    return fig
+
+
+def model_comparison(comparisons, markers, title):
+    """Max ``E_i`` per marker for several kinematic models (like thesis Figs 2.12-2.13)."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(1.2 * len(markers) + 3, 3.6))
+    width = 0.8 / len(comparisons)
+    x = np.arange(len(markers))
+    for k, (name, c) in enumerate(comparisons.items()):
+        ax.bar(x + k * width, [1e3 * c["max_error"][m] for m in markers], width, label=name)
+    ax.set_xticks(x + 0.4 - width / 2, markers)
+    ax.set_ylabel("max E_i [mm]")
+    ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=7, loc="best")
+    fig.tight_layout()
+    return fig
