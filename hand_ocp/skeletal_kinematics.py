@@ -135,8 +135,25 @@ class KinematicsResult:
         return np.array([s in good for s in self.status])
 
 
-def default_marker_set(hand):
-    """The Fig 2.7 marker set on a generated hand (right or left), list of :class:`Marker`."""
+def default_marker_set(hand, thickness=None, skin_offset=0.0):
+    """The Fig 2.7 marker set on a generated hand (right or left), list of :class:`Marker`.
+
+    Parameters
+    ----------
+    thickness : dict of str -> float, optional
+        Distance from the joint centre (or the end of the distal phalanx, for ``Tip<n>``)
+        to the skin under the marker, m, per marker; default the bone's Table 2.5 radius.
+    skin_offset : float
+        Skin to marker centre, m (e.g. 0.003 for the thesis' 6 mm markers), added to every
+        joint, tip and CMC1 marker. The thesis method's ``|h_i|`` is thickness + skin offset.
+    """
+    thickness = {} if thickness is None else dict(thickness)
+    roles = {f"{j}{n}" for n in (2, 3, 4, 5) for j in ("MCP", "PIP", "DIP", "Tip")} | {"CMC1", "MCP1", "IP1", "Tip1"}
+    stray = sorted(set(thickness) - roles)
+    if stray:
+        raise ValueError(f"thickness given for {stray}, which are not joint, tip or CMC1 markers")
+    if not (np.isfinite(skin_offset) and 0.0 <= skin_offset < 0.02):
+        raise ValueError(f"skin_offset must be in [0, 20) mm, got {skin_offset * 1e3:g} mm")
     import pinocchio as pin
 
     model = hand.pinocchio_model
@@ -162,7 +179,8 @@ def default_marker_set(hand):
             "Tip": (f"{digit}_distal", f"{digit}_tip", "DP"),
         }
         for label, (body, frame, s) in joints.items():
-            fixed(f"{label}{n}", body, T[frame].translation + seg[(digit, s)].radius * dorsal_bh)
+            r = thickness.get(f"{label}{n}", seg[(digit, s)].radius) + skin_offset
+            fixed(f"{label}{n}", body, T[frame].translation + r * dorsal_bh)
     # thumb: dorsal is the extension side, -z of {BT} (flexion moves the thumb toward +z)
     R_bt = T["thumb_base"].rotation
     dorsal_thumb = -R_bt[:, 2]
@@ -171,9 +189,10 @@ def default_marker_set(hand):
         "IP": ("thumb_proximal", "thumb_ip_ps_link", "PP"),
         "Tip": ("thumb_distal", "thumb_tip", "DP"),
     }.items():
-        fixed(f"{label}1", body, T[frame].translation + seg[("thumb", s)].radius * dorsal_thumb)
+        r = thickness.get(f"{label}1", seg[("thumb", s)].radius) + skin_offset
+        fixed(f"{label}1", body, T[frame].translation + r * dorsal_thumb)
     base = T["thumb_base"].translation + 0.15 * seg[("thumb", "MC")].length * R_bt[:, 0]
-    fixed("CMC1", "thumb_metacarpal", base + seg[("thumb", "MC")].radius * dorsal_thumb)
+    fixed("CMC1", "thumb_metacarpal", base + (thickness.get("CMC1", seg[("thumb", "MC")].radius) + skin_offset) * dorsal_thumb)
     # clusters
     bh0 = np.array([0.5 * seg[("middle", "MC")].length, 0.0, BH_CLUSTER_HEIGHT])
     for name, offset in (("BH0", 0), ("BHx", np.array([CLUSTER_SIZE, 0, 0])), ("BHy", np.array([0, CLUSTER_SIZE, 0]))):
@@ -495,7 +514,7 @@ class ThesisModel:
     bt_in_parent: tuple
 
 
-def thesis_model(hand, thickness=None):
+def thesis_model(hand, thickness=None, marker_set=None):
     """Build :class:`ThesisModel` from the hand (bone lengths from its URDF, which scales
     with hand length through Buchholz et al. 1992) and the marker distances ``|h_i|``.
 
@@ -504,13 +523,18 @@ def thesis_model(hand, thickness=None):
     thickness : dict of str -> float, optional
         ``|h_i|`` per marker name, m; defaults to the distances in the hand's marker set
         (the Table 2.5 radii). Unknown names raise.
+    marker_set : list of Marker, optional
+        Where the default ``|h_i|`` come from; default ``hand.marker_set``.
     """
     if not hasattr(hand, "geometry"):
         raise ValueError("method='thesis' needs a generated hand (Hand.default or Hand.from_hand_length): it relies on the D-H chains of Table 2.4")
     if hand.pinocchio_model.nq != 26:
         raise ValueError("method='thesis' works on the 26-DoF hand, whose base is {BH}; use method='optimal' for the upper limb")
     ch = _Chains(hand)
-    markers = {m.name: m for m in hand.marker_set}
+    markers = {m.name: m for m in (hand.marker_set if marker_set is None else marker_set)}
+    missing = [r for roles in _ROLES.values() for r in roles if r not in markers] + [c for c in ("BT0", "BTx", "BTy") if c not in markers]
+    if missing:
+        raise ValueError(f"method='thesis' needs the Fig 2.7 markers in the marker set; it lacks {missing}")
     q0 = np.zeros((1, hand.nq))
     fk = ch.fk(q0)
     X0 = {n: ch.point(fk, m.body, m.position)[0] for n, m in markers.items()}
@@ -583,10 +607,12 @@ def _thesis_solve(model, X, bt_pose, calibrate=False):
         spread[key] = s
         return psi
 
-    def angle(digit, dof, target):
+    def angle(digit, dof, target, origin=None):
+        """g^-1 step: the joint angle that points the bone from ``origin`` (its proximal
+        centre; default the chain's own joint position) at ``target`` (its distal centre)."""
         j = jid(digit, dof)
         FR, Fp = ch.pre(fk, j)
-        qj = _joint_angle(FR, Fp, ch.axis[j], child_c(j), target)
+        qj = _joint_angle(FR, Fp if origin is None else origin, ch.axis[j], child_c(j), target)
         q[:, ch.iq[j]] = qj
         ch.set_angle(fk, j, qj)
         return qj
@@ -652,9 +678,9 @@ def _thesis_solve(model, X, bt_pose, calibrate=False):
         # MCP (Eq 2.26): triangles X_MCP-X_PIP-x_PIP and X_MCP-x_MCP-x_PIP
         x_mcp = circle(mcp, X[mcp], h[mcp], x_pip, l_pp, n, truth.get(mcp))
         # skeletal inverse kinematics g^-1 (Eq 2.14d), analogous to Eqs 2.10-2.13
-        angle(digit, "mcp_flex", x_pip)
-        angle(digit, "pip_flex", x_dip)
-        angle(digit, "dip_flex", x_tip)
+        angle(digit, "mcp_flex", x_pip, x_mcp)
+        angle(digit, "pip_flex", x_dip, x_pip)
+        angle(digit, "dip_flex", x_tip, x_dip)
         cors.update({mcp: x_mcp, pip: x_pip, dip: x_dip, tip: x_tip})
     return q, cors, flags, spread, sides
 
@@ -736,7 +762,7 @@ def bt_from_cluster(X_bh, names, marker_set, frames=None):
     return R, X0[ok].mean(axis=0) - R @ known["BT0"].position
 
 
-def thesis_inverse(hand, X_bh, names, thickness=None, bt_reference=None, d_fit_degree=2):
+def thesis_inverse(hand, X_bh, names, thickness=None, bt_reference=None, d_fit_degree=2, marker_set=None):
     """The thesis' surface-to-skeleton mapping (Algorithm 2.2 and the forward path of Fig 2.6).
 
     Geometry and choices
@@ -780,14 +806,15 @@ def thesis_inverse(hand, X_bh, names, thickness=None, bt_reference=None, d_fit_d
     {joint: polynomial coefficients, m}, ``dz`` {joint id: (T,)} m, ``singular``
     {description: frame indices}.
     """
-    model = thesis_model(hand, thickness)
+    marker_set = hand.marker_set if marker_set is None else marker_set
+    model = thesis_model(hand, thickness, marker_set)
     idx = {n: i for i, n in enumerate(names)}
     needed = [r for roles in _ROLES.values() for r in roles]
     absent = [r for r in needed if r not in idx]
     if absent:
         raise ValueError(f"method='thesis' needs the Fig 2.7 markers; missing {absent} (map custom labels with marker_map=...)")
     X = {r: X_bh[:, idx[r]] for r in needed}
-    bt = bt_from_cluster(X_bh, names, hand.marker_set, bt_reference)
+    bt = bt_from_cluster(X_bh, names, marker_set, bt_reference)
     if bt is not None:
         j0 = model.chains.id["thumb_cmc_abd"]
         MR, Mp = model.chains.P[j0]
@@ -919,9 +946,9 @@ def markers_to_angles(hand, markers, method="optimal", marker_set=None, mode="tr
     mask = ~np.isnan(X_bh).any(axis=2)
     t = np.arange(X.shape[0]) / markers.rate
     thesis = None
-    if method == "thesis" or marker_set is hand.marker_set:
+    if method == "thesis" or {"BT0", "BTx", "BTy"} <= set(known):
         try:
-            thesis = thesis_inverse(hand, X_bh, names, thickness=thickness, bt_reference=bt_reference, d_fit_degree=d_fit_degree)
+            thesis = thesis_inverse(hand, X_bh, names, thickness=thickness, bt_reference=bt_reference, d_fit_degree=d_fit_degree, marker_set=marker_set)
         except ValueError:
             if method == "thesis":
                 raise
@@ -968,7 +995,7 @@ def markers_to_angles(hand, markers, method="optimal", marker_set=None, mode="tr
     return KinematicsResult(t, q, names, error, X_hat, base, status, timing, method, **extras)
 
 
-def synthesize_markers(hand, q, rate=100.0, noise=0.0, seed=0, base_pose=None, marker_set=None, occlusions=None):
+def synthesize_markers(hand, q, rate=100.0, noise=0.0, seed=0, base_pose=None, marker_set=None, occlusions=None, thickness=None, skin_offset=0.0):
     """Marker trajectories generated from the model (the ground truth for tests and the demo).
 
     Parameters
@@ -983,12 +1010,18 @@ def synthesize_markers(hand, q, rate=100.0, noise=0.0, seed=0, base_pose=None, m
         ``W_T_BH``; default the identity.
     occlusions : dict of str -> (start, stop), optional
         Marker names and frame ranges where the marker is missing (NaN).
+    thickness, skin_offset : optional
+        Marker placement of :func:`default_marker_set` (instead of ``marker_set``).
 
     Returns
     -------
     MarkerData
     """
     q = np.atleast_2d(hand._vector(q, "q"))
+    if thickness is not None or skin_offset:
+        if marker_set is not None:
+            raise ValueError("give either marker_set or thickness/skin_offset")
+        marker_set = default_marker_set(hand, thickness, skin_offset)
     marker_set = hand.marker_set if marker_set is None else marker_set
     T = q.shape[0]
     X = np.asarray(hand.marker_positions_fun(marker_set).map(T)(q.T).full()).reshape(3, T, len(marker_set)).transpose(1, 2, 0)

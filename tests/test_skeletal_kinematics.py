@@ -148,6 +148,38 @@ def test_thesis_singular_cases_are_reported(hand):
     assert np.isfinite(res.q).all()
 
 
+def test_thesis_error_from_a_misspecified_thickness(hand, grasp):
+    """A |h_PIP| off by dh moves x_PIP along the circle of radius l_MP about the (exact) x_DIP
+    by s = dh / cos(q_PIP) (the PIP marker's offset is perpendicular to PP, the circle's
+    tangent perpendicular to MP). To first order the MP bone turns by s / l_MP, which is the
+    DIP error; x_MCP then slides along the metacarpal by s sin(q_PIP) / cos(q_MCP), so PP turns
+    by at most s (cos q_PIP + sin q_PIP tan q_MCP) / l_PP, the MCP error; the PIP error is
+    at most the sum of the two."""
+    t, q = grasp
+    dh = 0.0002  # m
+    model = sk.thesis_model(hand)
+    res = hand.markers_to_angles(hand.synthesize_markers(q), method="thesis", thickness={"PIP2": model.thickness["PIP2"] + dh})
+    col = {d: hand.joint_names.index(f"index_{d}") for d in ("mcp_flex", "pip_flex", "dip_flex")}
+    q_mcp, q_pip = q[:, col["mcp_flex"]], q[:, col["pip_flex"]]
+    s = dh / np.cos(q_pip)
+    mp = s / model.bone_length["index_dip_flex"]
+    pp = s * (np.cos(q_pip) + np.sin(q_pip) * np.tan(q_mcp)) / model.bone_length["index_pip_flex"]
+    err = {d: np.abs(res.q[:, j] - q[:, j]) for d, j in col.items()}
+    assert np.all(err["dip_flex"] <= 1.01 * mp) and np.all(err["dip_flex"] >= 0.9 * mp)  # rad
+    assert np.all(err["mcp_flex"] <= 1.01 * pp + 1e-12)
+    assert np.all(err["pip_flex"] <= 1.01 * (mp + pp))
+    others = [j for j in range(hand.nq) if not hand.joint_names[j].startswith("index_")]
+    assert np.abs(res.q[:, others] - q[:, others]).max() < THESIS_BOUND
+    # given the right thickness (and the 3 mm skin offset of a 6 mm marker) it is exact again
+    markers = hand.synthesize_markers(q, thickness={"PIP2": 0.012}, skin_offset=0.003)
+    h = {n: v + 0.003 for n, v in model.thickness.items()}
+    h["PIP2"] = 0.015
+    assert np.abs(hand.markers_to_angles(markers, method="thesis", thickness=h).q - q).max() < THESIS_BOUND
+    matching = sk.default_marker_set(hand, {"PIP2": 0.012}, 0.003)
+    assert np.abs(hand.markers_to_angles(markers, method="thesis", marker_set=matching).q - q).max() < THESIS_BOUND
+    assert np.abs(hand.markers_to_angles(markers, marker_set=matching).q - q).max() < 1e-5
+
+
 @pytest.mark.parametrize("mode", ["trajectory", "frame"])
 def test_optimal_method_recovers_a_noise_free_grasp(hand, grasp, mode):
     t, q = grasp
@@ -209,8 +241,13 @@ def test_palm_arc_and_thumb_model_comparisons(hand):
     assert max(arc[m] for m in little + ("MCP4", "Tip4")) < 1e-5  # m
     assert min(rigid[m] for m in little) > 0.005  # m: > 5 mm at every little-finger marker
     assert max(rigid[m] for m in little) > 2 * max(rigid[m] for m in ("Tip2", "Tip3", "Tip1"))
+    model = hand.pinocchio_model
+    grasp = hand.synthesize_markers(motions.grasp_release(hand.joint_names, model.lowerPositionLimit, model.upperPositionLimit, np.linspace(0, 1, 21))[0])
+    palm = sk.compare_models(hand, grasp, sk.PALM_MODELS)
+    arc, rigid = palm["palm arc (2-DoF CMC4, CMC5)"]["max_error"], palm["rigid palm (static CMC4, CMC5)"]["max_error"]
+    assert max(arc.values()) < 1e-5 and max(rigid[m] for m in little) > 0.002  # m
     thumb_markers = ("CMC1", "MCP1", "IP1", "Tip1")
-    for task in (markers, hand.synthesize_markers(motions.grasp_release(hand.joint_names, hand.pinocchio_model.lowerPositionLimit, hand.pinocchio_model.upperPositionLimit, np.linspace(0, 1, 21))[0])):
+    for task in (markers, grasp):
         thumb = sk.compare_models(hand, task, sk.THUMB_MODELS)
         worst = {name: max(c["max_error"][m] for m in thumb_markers) for name, c in thumb.items()}
         four, five, six = worst.values()
