@@ -234,7 +234,7 @@ def cmd_kinematics(args):
         mx = np.max(e[seen]) * 1e3 if seen.any() else float("nan")
         print(f"{name:<6} {rms:12.3f} {mx:12.3f} {int(np.isnan(X[:, i]).any(axis=1).sum()):15d}")
     for name, runs in res.gaps.items():
-        print(f"gap: {name} missing in frames " + ", ".join(f"{a}-{b - 1}" for a, b in runs) + (" (those frames of its digit are NaN in the .mot)" if res.method == "thesis" else " (bridged)"))
+        print(f"gap: {name} missing in frames " + ", ".join(f"{a}-{b - 1}" for a, b in runs) + (" (the angles that need it are NaN there in the .mot)" if res.method == "thesis" else " (bridged)"))
     for what, frames in res.singular.items():
         print(f"note: {what}: {len(frames)} frame(s), first {frames[:5].tolist()}")
     for joint, frames in res.out_of_range.items():

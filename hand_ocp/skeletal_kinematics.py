@@ -435,12 +435,14 @@ def _fe_plane_angle(FR, Fp, axis, e1, points):
     axis. Returns ``psi`` in (-pi/2, pi/2] and the in-plane spread (m², 0 = degenerate).
     """
     e2 = np.cross(axis, e1)
-    Sxx = Syy = Sxy = 0.0
-    for X in points:
+    Sxx = Syy = Sxy = seen = 0.0
+    for X in points:  # a missing point (NaN) is left out; none seen gives NaN
         P = _local(FR, Fp, X)
-        x, y = P @ e1, P @ e2
-        Sxx, Syy, Sxy = Sxx + x * x, Syy + y * y, Sxy + x * y
-    return 0.5 * np.arctan2(2.0 * Sxy, Sxx - Syy), np.hypot(Sxx - Syy, 2.0 * Sxy)
+        ok = np.isfinite(P).all(axis=1)
+        x, y = np.where(ok, P @ e1, 0.0), np.where(ok, P @ e2, 0.0)
+        Sxx, Syy, Sxy, seen = Sxx + x * x, Syy + y * y, Sxy + x * y, seen + ok
+    psi = np.where(seen > 0, 0.5 * np.arctan2(2.0 * Sxy, Sxx - Syy), np.nan)
+    return psi, np.where(seen > 0, np.hypot(Sxx - Syy, 2.0 * Sxy), np.nan)
 
 
 def _joint_angle(FR, Fp, axis, c, target):
@@ -883,8 +885,8 @@ def markers_to_angles(hand, markers, method="optimal", marker_set=None, mode="tr
         World positions, m; must contain the BH cluster (BH0, BHx, BHy) in every frame.
     method : {"optimal", "thesis"}
         ``"thesis"``: the surface-to-skeleton mapping of Algorithm 2.2 (closed form, see
-        :func:`thesis_inverse`); a digit's angles are NaN in frames where one of its markers
-        is missing, and ``gaps`` says where. ``"optimal"``: marker least squares, warm-started
+        :func:`thesis_inverse`); the angles that need a missing marker are NaN in those
+        frames, and ``gaps`` says where. ``"optimal"``: marker least squares, warm-started
         from the thesis method where it is available.
     mode : {"trajectory", "frame"}
         Optimal method only.

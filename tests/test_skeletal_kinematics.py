@@ -215,11 +215,15 @@ def test_an_occluded_marker(hand, grasp):
     thesis = hand.markers_to_angles(markers, method="thesis")
     assert thesis.gaps == {"DIP2": [(20, 40)]}
     assert thesis.status[19] == "ok" and thesis.status[20] == "gap: DIP2" and thesis.status[40] == "ok"
-    index = [hand.joint_names.index(f"index_{d}") for d in ("mcp_abd", "mcp_flex", "pip_flex", "dip_flex")]
+    index = [hand.joint_names.index(f"index_{d}") for d in ("mcp_flex", "pip_flex", "dip_flex")]
     assert np.isnan(thesis.q[20:40, index]).all() and not thesis.converged[20:40].any()
-    others = np.delete(np.arange(hand.nq), index)
+    others = np.delete(np.arange(hand.nq), index)  # the MCP Ab/Ad plane still has PIP2 and Tip2
     assert np.abs(thesis.q[:, others] - q[:, others]).max() < THESIS_BOUND
     assert np.abs(thesis.q[:20] - q[:20]).max() < THESIS_BOUND
+    # CMC1 only helps to find the thumb's CMC plane (Eq A.1a needs MCP1 alone): no gap in q
+    helper = hand.markers_to_angles(hand.synthesize_markers(q, occlusions={"CMC1": (0, 30)}), method="thesis")
+    assert helper.gaps == {"CMC1": [(0, 30)]} and helper.converged.all()
+    assert np.abs(helper.q - q).max() < THESIS_BOUND
     res = hand.markers_to_angles(markers)
     truth = hand.synthesize_markers(q).positions[:, i]
     assert np.isnan(res.marker_error[20:40, i]).all() and np.isfinite(res.marker_error[:20, i]).all()
@@ -340,11 +344,11 @@ def test_kinematics_command(hand, grasp, tmp_path, capsys):
     thick.write_text("marker,h_mm\nPIP2,9.9\n")
     assert main(["kinematics", "--markers", str(path), "--method", "thesis", "--thickness", str(thick), "--out", str(tmp_path / "t.mot")]) == 0
     labels, data, _ = io._read_storage(tmp_path / "t.mot")
-    middle = [labels.index(f"middle_{d}") for d in ("mcp_abd", "mcp_flex", "pip_flex", "dip_flex")]
+    middle = [labels.index(f"middle_{d}") for d in ("mcp_flex", "pip_flex", "dip_flex")]
     assert np.isnan(data[5:8, middle]).all()
     rest = [k for k in range(1, data.shape[1]) if k not in middle]
     assert np.abs(np.radians(data[:, rest]) - q[:20, [k - 1 for k in rest]]).max() < 1e-6  # the .mot keeps 8 digits
     out = capsys.readouterr().out
-    assert "thesis (Algorithm 2.2)" in out and "gap: Tip3 missing in frames 5-7 (those frames of its digit are NaN in the .mot)" in out
+    assert "thesis (Algorithm 2.2)" in out and "gap: Tip3 missing in frames 5-7 (the angles that need it are NaN there in the .mot)" in out
     assert main(["kinematics", "--markers", str(path), "--thickness", str(thick), "--out", str(tmp_path / "x.mot")]) == 2
     assert "--thickness is an input of the thesis method" in capsys.readouterr().err
