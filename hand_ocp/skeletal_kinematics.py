@@ -83,7 +83,8 @@ class KinematicsResult:
     marker_error : numpy.ndarray, shape (T, n_markers)
         ``E_i = |X_i - X_hat_i|`` (Eq 2.28), m; NaN where the marker was missing.
     reconstructed : numpy.ndarray, shape (T, n_markers, 3)
-        Model marker positions ``X_hat_i`` in {BH}, m (also where the measurement was missing).
+        Model marker positions ``X_hat_i`` in {BH}, m (also where the measurement was missing;
+        NaN where the thesis method has no angles for the marker's bone).
     base_pose : numpy.ndarray, shape (T, 4, 4)
         ``W_T_BH``: from the BH cluster (Algorithm 2.1), refined by the optimal method when ``estimate_base``.
     status : list of str
@@ -960,7 +961,7 @@ def markers_to_angles(hand, markers, method="optimal", marker_set=None, mode="tr
     if method == "thesis":
         q = thesis["q"]
         ch = thesis["model"].chains
-        fk = ch.fk(np.nan_to_num(q), thesis["dz"])
+        fk = ch.fk(q, thesis["dz"])  # NaN angles make exactly the markers below them NaN
         X_hat = np.stack([ch.point(fk, m.body, m.position) for m in used], axis=1)
         lost = np.isnan(q).any(axis=1)
         status = []
@@ -991,8 +992,6 @@ def markers_to_angles(hand, markers, method="optimal", marker_set=None, mode="tr
         base = base @ B
     error = np.linalg.norm(X_hat - X_bh, axis=2)
     error[~mask] = np.nan
-    if method == "thesis":
-        error[np.isnan(q).any(axis=1)] = np.nan
     timing["solve"] = time.perf_counter() - tic
     return KinematicsResult(t, q, names, error, X_hat, base, status, timing, method, **extras)
 

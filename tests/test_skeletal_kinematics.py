@@ -220,6 +220,11 @@ def test_an_occluded_marker(hand, grasp):
     others = np.delete(np.arange(hand.nq), index)  # the MCP Ab/Ad plane still has PIP2 and Tip2
     assert np.abs(thesis.q[:, others] - q[:, others]).max() < THESIS_BOUND
     assert np.abs(thesis.q[:20] - q[:20]).max() < THESIS_BOUND
+    # E_i is reported for every marker whose bone does not hang on a missing angle
+    lost = [markers.names.index(n) for n in ("PIP2", "DIP2", "Tip2")]
+    assert np.isnan(thesis.marker_error[20:40, lost]).all()
+    assert np.nanmax(np.delete(thesis.marker_error[20:40], lost, axis=1)) < 1e-12  # m, and finite:
+    assert np.isfinite(np.delete(thesis.marker_error[20:40], lost, axis=1)).all()
     # CMC1 only helps to find the thumb's CMC plane (Eq A.1a needs MCP1 alone): no gap in q
     helper = hand.markers_to_angles(hand.synthesize_markers(q, occlusions={"CMC1": (0, 30)}), method="thesis")
     assert helper.gaps == {"CMC1": [(0, 30)]} and helper.converged.all()
