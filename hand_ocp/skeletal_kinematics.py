@@ -913,6 +913,10 @@ def markers_to_angles(hand, markers, method="optimal", marker_set=None, mode="tr
     """
     if method not in ("optimal", "thesis"):
         raise ValueError(f"method must be 'thesis' or 'optimal', got {method!r}")
+    base_joint = [f.parentJoint for f in hand.pinocchio_model.frames if f.name == "hand_base"]
+    if base_joint != [0]:
+        raise ValueError("markers_to_angles works on hand models whose base link is {BH} ('hand_base'), such as Hand.default(); "
+                         "the upper-limb model would also need the arm's markers")  # fmt: skip
     names = list(markers.names)
     if marker_map:
         stray = [k for k in marker_map if k not in names]

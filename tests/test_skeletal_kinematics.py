@@ -290,9 +290,11 @@ def test_custom_marker_labels(hand, grasp):
         hand.markers_to_angles(markers, marker_map={"MCP9": "MCP2"})
 
 
-def test_bad_marker_input(hand, grasp, tmp_path):
+def test_bad_marker_input(hand, upper_limb, grasp, tmp_path):
     t, q = grasp
     markers = hand.synthesize_markers(q[:5])
+    with pytest.raises(ValueError, match=r"base link is \{BH\}"):
+        upper_limb.markers_to_angles(markers)
     with pytest.raises(ValueError, match="unknown marker name"):
         hand.markers_to_angles(MarkerData(["MCP2x"] + markers.names[1:], markers.positions, 100.0))
     X = markers.positions.copy()
