@@ -388,6 +388,9 @@ class _Chains:
         self.iq = [None] + [model.joints[j].idx_q for j in range(1, model.njoints)]
         self.frames = {f.name: (f.parentJoint, np.array(f.placement.rotation), np.array(f.placement.translation)) for f in model.frames if f.type == pin.FrameType.BODY}
         self.id = {model.names[j]: j for j in range(1, model.njoints)}
+        self.child = {}  # joint -> its (single) child joint in a digit chain
+        for j in range(1, model.njoints):
+            self.child.setdefault(self.parent[j], j)
 
     def fk(self, q, dz=None):
         """Placements ``oMi`` of every joint (index 0 = the base), lists of (T,3,3), (T,3)."""
@@ -571,6 +574,16 @@ def thesis_model(hand, thickness=None, marker_set=None):
     return model
 
 
+def _thumb_frame(model, bt_pose, T):
+    """Frame of the thumb's first joint before its rotation, from the identified {BT}
+    (Algorithm 2.1), or None to keep the model's."""
+    if bt_pose is None:
+        return None
+    BR, Bp = bt_pose
+    MR, Mp = model.bt_in_parent
+    return np.broadcast_to(BR @ MR, (T, 3, 3)), np.broadcast_to(BR @ Mp + Bp, (T, 3))
+
+
 def _thesis_solve(model, X, bt_pose, calibrate=False):
     """The inverse path of Fig 2.6 for all digits; see :func:`thesis_inverse`."""
     ch = model.chains
@@ -587,12 +600,9 @@ def _thesis_solve(model, X, bt_pose, calibrate=False):
 
     def child_c(j):
         """Reference vector of joint j: its child's centre at zero angle, pre-frame coords."""
-        kids = [k for k in range(1, len(ch.parent)) if ch.parent[k] == j]
-        if kids:
-            return ch.P[kids[0]][1]
-        digit = ch.model.names[j].split("_")[0]
-        _, FR, Fp = ch.frames[f"{digit}_tip"]
-        return Fp
+        if j in ch.child:
+            return ch.P[ch.child[j]][1]
+        return ch.frames[ch.model.names[j].split("_")[0] + "_tip"][2]
 
     flex_of = {"cmc_abd": "cmc_flex", "mcp_abd": "mcp_flex", "ip_ps": "ip_flex"}
 
@@ -646,12 +656,7 @@ def _thesis_solve(model, X, bt_pose, calibrate=False):
         if digit == "thumb":
             cmc, mcp, ip, tip = roles
             j0 = jid(digit, "cmc_abd")
-            frame = None
-            if bt_pose is not None:  # {BT} identified from the BT cluster (Algorithm 2.1)
-                BR, Bp = bt_pose
-                MR, Mp = model.bt_in_parent
-                frame = (np.broadcast_to(BR @ MR, (T, 3, 3)), np.broadcast_to(BR @ Mp + Bp, (T, 3)))
-            plane(digit, "cmc_abd", [X[mcp], X[cmc]], frame)
+            plane(digit, "cmc_abd", [X[mcp], X[cmc]], _thumb_frame(model, bt_pose, T))
             x_cmc = p[j0]
             x_mcp = circle(mcp, x_cmc, L[f"{digit}_mcp_abd"], X[mcp], h[mcp], (digit, "cmc_flex"), truth.get(mcp))
             angle(digit, "cmc_flex", x_mcp)
@@ -713,9 +718,7 @@ def surface_inverse(model, X, bt_pose=None):
         first = ch.id[f"{digit}_{chain[0][0][0]}"]
         FR, Fp = ch.pre(fk, first)
         if digit == "thumb" and bt_pose is not None:
-            BR, Bp = bt_pose
-            MR, Mp = model.bt_in_parent
-            FR, Fp = np.broadcast_to(BR @ MR, (T, 3, 3)), np.broadcast_to(BR @ Mp + Bp, (T, 3))
+            FR, Fp = _thumb_frame(model, bt_pose, T)
         if digit in ("index", "middle"):
             Fp = X[_ROLES[digit][0]]  # origin at the MCP landmark (Eq 2.9)
         for dofs, target in chain:
@@ -733,9 +736,8 @@ def surface_inverse(model, X, bt_pose=None):
             Q[:, ch.iq[j]] = _joint_angle(FR, Fp, ch.axis[j], ex, X[target])
             FR = FR @ _rotation(ch.axis[j], Q[:, ch.iq[j]])
             Fp = X[target]
-            kids = [c for c in range(1, len(ch.parent)) if ch.parent[c] == j]
-            if kids:
-                FR = FR @ ch.P[kids[0]][0]
+            if j in ch.child:
+                FR = FR @ ch.P[ch.child[j]][0]
     return Q
 
 
