@@ -569,7 +569,7 @@ def thesis_model(hand, thickness=None, marker_set=None):
     model = ThesisModel(ch, h, lengths, {}, {}, (np.eye(3), np.zeros(3)))
     # branch signs and plane references from the model at q = 0 (so mirrored hands work)
     Xb = {n: x[None, :] for n, x in X0.items()}
-    _, _, _, _, sides = _thesis_solve(model, Xb, None, calibrate=True)
+    sides = _thesis_solve(model, Xb, None, calibrate=True)[4]
     model.side.update(sides)
     return model
 
@@ -592,7 +592,7 @@ def _thesis_solve(model, X, bt_pose, calibrate=False):
     q = np.zeros((T, nq))
     fk = ch.fk(q)
     R, p = fk
-    cors, flags, spread, sides = {}, {}, {}, {}
+    cors, flags, spread, sides, flipped = {}, {}, {}, {}, {}
     h, L = model.thickness, model.bone_length
 
     def jid(digit, dof):
@@ -630,7 +630,9 @@ def _thesis_solve(model, X, bt_pose, calibrate=False):
         ch.set_angle(fk, j, qj)
         return qj
 
-    def circle(key, A, rA, B, rB, plane_of, truth=None):
+    def circle(key, A, rA, B, rB, plane_of, truth=None, flip=1.0, record=True):
+        """Law-of-cosines centre; ``flip = -1`` takes the other solution. With ``record``
+        False, returns ``(x, frames that did not close)`` instead of noting them."""
         digit, dof = plane_of
         FR, o = ch.pre(fk, jid(digit, dof))
         n = np.einsum("tij,j->ti", FR, ch.axis[jid(digit, dof)])
@@ -639,7 +641,9 @@ def _thesis_solve(model, X, bt_pose, calibrate=False):
             x_minus, _ = _circle_point(A, rA, B, rB, o, n, -1.0)
             sides[key] = 1.0 if np.linalg.norm(x_plus - truth) < np.linalg.norm(x_minus - truth) else -1.0
             return truth
-        x, bad = _circle_point(A, rA, B, rB, o, n, model.side[key])
+        x, bad = _circle_point(A, rA, B, rB, o, n, flip * model.side[key])
+        if not record:
+            return x, bad
         flags[key] = bad
         return x
 
@@ -677,20 +681,59 @@ def _thesis_solve(model, X, bt_pose, calibrate=False):
         plane(digit, "mcp_abd", [X[pip], X[dip], X[tip]])
         n = (digit, "mcp_flex")
         l_dp, l_mp, l_pp = L[f"{digit}_tip"], L[f"{digit}_dip_flex"], L[f"{digit}_pip_flex"]
-        # DIP (Eqs 2.17-2.21): triangle X_DIP, x_DIP, X_Tip; the nail marker sits |h_Tip| above
-        # the end of the distal phalanx, so |X_Tip - x_DIP|² = l_DP² + |h_Tip|²
-        x_dip = circle(dip, X[dip], h[dip], X[tip], np.hypot(l_dp, h[tip]), n, truth.get(dip))
-        x_tip = circle(tip, x_dip, l_dp, X[tip], h[tip], n, truth.get(tip))
-        # PIP (Eqs 2.22-2.25): triangles X_PIP-X_DIP-x_DIP (alpha') and X_PIP-x_PIP-x_DIP (alpha'')
-        x_pip = circle(pip, X[pip], h[pip], x_dip, l_mp, n, truth.get(pip))
-        # MCP (Eq 2.26): triangles X_MCP-X_PIP-x_PIP and X_MCP-x_MCP-x_PIP
-        x_mcp = circle(mcp, X[mcp], h[mcp], x_pip, l_pp, n, truth.get(mcp))
+        # the nail marker sits |h_Tip| above the end of the distal phalanx: |X_Tip - x_DIP|² = l_DP² + |h_Tip|²
+        l_tip = np.hypot(l_dp, h[tip])
+        if digit in ("index", "middle"):  # the MCP centre and the metacarpal, known
+            anchor = p[jid(digit, "mcp_abd")]
+            mc_base = ch.point(fk, f"{digit}_metacarpal", np.zeros(3))
+        else:
+            anchor, mc_base = x_mcp_prox, x_cmc
+        if calibrate:
+            x_dip = circle(dip, X[dip], h[dip], X[tip], l_tip, n, truth[dip])
+            x_tip = circle(tip, x_dip, l_dp, X[tip], h[tip], n, truth[tip])
+            x_pip = circle(pip, X[pip], h[pip], x_dip, l_mp, n, truth[pip])
+            x_mcp = circle(mcp, X[mcp], h[mcp], x_pip, l_pp, n, truth[mcp])
+        else:
+            # Each law-of-cosines step has two solutions (the sign of the arccos). The one of
+            # the thesis' sums (alpha' + alpha'', Eq 2.24) holds while the marker offset is not
+            # yet parallel to the next bone: below 90° PIP or MCP flexion and, with the nail
+            # marker, about 68° DIP flexion; past that the other one does. Both are kept, and
+            # per frame the chain is chosen whose marker offsets stand most nearly
+            # perpendicular to their proximal bones (markers over the bone heads, Fig 2.4),
+            # the metacarpal and the MCP centre being known (fixed in {BH} for digits 2-3,
+            # from the CMC step for 4-5).
+            def skew(X_m, x, bone):  # |cos| of the angle between a marker offset and its bone
+                a, b = X_m - x, bone
+                return np.abs(np.sum(a * b, axis=1)) / (np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1))
+
+            chains = []
+            for s_dip in (1.0, -1.0):
+                # DIP (Eqs 2.17-2.21): the triangle X_DIP, x_DIP, X_Tip
+                x_dip, b_dip = circle(dip, X[dip], h[dip], X[tip], l_tip, n, flip=s_dip, record=False)
+                x_tip, b_tip = circle(tip, x_dip, l_dp, X[tip], h[tip], n, record=False)
+                for s_pip in (1.0, -1.0):
+                    # PIP (Eqs 2.22-2.25): X_PIP-X_DIP-x_DIP (alpha') and X_PIP-x_PIP-x_DIP (alpha'')
+                    x_pip, b_pip = circle(pip, X[pip], h[pip], x_dip, l_mp, n, flip=s_pip, record=False)
+                    for s_mcp in (1.0, -1.0):
+                        # MCP (Eq 2.26): X_MCP-X_PIP-x_PIP and X_MCP-x_MCP-x_PIP
+                        x_mcp, b_mcp = circle(mcp, X[mcp], h[mcp], x_pip, l_pp, n, flip=s_mcp, record=False)
+                        score = skew(X[dip], x_dip, x_dip - x_pip) + skew(X[pip], x_pip, x_pip - anchor) + skew(X[mcp], x_mcp, anchor - mc_base)
+                        chains.append(((s_dip, s_pip, s_mcp), (x_dip, x_tip, x_pip, x_mcp), (b_dip, b_tip, b_pip, b_mcp), score))
+            score = np.stack([c[3] for c in chains])
+            best = np.argmin(np.where(np.isnan(score), np.inf, score), axis=0)
+            frames = np.arange(T)
+            x_dip, x_tip, x_pip, x_mcp = (np.stack([c[1][i] for c in chains])[best, frames] for i in range(4))
+            for i, key in enumerate((dip, tip, pip, mcp)):
+                flags[key] = np.stack([c[2][i] for c in chains])[best, frames]
+            for i, key in enumerate((dip, pip, mcp)):
+                signs = np.array([c[0][i] for c in chains])[best]
+                flipped[key] = (signs < 0) & np.isfinite(score).all(axis=0)
         # skeletal inverse kinematics g^-1 (Eq 2.14d), analogous to Eqs 2.10-2.13
-        angle(digit, "mcp_flex", x_pip, x_mcp)
+        angle(digit, "mcp_flex", x_pip, anchor)
         angle(digit, "pip_flex", x_dip, x_pip)
         angle(digit, "dip_flex", x_tip, x_dip)
         cors.update({mcp: x_mcp, pip: x_pip, dip: x_dip, tip: x_tip})
-    return q, cors, flags, spread, sides
+    return q, cors, flags, spread, sides, flipped
 
 
 def surface_inverse(model, X, bt_pose=None):
@@ -783,6 +826,14 @@ def thesis_inverse(hand, X_bh, names, thickness=None, bt_reference=None, d_fit_d
           ``e_h`` is built as a rotation in the plane, which equals the 2x2 solve of
           Eq 2.19/2.23 where that matrix is invertible and stays defined where it is not
           (collinear surface segments, ``Q_k = 0``).
+        * Each law-of-cosines step has two solutions (the sign of the arccos). The thesis'
+          sums (alpha' + alpha'') pick the one that holds below 90° PIP/MCP flexion; past it
+          the other one holds. Both are evaluated and, per frame, the chain is kept whose
+          marker offsets stand most nearly perpendicular to their proximal bones (markers
+          over the bone heads, Fig 2.4); frames on the other solution are reported.
+        * The MCP centre of Eq 2.26 is reported; the F/E angles use the known MCP centre (the
+          metacarpal head, fixed in {BH} for digits 2-3, from the CMC step for 4-5), because
+          Eq 2.26 is ill-conditioned toward 90° MCP flexion.
         * CMC4/5 and the thumb, proximal to distal: the centre of the base joint is known
           (the CMC centre in {BH}; {BT} from the BT cluster, Algorithm 2.1), and each thumb
           F/E plane is known only once the proximal joints are solved (the thesis solves the
@@ -825,12 +876,15 @@ def thesis_inverse(hand, X_bh, names, thickness=None, bt_reference=None, d_fit_d
         MR, Mp = model.chains.P[j0]
         _, BR, Bp = model.chains.frames["thumb_base"]
         model.bt_in_parent = (BR.T @ MR, BR.T @ (Mp - Bp))
-    q, cors, flags, spread, _ = _thesis_solve(model, X, bt)
+    q, cors, flags, spread, _, flipped = _thesis_solve(model, X, bt)
     Q = surface_inverse(model, X, bt)
     singular = {}
     for key, bad in flags.items():
         if bad.any():
             singular[f"law of cosines does not close at {key} (clipped)"] = np.nonzero(bad)[0]
+    for key, f in flipped.items():
+        if f.any():
+            singular[f"other law-of-cosines solution at {key} (its marker offset is past parallel to the next bone)"] = np.nonzero(f)[0]
     for key, s in spread.items():
         low = np.nonzero(s < 1e-8)[0]
         if low.size:

@@ -4,10 +4,11 @@ Ground truth comes from the model: markers synthesised from known joint angles. 
 method is exact on such markers (they obey its assumptions: fixed |h_i| from the joint
 centre, centres in the F/E plane through the Ab/Ad axis, the nail marker perpendicular to
 the distal phalanx), so its noise-free error is floating-point round-off: every law-of-cosines
-step has a condition number of about (l / |h|) / sin(gamma) < 50 for the bone lengths l,
-marker distances |h| and circle-intersection angles gamma of the default hand, at most six
-steps are chained and |q| < 2 rad, which bounds the error by about 6 x 50 x 2 x 2.2e-16
-= 1.3e-13 rad. The tests allow 1e-10 rad.
+step has a condition number of about (l / |h|) / sin(gamma) for the bone length l, marker
+distance |h| and circle-intersection angle gamma (90° - q at the PIP and MCP). Below 50 (sin
+gamma > 0.3), with at most six steps chained and |q| < 2 rad, the error is below
+6 x 50 x 2 x 2.2e-16 = 1.3e-13 rad; the tests allow 1e-10 rad. At the tangency (q = 90°) the
+arccos near 1 keeps half the digits: sqrt(2 eps) |h| / l, about 1e-8 rad; allowed 1e-7 rad.
 """
 
 import numpy as np
@@ -82,6 +83,29 @@ def test_thesis_method_recovers_a_noise_free_grasp(grasp, side):
     j = hand.joint_names.index("index_mcp_abd")
     assert np.abs(res.surface_q[:, j] - q[:, j]).max() < 1e-12
     assert np.abs(res.surface_q - q).max() > np.radians(2)
+
+
+def test_thesis_method_is_exact_over_the_range_of_motion(hand):
+    """Seeded postures over the whole range of motion, PIP flexion beyond 90° included, where
+    the other law-of-cosines solution holds (and is reported)."""
+    model = hand.pinocchio_model
+    q = np.random.default_rng(5).uniform(model.lowerPositionLimit, model.upperPositionLimit, (200, hand.nq))
+    res = hand.markers_to_angles(hand.synthesize_markers(q), method="thesis")
+    assert np.abs(res.q - q).max() < THESIS_BOUND
+    past = np.nonzero(q[:, hand.joint_names.index("index_pip_flex")] > np.pi / 2 + 1e-3)[0]
+    key = "other law-of-cosines solution at PIP2 (its marker offset is past parallel to the next bone)"
+    assert past.size > 10 and set(past) <= set(res.singular[key])
+    assert not [k for k in res.singular if "does not close" in k]
+
+
+def test_thesis_method_at_the_tangency(hand):
+    """PIP at 90° (+- 1e-9, 1e-6 rad): the two law-of-cosines solutions meet."""
+    j = hand.joint_names.index("index_pip_flex")
+    q = np.zeros((5, hand.nq))
+    q[:, hand.joint_names.index("index_mcp_flex")] = 0.3
+    q[:, j] = np.pi / 2 + np.array([-1e-6, -1e-9, 0.0, 1e-9, 1e-6])
+    res = hand.markers_to_angles(hand.synthesize_markers(q), method="thesis")
+    assert np.abs(res.q - q).max() < 1e-7  # rad: sqrt(2 eps) |h| / l ~ 1e-8
 
 
 def test_thesis_method_on_a_scaled_hand_and_an_opposition():
