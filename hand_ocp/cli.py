@@ -222,10 +222,9 @@ def cmd_kinematics(args):
     if thickness and args.method != "thesis":
         raise UserError("--thickness is an input of the thesis method (--method thesis)")
     res = hand.markers_to_angles(MarkerData(names, X, rate), method=args.method, mode=args.mode, thickness=thickness)
-    out = Path(args.out)
-    path = io.write_storage(out, res.t, {n: np.degrees(res.q[:, j]) for j, n in enumerate(hand.joint_names)}, name=f"joint angles (markers_to_angles, method {res.method})", in_degrees=True)
+    paths = io.write_kinematics(Path(args.out), res, hand.joint_names)
     how = f"{res.method} ({args.mode})" if res.method == "optimal" else "thesis (Algorithm 2.2)"
-    print(f"wrote {path}: {len(res.t)} frames, {hand.nq} DoFs, method {how}; {int(res.converged.sum())}/{len(res.t)} frames solved, in {res.timing['solve']:.2f} s")
+    print(f"wrote {', '.join(str(p) for p in paths)}: {len(res.t)} frames, {hand.nq} DoFs, method {how}; {int(res.converged.sum())}/{len(res.t)} frames solved, in {res.timing['solve']:.2f} s")
     print(f"{'marker':<6} {'RMS E_i [mm]':>12} {'max E_i [mm]':>12} {'missing frames':>15}")
     for i, name in enumerate(res.marker_names):
         e = res.marker_error[:, i]
@@ -257,10 +256,17 @@ def cmd_pipeline(args):
         from hand_ocp.skeletal_kinematics import MarkerData
 
         names, X, rate = io.read_markers(args.markers, units=args.units)
-        print(f"-> skeletal kinematics: optimal marker IK over {X.shape[0]} frames", file=sys.stderr)
-        kin = hand.markers_to_angles(MarkerData(names, X, rate))
+        print(f"-> skeletal kinematics: {args.ik_method} method over {X.shape[0]} frames", file=sys.stderr)
+        kin = hand.markers_to_angles(MarkerData(names, X, rate), method=args.ik_method)
+        if np.isnan(kin.q).any():
+            frames = np.nonzero(np.isnan(kin.q).any(axis=1))[0]
+            raise UserError(f"the thesis method has no angles in {frames.size} frame(s) (first {frames[:5].tolist()}; missing markers {sorted(kin.gaps)}); "
+                            "use --ik-method optimal, which bridges gaps")  # fmt: skip
+        if not kin.converged.all():
+            raise UserError(f"marker IK did not converge in {int((~kin.converged).sum())} frame(s); statuses: {sorted(set(kin.status))}")
         t, q = kin.t, kin.q
-        print(f"markers -> joint angles: RMS E_i {np.sqrt(np.nanmean(kin.marker_error ** 2)) * 1e3:.2f} mm, status {sorted(set(kin.status))}")
+        io.write_kinematics(Path(args.out) / "marker_kinematics.mot", kin, hand.joint_names)
+        print(f"markers -> joint angles ({args.ik_method}): RMS E_i {np.sqrt(np.nanmean(kin.marker_error ** 2)) * 1e3:.2f} mm")
     else:
         t, q = _read_motion(args, hand)
     source = args.markers or args.motion
@@ -346,7 +352,8 @@ def build_parser():
     p = sub.add_parser("pipeline", help="markers or joint angles -> torques -> moment arms -> activations, every stage written and plotted")
     muscle_model_options(p)
     motion_options(p, required=False)
-    p.add_argument("--markers", help=".c3d, .trc or .csv markers: joint angles by optimal marker IK first")
+    p.add_argument("--markers", help=".c3d, .trc or .csv markers: joint angles by marker IK first")
+    p.add_argument("--ik-method", choices=("optimal", "thesis"), default="optimal", help="with --markers: optimal marker IK (default) or the thesis' Algorithm 2.2")
     p.add_argument("--units", choices=("m", "mm"), help="marker units of a CSV file when it does not say")
     p.add_argument("--out", required=True, help="output directory")
     p.add_argument("--mode", choices=("frame", "trajectory"), default="frame")

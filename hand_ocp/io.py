@@ -387,3 +387,25 @@ def read_thickness(path):
             raise MotionFileError(f"{path}: marker {cells[0]} is given twice")
         out[cells[0]] = value / 1000.0
     return out
+
+
+def write_kinematics(path, result, joint_names):
+    """Write a :class:`~hand_ocp.skeletal_kinematics.KinematicsResult`.
+
+    ``path`` (.mot, degrees) gets the joint angles; next to it ``<stem>_marker_error.sto``
+    gets ``E_i`` per marker in mm (NaN where a marker was missing) and, for the thesis method,
+    ``<stem>_surface_angles.mot`` the surface angles ``Q`` (degrees) and
+    ``<stem>_centres.csv`` the centres of rotation in {BH} (mm). Returns the paths.
+    """
+    path = Path(path)
+    stem = path.with_suffix("")
+    t = result.t
+    paths = [write_storage(path, t, {n: np.degrees(result.q[:, j]) for j, n in enumerate(joint_names)}, name=f"joint angles (markers_to_angles, method {result.method})", in_degrees=True)]
+    errors = {n: 1e3 * result.marker_error[:, i] for i, n in enumerate(result.marker_names)}
+    paths.append(write_storage(f"{stem}_marker_error.sto", t, errors, name="marker errors E_i = |X_i - X_hat_i| (Eq 2.28), mm"))
+    if result.method == "thesis":
+        Q = {n: np.degrees(result.surface_q[:, j]) for j, n in enumerate(joint_names)}
+        paths.append(write_storage(f"{stem}_surface_angles.mot", t, Q, name="surface joint configuration Q (Eq 2.4d)", in_degrees=True))
+        centres = {f"{n}_{axis}": 1e3 * x[:, k] for n, x in result.centres_of_rotation.items() for k, axis in enumerate("xyz")}
+        paths.append(write_csv(f"{stem}_centres.csv", t, centres, comment="centres of rotation x_i = X_i - h_i (Eq 2.16) in {BH}, mm, keyed by marker"))
+    return paths

@@ -104,8 +104,8 @@ class KinematicsResult:
     dh_offsets : dict of str -> numpy.ndarray
         Thesis method: coefficients of the fitted ``d_k(q_k)`` polynomials (Fig 2.6), m.
     out_of_range : dict of str -> numpy.ndarray
-        Thesis method: frames where a joint's estimate lies outside its range of motion (the
-        closed form has no limits; the optimal method enforces them).
+        Thesis method: frames where a joint's estimate lies more than 1 mrad outside its range
+        of motion (the closed form has no limits; the optimal method enforces them).
     """
 
     t: np.ndarray
@@ -1032,7 +1032,7 @@ def markers_to_angles(hand, markers, method="optimal", marker_set=None, mode="tr
                 status.append("ok")
         lo, hi = hand.pinocchio_model.lowerPositionLimit, hand.pinocchio_model.upperPositionLimit
         with np.errstate(invalid="ignore"):
-            outside = (q < lo - 1e-9) | (q > hi + 1e-9)
+            outside = (q < lo - 1e-3) | (q > hi + 1e-3)  # rad: C3D files keep single precision
         rom = {n: np.nonzero(outside[:, j])[0] for j, n in enumerate(hand.joint_names) if outside[:, j].any()}
         extras = dict(centres_of_rotation=thesis["centres"], surface_q=thesis["surface_q"], gaps=gaps, singular=thesis["singular"], dh_offsets=thesis["dh_offsets"], out_of_range=rom)
     else:

@@ -197,7 +197,17 @@ def test_pipeline_from_markers(tmp_path, capsys):
     markers = hand.synthesize_markers(q, rate=50.0)
     path = io.write_trc(tmp_path / "grasp.trc", markers.names, markers.positions, 50.0)
     assert main(["pipeline", "--markers", str(path), "--out", str(tmp_path / "run")]) == 0
-    assert "markers -> joint angles: RMS E_i 0.00 mm" in capsys.readouterr().out
+    assert "markers -> joint angles (optimal): RMS E_i 0.00 mm" in capsys.readouterr().out
     labels, data, _ = io._read_storage(tmp_path / "run" / "joint_angles.mot")
     assert np.abs(np.radians(data[:, 1:]) - q).max() < 1e-4
+    assert (tmp_path / "run" / "marker_kinematics_marker_error.sto").is_file()
+    assert main(["pipeline", "--markers", str(path), "--ik-method", "thesis", "--out", str(tmp_path / "thesis")]) == 0
+    labels, data, _ = io._read_storage(tmp_path / "thesis" / "joint_angles.mot")
+    assert np.abs(np.radians(data[:, 1:]) - q).max() < 1e-6  # the .mot keeps 10 digits in degrees
+    assert (tmp_path / "thesis" / "marker_kinematics_centres.csv").is_file()
+    gap = hand.synthesize_markers(q, rate=50.0, occlusions={"Tip4": (3, 6)})
+    gapped = io.write_trc(tmp_path / "gap.trc", gap.names, gap.positions, 50.0)
+    capsys.readouterr()
+    assert main(["pipeline", "--markers", str(gapped), "--ik-method", "thesis", "--out", str(tmp_path / "g")]) == 2
+    assert "the thesis method has no angles in 3 frame(s) (first [3, 4, 5]; missing markers ['Tip4'])" in capsys.readouterr().err
     assert main(["pipeline", "--markers", str(path), "--motion", str(path), "--out", str(tmp_path / "x")]) == 2

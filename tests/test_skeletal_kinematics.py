@@ -379,6 +379,12 @@ def test_kinematics_command(hand, grasp, tmp_path, capsys):
     assert np.isnan(data[5:8, middle]).all()
     rest = [k for k in range(1, data.shape[1]) if k not in middle]
     assert np.abs(np.radians(data[:, rest]) - q[:20, [k - 1 for k in rest]]).max() < 1e-6  # the .mot keeps 8 digits
+    labels_q, Q, in_degrees = io._read_storage(tmp_path / "t_surface_angles.mot")
+    assert in_degrees and Q.shape == (20, hand.nq + 1) and labels_q[1:] == hand.joint_names
+    text = (tmp_path / "t_centres.csv").read_text()
+    assert text.startswith("# centres of rotation") and "PIP2_x" in text
+    labels, E, _ = io._read_storage(tmp_path / "t_marker_error.sto")
+    assert np.isnan(E[5:8, labels.index("Tip3")]).all() and np.nanmax(E[:, 1:]) < 1e-4  # mm: C3D keeps single precision
     out = capsys.readouterr().out
     assert "thesis (Algorithm 2.2)" in out and "gap: Tip3 missing in frames 5-7 (the angles that need it are NaN there in the .mot)" in out
     assert main(["kinematics", "--markers", str(path), "--thickness", str(thick), "--out", str(tmp_path / "x.mot")]) == 2
