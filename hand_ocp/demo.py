@@ -88,7 +88,7 @@ def full_pipeline(hand, out_dir, log=print, duration=2.0, rate=50.0, noise=0.000
         log(f"full pipeline: {len(names)} synthetic markers ({noise * 1e3:.1f} mm noise) of a {duration:.0f} s grasp -> "
             f"{label}: RMS E_i {np.sqrt(np.nanmean(res.marker_error ** 2)) * 1e3:.2f} mm, joint-angle RMS error {rms:.2f}° vs the truth, "
             f"{res.timing['solve'] * 1e3:.0f} ms")  # fmt: skip
-    io.write_storage(out / "grasp_q_thesis.mot", thesis.t, {n: np.degrees(thesis.q[:, j]) for j, n in enumerate(hand.joint_names)}, name="joint angles, thesis method", in_degrees=True)
+    thesis_files = io.write_kinematics(out / "grasp_q_thesis.mot", thesis, hand.joint_names)
     import warnings
 
     with warnings.catch_warnings():
@@ -96,7 +96,7 @@ def full_pipeline(hand, out_dir, log=print, duration=2.0, rate=50.0, noise=0.000
         rows, _ = pipeline.run(hand, kin.t, kin.q, out)
     for line in pipeline.format_summary(rows).splitlines():
         log("  " + line)
-    return [c3d, out / "grasp_q_thesis.mot"] + [Path(p) for r in rows for p in r["outputs"]]
+    return [c3d, *thesis_files] + [Path(p) for r in rows for p in r["outputs"]]
 
 
 def kinematic_models(hand, out_dir, log=print):
