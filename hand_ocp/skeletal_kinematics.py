@@ -854,10 +854,15 @@ def thesis_inverse(hand, X_bh, names, thickness=None, bt_reference=None, d_fit_d
         ``|h_i|`` per marker, m (default: the model's marker set).
     bt_reference : slice or array of int, optional
         Frames of the reference posture used to identify {BT} (default: all frames).
+    d_fit_degree : int or None
+        Degree of the ``d_k(q_k)`` polynomials (None: no fit).
+    marker_set : list of Marker, optional
+        Marker placement (default ``hand.marker_set``): the default ``|h_i|`` and the BT
+        cluster's position in {BT}.
 
     Returns
     -------
-    dict with ``q`` (T, nq) rad (NaN where a marker the digit needs is missing),
+    dict with ``q`` (T, nq) rad (NaN for the angles that need a missing marker),
     ``surface_q`` (T, nq) rad, ``centres`` {name: (T, 3)} m, ``dh_offsets``
     {joint: polynomial coefficients, m}, ``dz`` {joint id: (T,)} m, ``singular``
     {description: frame indices}.
