@@ -26,8 +26,8 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/run_all.py
 
 docs: $(STAMP)  # regenerate the generated data and tables (muscle file, docs tables)
-	$(BIN)/python -m hand_ocp.muscle_design
-	$(BIN)/python -c "from hand_ocp import Hand, validation; validation.update_docs(Hand.default(), 'docs/muscles.md')"
+	$(BIN)/python -c "from hand_ocp.model import muscle_design; print('wrote', muscle_design.write_default_file())"
+	$(BIN)/python -c "from hand_ocp import Hand; from hand_ocp.reports import markdown; markdown.update_docs(Hand.default(), 'docs/muscles.md')"
 
 clean-cache:
 	rm -rf $${HAND_OCP_CACHE:-$${XDG_CACHE_HOME:-$$HOME/.cache}/hand_ocp}

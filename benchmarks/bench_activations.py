@@ -2,7 +2,7 @@
 
 Run:  .venv/bin/python benchmarks/bench_activations.py [--sizes 100,200,500,1000]
 
-Motion: a whole-hand grasp and release (hand_ocp.motions.grasp_release) lasting the number of
+Motion: a whole-hand grasp and release (hand_ocp.reports.motions.grasp_release) lasting the number of
 frames at 100 Hz. Measured in one run:
 * per-frame mode: median solve time per frame and frames/s (solver built once, warm starts);
 * trajectory mode: total time for each size, and its growth from 500 to 1000 frames;
@@ -19,7 +19,8 @@ import warnings
 
 import numpy as np
 
-from hand_ocp import Hand, motions
+from hand_ocp import Hand
+from hand_ocp.reports import motions
 
 
 def motion(hand, frames):

@@ -15,7 +15,8 @@ import time
 
 import numpy as np
 
-from hand_ocp import Hand, motions
+from hand_ocp import Hand
+from hand_ocp.reports import motions
 
 
 def _trial(hand, frames, rate=100.0):

@@ -78,7 +78,7 @@ def main(argv=None):
     err_cen = np.abs(central() - J_ad).max()
 
     # next to a wrap onset: EDC2 over the index MCP cylinder
-    i, j = hand.muscle_names.index("EDC2"), hand.joint_names.index("index_mcp_flex")
+    i, j = hand.path_names.index("EDC2"), hand.joint_names.index("index_mcp_flex")
     k = hand.obstacle_names.index([o for o in hand.obstacle_names if o.startswith("EDC2:")][0])
     w = hand.wrapping_fun()
     lo_t, hi_t = 0.0, 1.5

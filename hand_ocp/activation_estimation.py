@@ -41,7 +41,9 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from hand_ocp import musculotendon_dynamics
+from hand_ocp import checks, musculotendon_dynamics
+from hand_ocp.musculotendon_paths import length_rate
+from hand_ocp.names import IPOPT_SUCCESS
 
 TAU_ACT = 0.015  # s
 TAU_DEACT = 0.060  # s
@@ -59,7 +61,8 @@ class ActivationResult:
         Activations (0 for paths that do not cross the selected DoFs).
     e : numpy.ndarray or None
         Excitations when activation dynamics were on.
-    muscle_names : list of str
+    path_names : list of str
+        All paths of the model, in the column order of ``u`` and ``F_mt``.
     paths : list of str
         The paths that took part (those crossing ``dof_names``).
     dof_names : list of str
@@ -78,7 +81,7 @@ class ActivationResult:
 
     t: np.ndarray
     u: np.ndarray
-    muscle_names: list
+    path_names: list
     dof_names: list
     F_mt: np.ndarray
     tau_mt: np.ndarray
@@ -92,6 +95,12 @@ class ActivationResult:
     e: np.ndarray = None
     warnings: list = field(default_factory=list)
     paths: list = field(default_factory=list)
+
+    @property
+    def muscle_names(self):
+        """Deprecated alias of :attr:`path_names`."""
+        checks.deprecated("ActivationResult.muscle_names", "ActivationResult.path_names")
+        return self.path_names
 
 
 def derivatives_from_spline(t, q, spline_lambda=None):
@@ -121,7 +130,7 @@ def derivatives_from_spline(t, q, spline_lambda=None):
 
 def _check_inputs(hand, t, q, v, a):
     t = np.asarray(t, dtype=float).ravel()
-    q = np.atleast_2d(hand._vector(q, "q"))
+    q = np.atleast_2d(checks.states(q, hand.joint_names, "q"))
     if t.shape[0] != q.shape[0]:
         raise ValueError(f"t has {t.shape[0]} samples but q has {q.shape[0]} rows")
     if not np.all(np.isfinite(t)):
@@ -132,7 +141,7 @@ def _check_inputs(hand, t, q, v, a):
         v, a = derivatives_from_spline(t, q)
     elif v is None or a is None:
         raise ValueError("give both v and a, or neither (they are then taken from a smoothing spline of q)")
-    v, a = np.atleast_2d(hand._vector(v, "v")), np.atleast_2d(hand._vector(a, "a"))
+    v, a = (np.atleast_2d(checks.states(x, hand.joint_names, n)) for x, n in ((v, "v"), (a, "a")))
     if v.shape != q.shape or a.shape != q.shape:
         raise ValueError("v and a must have the shape of q")
     return t, q, v, a
@@ -150,7 +159,7 @@ class _Problem:
             raise ValueError(f"unknown DoF(s) {unknown}; see Hand.joint_names")
         self.dof_index = [hand.joint_names.index(d) for d in dofs]
         self.dofs = list(dofs)
-        pattern = hand.moment_arm_fun().sparsity_out(0)
+        pattern = hand.moment_arms_fun().sparsity_out(0)
         J_struct = np.zeros((hand.n_paths, hand.nq), dtype=bool)
         for r, c in zip(*pattern.get_triplet()):
             J_struct[r, c] = True
@@ -164,9 +173,7 @@ class _Problem:
         self.J_rows, self.J_cols = rows, cols
         self.sparsity = ca.Sparsity.triplet(n, nd, rows.tolist(), cols.tolist())
         hp = hand.hill_parameters
-        self.params = musculotendon_dynamics.HillParameters(
-            hp.max_isometric_force[self.paths], hp.optimal_fiber_length[self.paths], hp.tendon_slack_length[self.paths]
-        )
+        self.params = hp.subset(self.paths)
         weights = np.ones(n) if weights is None else np.asarray(weights, float)[self.paths]
         u, r = ca.SX.sym("u", n), ca.SX.sym("r", nd)
         tau, l, ld = ca.SX.sym("tau", nd), ca.SX.sym("l_mt", n), ca.SX.sym("ldot_mt", n)
@@ -174,7 +181,7 @@ class _Problem:
         J = ca.SX(self.sparsity, Jnz)
         F = musculotendon_dynamics.muscle_force_expr(u, l, ld, self.params, model)
         p = ca.vertcat(tau, l, ld, Jnz)
-        self.np = p.shape[0]
+        self.n_params = p.shape[0]
         # reserves are solved for in units of 1/sqrt(W_r) N·m, so their cost is r^2 (conditioning)
         self.reserve_unit = 1.0 / np.sqrt(reserve_weight)
         self.force = ca.Function("force", [u, p], [F])
@@ -188,7 +195,7 @@ class _Problem:
         # casadi nonzeros are column-major: sort by (column, row)
         order = np.lexsort((self.J_rows, self.J_cols))
         nz = Jsel[:, self.J_rows[order], self.J_cols[order]]
-        return np.concatenate([tau[:, self.dof_index], l[:, self.paths], ld[:, self.paths], nz], axis=1).T.reshape(self.np, T)
+        return np.concatenate([tau[:, self.dof_index], l[:, self.paths], ld[:, self.paths], nz], axis=1).T.reshape(self.n_params, T)
 
 
 def _ipopt_options(hessian, tol, max_iter):
@@ -269,49 +276,16 @@ def estimate(
     tau_all = hand.joint_torque(q, v, a, convention=convention)
     lengths = hand.musculotendon_length(q)
     tic = time.perf_counter()
-    J = hand.moment_arms(q) if moment_arm_method == "ad" else np.stack([hand.moment_arms_fd(qk) for qk in q])
+    J = hand.moment_arms(q) if moment_arm_method == "ad" else hand.moment_arms_fd(q)
     moment_arm_time = time.perf_counter() - tic
-    ldot = -np.einsum("tij,tj->ti", J, v)
+    ldot = length_rate(J, v)
     P = prob.frame_parameters(tau_all, lengths, ldot, J)
-    T, n, nd = t.size, prob.n, prob.nd
+    T = t.size
     opts = _ipopt_options(hessian, tol, max_iter)
-    timing = {"setup": 0.0, "solve": 0.0}
     if mode == "frame":
-        x, r, p = ca.SX.sym("x", n), ca.SX.sym("r", nd), ca.SX.sym("p", prob.np)
-        nlp = {"x": ca.vertcat(x, r), "p": p, "f": prob.cost(x, r), "g": prob.constraint(x, r, p)}
-        solver = ca.nlpsol("static_optimisation", "ipopt", nlp, opts)
-        timing["setup"] = time.perf_counter() - start
-        r_bound = np.inf if reserves else 0.0
-        lbx = np.concatenate([np.zeros(n), np.full(nd, -r_bound)])
-        ubx = np.concatenate([np.ones(n), np.full(nd, r_bound)])
-        X = np.zeros((n + nd, T))
-        status, iters, per_frame = [], np.zeros(T, int), np.zeros(T)
-        x0, lam_x, lam_g = np.concatenate([np.full(n, 0.01), np.zeros(nd)]), None, None
-        warm = dict(opts)
-        warm["ipopt"] = {**opts["ipopt"], "warm_start_init_point": "yes", "warm_start_bound_push": 1e-9, "warm_start_mult_bound_push": 1e-9, "mu_init": 1e-4}
-        warm_solver = None
-        for k in range(T):
-            s = solver if k == 0 else warm_solver
-            kwargs = {"x0": x0, "p": P[:, k], "lbx": lbx, "ubx": ubx, "lbg": 0, "ubg": 0}
-            if lam_x is not None:
-                kwargs.update(lam_x0=lam_x, lam_g0=lam_g)
-            tic = time.perf_counter()
-            sol = s(**kwargs)
-            per_frame[k] = time.perf_counter() - tic
-            stats = s.stats()
-            status.append(stats["return_status"])
-            iters[k] = stats["iter_count"]
-            X[:, k] = np.asarray(sol["x"]).ravel()
-            if stats["success"]:
-                x0, lam_x, lam_g = X[:, k], np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel()
-            if k == 0:
-                warm_solver = ca.nlpsol("static_optimisation_warm", "ipopt", nlp, warm)
-            if progress is not None:
-                progress(k + 1, T)
-        timing["solve"] = float(per_frame.sum())
-        timing["per_frame"] = per_frame
-        U, R, E = X[:n].T, X[n:].T * prob.reserve_unit, None
-        success = np.array([st in ("Solve_Succeeded", "Solved_To_Acceptable_Level") for st in status])
+        U, R, status, iters, timing = _frames(prob, P, opts, reserves, progress, start)
+        E = None
+        success = np.array([st in IPOPT_SUCCESS for st in status])
     else:
         U, R, E, status, success, iters, timing = _trajectory(prob, t, P, opts, activation_dynamics, tau_act, tau_deact, smoothness, start, reserves)
         R = R * prob.reserve_unit  # N·m
@@ -326,12 +300,54 @@ def estimate(
     tau = tau_all[:, prob.dof_index]
     tau_mt = np.einsum("tij,ti->tj", J[:, prob.paths][:, :, prob.dof_index], F)
     result = ActivationResult(
-        t=t, u=u_full, e=e_full, muscle_names=list(hand.muscle_names), dof_names=prob.dofs, F_mt=F_full,
+        t=t, u=u_full, e=e_full, path_names=hand.path_names, dof_names=prob.dofs, F_mt=F_full,
         tau_mt=tau_mt, tau=tau, reserve=R, status=status, success=success, iterations=iters, timing=timing, mode=mode,
-        paths=[hand.muscle_names[i] for i in prob.paths],
+        paths=[hand.path_names[i] for i in prob.paths],
     )  # fmt: skip
     _warn(result, reserve_warning)
     return result
+
+
+def _frames(prob, P, opts, reserves, progress, start):
+    """Frame mode: one NLP built once, solved frame after frame with warm starts.
+
+    Returns ``(U (T, n), R (T, nd) N·m, status, iterations, timing)``.
+    """
+    n, nd, T = prob.n, prob.nd, P.shape[1]
+    x, r, p = ca.SX.sym("x", n), ca.SX.sym("r", nd), ca.SX.sym("p", prob.n_params)
+    nlp = {"x": ca.vertcat(x, r), "p": p, "f": prob.cost(x, r), "g": prob.constraint(x, r, p)}
+    solver = ca.nlpsol("static_optimisation", "ipopt", nlp, opts)
+    timing = {"setup": time.perf_counter() - start}
+    r_bound = np.inf if reserves else 0.0
+    lbx = np.concatenate([np.zeros(n), np.full(nd, -r_bound)])
+    ubx = np.concatenate([np.ones(n), np.full(nd, r_bound)])
+    X = np.zeros((n + nd, T))
+    status, iters, per_frame = [], np.zeros(T, int), np.zeros(T)
+    x0, lam_x, lam_g = np.concatenate([np.full(n, 0.01), np.zeros(nd)]), None, None
+    warm = dict(opts)
+    warm["ipopt"] = {**opts["ipopt"], "warm_start_init_point": "yes", "warm_start_bound_push": 1e-9, "warm_start_mult_bound_push": 1e-9, "mu_init": 1e-4}
+    warm_solver = None
+    for k in range(T):
+        s = solver if k == 0 else warm_solver
+        kwargs = {"x0": x0, "p": P[:, k], "lbx": lbx, "ubx": ubx, "lbg": 0, "ubg": 0}
+        if lam_x is not None:
+            kwargs.update(lam_x0=lam_x, lam_g0=lam_g)
+        tic = time.perf_counter()
+        sol = s(**kwargs)
+        per_frame[k] = time.perf_counter() - tic
+        stats = s.stats()
+        status.append(stats["return_status"])
+        iters[k] = stats["iter_count"]
+        X[:, k] = np.asarray(sol["x"]).ravel()
+        if stats["success"]:
+            x0, lam_x, lam_g = X[:, k], np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel()
+        if k == 0:
+            warm_solver = ca.nlpsol("static_optimisation_warm", "ipopt", nlp, warm)
+        if progress is not None:
+            progress(k + 1, T)
+    timing["solve"] = float(per_frame.sum())
+    timing["per_frame"] = per_frame
+    return X[:n].T, X[n:].T * prob.reserve_unit, status, iters, timing
 
 
 def _warn(result, threshold):
@@ -357,7 +373,7 @@ def _trajectory(prob, t, P, opts, activation_dynamics, tau_act, tau_deact, smoot
     T, n, nd = t.size, prob.n, prob.nd
     U = ca.MX.sym("U", n, T)
     R = ca.MX.sym("R", nd, T)
-    Pm = ca.MX.sym("P", prob.np, T)
+    Pm = ca.MX.sym("P", prob.n_params, T)
     g = [ca.vec(prob.constraint.map(T)(U, R, Pm))]
     lbg, ubg = [np.zeros(nd * T)], [np.zeros(nd * T)]
     r_bound = np.inf if reserves else 0.0
@@ -403,6 +419,6 @@ def _trajectory(prob, t, P, opts, activation_dynamics, tau_act, tau_deact, smoot
     Uv = x[: n * T].reshape(T, n)
     Rv = x[n * T : n * T + nd * T].reshape(T, nd)
     Ev = x[n * T + nd * T :].reshape(T, n) if activation_dynamics else None
-    ok = stats["return_status"] in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+    ok = stats["return_status"] in IPOPT_SUCCESS
     timing = {"setup": setup, "solve": solve}
     return Uv, Rv, Ev, [stats["return_status"]] * T, np.full(T, ok), np.full(T, stats["iter_count"]), timing

@@ -32,7 +32,7 @@ def _hand(args):
 
 
 def cmd_model(args):
-    from hand_ocp import urdf
+    from hand_ocp.model import urdf
 
     hand = _hand(args)
     path = urdf.write_urdf(hand.urdf_text, args.out)
@@ -43,7 +43,8 @@ def cmd_info(args):
     import casadi
     import pinocchio
 
-    from hand_ocp import __version__, demo, symbolic
+    from hand_ocp import __version__, symbolic
+    from hand_ocp.reports import markdown
 
     print(f"hand_ocp {__version__}; pinocchio {pinocchio.__version__}; casadi {casadi.__version__}")
     print(f"symbolic backend: {symbolic.backend_name()}")
@@ -52,11 +53,12 @@ def cmd_info(args):
     start = time.monotonic()
     f = hand.inverse_dynamics_fun()  # builds (or loads) the symbolic Functions
     print(f"symbolic functions ready in {time.monotonic() - start:.1f} s: {f.name()} with {f.n_instructions()} instructions")
-    print(demo.format_dof_table(hand))
+    print(markdown.format_dof_table(hand))
 
 
 def cmd_demo(args):
-    from hand_ocp import Hand, demo
+    from hand_ocp import Hand
+    from hand_ocp.reports import demo
 
     start = time.monotonic()
     demo.run(Hand.default(), args.out)
@@ -87,82 +89,31 @@ def _read_motion(args, hand):
 
 
 def cmd_moment_arms(args):
-    import numpy as np
-
-    from hand_ocp import io
+    from hand_ocp.reports import export
 
     hand = _muscle_hand(args)
     t, q = _read_motion(args, hand)
-    lengths = hand.musculotendon_length(q)
-    if args.method == "ad":
-        J = hand.moment_arms(q)
-    else:
-        scheme, delta = ("forward", 1e-5) if args.method == "fd" else ("central", 1e-6)
-        J = np.stack([hand.moment_arms_fd(qk, delta=delta, scheme=scheme) for qk in q])
-    v = np.gradient(q, t, axis=0) if len(t) > 1 else np.zeros_like(q)
-    ldot = -np.einsum("tij,tj->ti", J, v)
-    out = Path(args.out)
-    csv_path, npz_path = io.write_moment_arms(
-        out.with_suffix(""), t, q, lengths, ldot, J, hand.muscle_names, hand.joint_names, args.method,
-        velocity_note="ldot uses q' from central differences of the motion.",
-    )  # fmt: skip
+    csv_path, npz_path = export.write_moment_arms(hand, t, q, Path(args.out).with_suffix(""), args.method)
     print(f"wrote {csv_path} and {npz_path}: {len(t)} frames, {hand.n_paths} paths x {hand.nq} DoFs ({args.method})")
 
 
 def cmd_export_functions(args):
-    import json
-    import shutil
-    import tempfile
-
-    from hand_ocp.symbolic import codegen
+    from hand_ocp.reports import export
 
     hand = _muscle_hand(args)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    funs = [hand.musculotendon_length_fun(), hand.moment_arm_fun(), hand.moment_arm_derivative_fun()]
-    with tempfile.TemporaryDirectory(dir=out) as tmp:
-        tmp = Path(tmp)
-        import casadi as ca
-
-        cg = ca.CodeGenerator("hand_ocp_muscles.c", {"with_header": True})
-        for f in funs:
-            f.save(str(tmp / f"{f.name()}.casadi"))
-            cg.add(f)
-        cg.generate(str(tmp) + "/")
-        # portable build (no -march=native): the library is meant to be shipped
-        codegen.compile_shared(tmp / "hand_ocp_muscles.c", tmp / "libhand_ocp_muscles.so", flags=("-O2",))
-        manifest = {
-            "model": hand.description,
-            "units": "SI: q [rad], l_mt [m], J = -dl_mt/dq [m], dJ_dq [m/rad]",
-            "joint_names": hand.joint_names,
-            "muscle_names": hand.muscle_names,
-            "functions": {
-                f.name(): {
-                    "inputs": {f.name_in(i): list(f.size_in(i)) for i in range(f.n_in())},
-                    "outputs": {f.name_out(i): list(f.size_out(i)) for i in range(f.n_out())},
-                }
-                for f in funs
-            },
-            "dJ_dq_layout": "row i * nq + k holds d J[i, k] / d q",
-        }
-        (tmp / "manifest.json").write_text(json.dumps(manifest, indent=2) + "\n")
-        for item in tmp.iterdir():
-            shutil.move(str(item), str(out / item.name))
-    print(f"wrote {out}: {', '.join(f.name() for f in funs)} as .casadi, C source and libhand_ocp_muscles.so")
+    funs = export.export_functions(hand, args.out)
+    print(f"wrote {args.out}: {', '.join(f.name() for f in funs)} as .casadi, C source and libhand_ocp_muscles.so")
 
 
 def cmd_validate(args):
-    from hand_ocp import validation
+    from hand_ocp import io
+    from hand_ocp.reports import figures, markdown, scenarios, validation
 
     hand = _muscle_hand(args)
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    result = validation.sweep(hand)
-    text = validation.report_markdown(hand, result)
-    tmp = out / "moment_arm_validation.md.tmp"
-    tmp.write_text(text)
-    tmp.replace(out / "moment_arm_validation.md")
-    files = validation.plot_figures(hand, result, out)
+    result = scenarios.sweep(hand)
+    io.write_text(out / "moment_arm_validation.md", markdown.report_markdown(hand, result))
+    files = figures.moment_arm_figures(hand, result, out)
     for src, name, dof, value, ref, ratio in validation.reference_comparison(hand):
         print(f"{src:<24} {name:<6} {dof:<16} {value * 1e3:7.2f} mm  ref {ref * 1e3:6.2f} mm  ratio {ratio:.2f}")
     print("similarity s (Eq 3.18): n.a. -- no measured moment-arm curves available (see report)")
@@ -214,7 +165,7 @@ def cmd_kinematics(args):
     import numpy as np
 
     from hand_ocp import io
-    from hand_ocp.skeletal_kinematics import MarkerData
+    from hand_ocp.kinematics import MarkerData, singular_message
 
     hand = _hand(args)
     names, X, rate = io.read_markers(args.markers, units=args.units)
@@ -234,8 +185,8 @@ def cmd_kinematics(args):
         print(f"{name:<6} {rms:12.3f} {mx:12.3f} {int(np.isnan(X[:, i]).any(axis=1).sum()):15d}")
     for name, runs in res.gaps.items():
         print(f"gap: {name} missing in frames " + ", ".join(f"{a}-{b - 1}" for a, b in runs) + (" (the angles that need it are NaN there in the .mot)" if res.method == "thesis" else " (bridged)"))
-    for what, frames in res.singular.items():
-        print(f"note: {what}: {len(frames)} frame(s), first {frames[:5].tolist()}")
+    for code, frames in res.singular.items():
+        print(f"note: {singular_message(code)}: {len(frames)} frame(s), first {frames[:5].tolist()}")
     for joint, frames in res.out_of_range.items():
         print(f"warning: {joint} is outside its range of motion in {len(frames)} frame(s), first {frames[:5].tolist()}")
     if res.method == "optimal" and not res.converged.all():
@@ -246,14 +197,14 @@ def cmd_pipeline(args):
     import numpy as np
     from tqdm import tqdm
 
-    from hand_ocp import pipeline
+    from hand_ocp.reports import pipeline
 
     hand = _muscle_hand(args)
     if (args.motion is None) == (args.markers is None):
         raise UserError("give exactly one of --motion (joint angles) or --markers (marker trajectories)")
     if args.markers:
         from hand_ocp import io
-        from hand_ocp.skeletal_kinematics import MarkerData
+        from hand_ocp.kinematics import MarkerData
 
         names, X, rate = io.read_markers(args.markers, units=args.units)
         print(f"-> skeletal kinematics: {args.ik_method} method over {X.shape[0]} frames", file=sys.stderr)

@@ -1,36 +1,35 @@
-"""``Hand``: the model users meet. It holds one URDF model and its cached Functions."""
+"""``Hand``: the model users meet. It holds one URDF model, its constants, and its Functions.
+
+A ``Hand`` is immutable, like a Pinocchio ``Model``: everything its cached
+``casadi.Function`` graphs are built from (the URDF, gravity, passive parameters, muscle
+paths) is fixed at construction, and assigning a public attribute raises. Variants are new
+objects: :meth:`Hand.with_passive`, :meth:`Hand.with_gravity`.
+"""
 
 from __future__ import annotations
 
+import functools
 import hashlib
 from dataclasses import replace
 from pathlib import Path
 
 import casadi as ca
 import numpy as np
+import pinocchio as pin
 
-from hand_ocp import (
-    anthropometry,
-    muscle_file,
-    musculotendon_dynamics,
-    musculotendon_paths,
-    skeletal_dynamics,
-    symbolic,
-    urdf,
-)
-from hand_ocp.symbolic import bridge, codegen
+from hand_ocp import activation_estimation, checks, kinematics, musculotendon_dynamics, musculotendon_paths, skeletal_dynamics, symbolic
+from hand_ocp.frozen import readonly
+from hand_ocp.model import anthropometry, muscle_design, muscle_file, urdf
+from hand_ocp.symbolic import bridge
+from hand_ocp.symbolic.cache import cached_function
+from hand_ocp.symbolic.evaluate import evaluate
 
 DEFAULT_GRAVITY = (0.0, 0.0, -9.81)
 """Gravity in {BH}, m/s²: along -z of {BH}, i.e. the hand palm-down on a table with the
 fingers horizontal (thesis Fig 2.8 posture)."""
 
-_SIDES = ("right", "left")
-
-
-def _check_side(side):
-    if side not in _SIDES:
-        raise ValueError(f"side must be 'right' or 'left', got {side!r}")
-    return side
+def _marker_key(self, markers=None):
+    return None if markers is None else tuple(m.key() for m in markers)
 
 
 class Hand:
@@ -50,21 +49,38 @@ class Hand:
     urdf_path : pathlib.Path
     pinocchio_model : pinocchio.Model
         Numeric model, with ``gravity`` set to :attr:`gravity_vector`.
-    dofs : list of urdf.Joint or None
+    dofs : tuple of urdf.Joint or None
         Joint table (labels, ranges, sources) for generated models.
+    geometry : urdf.HandGeometry or None
+        The generating geometry (None for a user URDF).
+    gravity_vector : numpy.ndarray, shape (3,)
+        m/s² in the base frame, read-only.
+    passive_parameters : skeletal_dynamics.PassiveParameters
+        Read-only; :meth:`with_passive` gives a hand with other ones.
+    muscle_paths : tuple of musculotendon_paths.MusclePath
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from hand_ocp import Hand
+    >>> hand = Hand.default()
+    >>> hand.nq, len(hand.path_names)
+    (26, 47)
+    >>> tau = hand.joint_torque(np.zeros(hand.nq), np.zeros(hand.nq), np.zeros(hand.nq))
+    >>> bool(np.isfinite(tau).all())
+    True
     """
 
-    def __init__(self, urdf_text, *, urdf_path=None, dofs=None, gravity=DEFAULT_GRAVITY, side="right", description="", muscles=None, reference_lengths=None):
-        import pinocchio as pin
-
-        self.side = _check_side(side)
-        self.description = description
-        self.urdf_text = urdf_text
+    def __init__(self, urdf_text, *, urdf_path=None, dofs=None, gravity=DEFAULT_GRAVITY, side="right", description="", muscles=None,
+                 reference_lengths=None, geometry=None, passive="thesis"):  # fmt: skip
+        d = self.__dict__
+        d["side"] = checks.side(side)
+        d["description"] = description
+        d["urdf_text"] = urdf_text
         try:
-            self.pinocchio_model = pin.buildModelFromXML(urdf_text)
+            model = pin.buildModelFromXML(urdf_text)
         except Exception as exc:  # Pinocchio raises ValueError/RuntimeError from C++
             raise ValueError(f"cannot build a Pinocchio model from this URDF: {exc}") from exc
-        model = self.pinocchio_model
         if model.nq != model.nv or any(model.joints[i].nq != 1 for i in range(1, model.njoints)):
             raise ValueError("hand_ocp models need single-DoF (revolute/prismatic) joints only")
         if model.nq == 0:
@@ -72,72 +88,58 @@ class Hand:
         gravity = np.asarray(gravity, dtype=float).reshape(-1)
         if gravity.shape != (3,) or not np.all(np.isfinite(gravity)):
             raise ValueError(f"gravity must be 3 finite numbers (m/s²), got {gravity}")
-        self.gravity_vector = gravity
         model.gravity.linear = gravity
-        self.nq = model.nq
-        self.joint_names = [model.names[i] for i in range(1, model.njoints)]
-        if dofs is not None and [d.name for d in dofs] != self.joint_names:
+        d["pinocchio_model"], d["gravity_vector"], d["nq"] = model, readonly(gravity), model.nq
+        d["_joint_names"] = tuple(model.names[i] for i in range(1, model.njoints))
+        if dofs is not None and [j.name for j in dofs] != list(self._joint_names):
             raise ValueError("the DoF table does not match the joint order Pinocchio read from the URDF")
-        self.dofs = dofs
-        if urdf_path is None:
-            digest = hashlib.sha256(urdf_text.encode()).hexdigest()[:16]
-            urdf_path = bridge.cache_root() / "urdf" / f"{model.name or 'model'}-{digest}.urdf"
-            if not urdf_path.exists():
-                urdf.write_urdf(urdf_text, urdf_path)
-        self.urdf_path = Path(urdf_path)
-        self.passive_parameters = skeletal_dynamics.PassiveParameters.thesis(self.joint_names)
-        self._functions = {}
-        self._compiled = {}
-        self._pin_functions = None
-        self.body_names = None
-        self.muscle_file = None if muscles is None else Path(muscles)
-        self.muscle_paths = []
+        d["dofs"] = None if dofs is None else tuple(dofs)
+        d["geometry"] = geometry
+        d["urdf_path"] = Path(urdf_path) if urdf_path is not None else self._cached_urdf_path(model.name)
+        d["passive_parameters"] = skeletal_dynamics.PassiveParameters.of(passive, self._joint_names)
+        d["_function_cache"], d["_derived"] = {}, {}
+        d["muscle_file"] = None if muscles is None else Path(muscles)
+        d["_init"] = dict(urdf_text=urdf_text, urdf_path=urdf_path, dofs=dofs, gravity=gravity, side=side, description=description,
+                          muscles=muscles, reference_lengths=reference_lengths, geometry=geometry, passive=self.passive_parameters)  # fmt: skip
+        paths = ()
         if muscles is not None:
             links = [f.name for f in model.frames if f.type == pin.FrameType.BODY]
-            self.muscle_paths = muscle_file.load(muscles, links, reference_lengths, side=self.side, on_chain=self._on_chain)
+            chain = functools.partial(musculotendon_paths.on_chain, model)
+            paths = tuple(muscle_file.load(muscles, links, reference_lengths, side=self.side, on_chain=chain))
+        d["muscle_paths"] = paths
 
-    def _on_chain(self, link, a, b):
-        """Whether ``link`` is ``a``, ``b`` or a link moved by a joint between them."""
-        model = self.pinocchio_model
-        if link in (a, b):
-            return True
-        joint = lambda name: model.frames[model.getFrameId(name)].parentJoint  # noqa: E731
-        between = set(model.supports[joint(a)]) ^ set(model.supports[joint(b)])
-        return joint(link) in between
+    def __setattr__(self, name, value):
+        raise AttributeError(f"Hand is immutable ({name!r} cannot be set); use Hand.with_passive(...) or Hand.with_gravity(...) for variants")
+
+    def _cached_urdf_path(self, name):
+        digest = hashlib.sha256(self.urdf_text.encode()).hexdigest()[:16]
+        path = bridge.cache_root() / "urdf" / f"{name or 'model'}-{digest}.urdf"
+        if not path.exists():
+            urdf.write_urdf(self.urdf_text, path)
+        return path
 
     # -- construction ------------------------------------------------------------------
     @classmethod
-    def from_geometry(cls, geometry, upper_limb=False, gravity=DEFAULT_GRAVITY, description=""):
-        """A hand (or upper limb) from an explicit :class:`hand_ocp.urdf.HandGeometry`.
+    def from_geometry(cls, geometry, upper_limb=False, gravity=DEFAULT_GRAVITY, description="", passive="thesis"):
+        """A hand (or upper limb) from an explicit :class:`hand_ocp.model.urdf.HandGeometry`.
 
         Use it to set subject-specific values: ``BH_T_BT`` of Eq 2.5 (``bt_angles``,
         ``bt_origin``), D-H offsets ``d_k`` (``dh_offsets``), ray bases or bones.
         """
         description = description or f"{'33-DoF upper limb' if upper_limb else '26-DoF hand'}, {geometry.side}, custom geometry"
-        from hand_ocp import muscle_design
-
         tree, text = urdf.build(geometry, upper_limb)
         muscles = muscle_design.DEFAULT_FILE if muscle_design.DEFAULT_FILE.exists() else None
-        hand = cls(
-            text,
-            dofs=tree.dofs,
-            gravity=gravity,
-            side=geometry.side,
-            description=description,
-            muscles=muscles,
-            reference_lengths=muscle_design.reference_lengths(geometry),
-        )
-        hand.geometry = geometry
-        return hand
+        return cls(text, dofs=tree.dofs, gravity=gravity, side=geometry.side, description=description, muscles=muscles,
+                   reference_lengths=muscle_design.reference_lengths(geometry), geometry=geometry, passive=passive)  # fmt: skip
 
     @classmethod
-    def default(cls, side="right", gravity=DEFAULT_GRAVITY):
+    def default(cls, side="right", gravity=DEFAULT_GRAVITY, passive="thesis"):
         """The thesis hand: 26 DoF, Table 2.5 anthropometry (hand length 180 mm)."""
-        geometry = replace(urdf.HandGeometry.default(), side=_check_side(side))
-        return cls.from_geometry(geometry, gravity=gravity, description=f"26-DoF {side} hand, thesis Table 2.5")
+        geometry = replace(urdf.HandGeometry.default(), side=checks.side(side))
+        return cls.from_geometry(geometry, gravity=gravity, description=f"26-DoF {side} hand, thesis Table 2.5", passive=passive)
 
     @classmethod
-    def from_hand_length(cls, hand_length, side="right", hand_breadth=None, gravity=DEFAULT_GRAVITY):
+    def from_hand_length(cls, hand_length, side="right", hand_breadth=None, gravity=DEFAULT_GRAVITY, passive="thesis"):
         """A 26-DoF hand scaled to ``hand_length`` (m): Buchholz et al. (1992) + Eq 2.30.
 
         Parameters
@@ -149,11 +151,11 @@ class Hand:
         """
         hand_length = anthropometry.check_hand_length(hand_length)
         segments = anthropometry.scaled_segments(hand_length)
-        geometry = replace(urdf.HandGeometry.default(segments, hand_length, hand_breadth), side=_check_side(side))
-        return cls.from_geometry(geometry, gravity=gravity, description=f"26-DoF {side} hand, HL = {hand_length * 1e3:.1f} mm")
+        geometry = replace(urdf.HandGeometry.default(segments, hand_length, hand_breadth), side=checks.side(side))
+        return cls.from_geometry(geometry, gravity=gravity, description=f"26-DoF {side} hand, HL = {hand_length * 1e3:.1f} mm", passive=passive)
 
     @classmethod
-    def upper_limb(cls, side="right", hand_length=None, gravity=DEFAULT_GRAVITY):
+    def upper_limb(cls, side="right", hand_length=None, gravity=DEFAULT_GRAVITY, passive="thesis"):
         """The 33-DoF variant: shoulder 3, elbow 2 (incl. pronation), wrist 2, hand 26.
 
         The world frame is thorax-fixed (x anterior, y left, z up); gravity defaults to
@@ -164,15 +166,16 @@ class Hand:
         else:
             hl = anthropometry.check_hand_length(hand_length)
             geometry = urdf.HandGeometry.default(anthropometry.scaled_segments(hl), hl)
-        geometry = replace(geometry, side=_check_side(side))
-        return cls.from_geometry(geometry, upper_limb=True, gravity=gravity, description=f"33-DoF {side} upper limb")
+        geometry = replace(geometry, side=checks.side(side))
+        return cls.from_geometry(geometry, upper_limb=True, gravity=gravity, description=f"33-DoF {side} upper limb", passive=passive)
 
     @classmethod
-    def from_urdf(cls, path, gravity=DEFAULT_GRAVITY, side="right", muscles=None):
+    def from_urdf(cls, path, gravity=DEFAULT_GRAVITY, side="right", muscles=None, passive="thesis"):
         """Any URDF with revolute joints (and optionally a muscle file).
 
-        Passive torques apply to joints named as hand_ocp's; ``scaled`` muscle-file coordinates
-        need the file's ``[reference_lengths]`` table.
+        ``passive="thesis"`` applies Tables 2.6/2.8 to joints named as hand_ocp's;
+        ``"none"`` turns passive torques off. ``scaled`` muscle-file coordinates need the
+        file's ``[reference_lengths]`` table.
         """
         path = Path(path)
         try:
@@ -180,81 +183,97 @@ class Hand:
         except OSError as exc:
             raise ValueError(f"cannot read URDF {path}: {exc.strerror}") from exc
         urdf.validate_urdf(text)
-        return cls(text, urdf_path=path, gravity=gravity, side=side, description=f"URDF {path.name}", muscles=muscles)
+        return cls(text, urdf_path=path, gravity=gravity, side=side, description=f"URDF {path.name}", muscles=muscles, passive=passive)
 
     @classmethod
-    def from_files(cls, urdf_path, muscles, gravity=DEFAULT_GRAVITY, side="right"):
-        """A user model: a URDF and a muscle file (format of :mod:`hand_ocp.muscle_file`)."""
-        return cls.from_urdf(urdf_path, gravity=gravity, side=side, muscles=muscles)
+    def from_files(cls, urdf_path, muscles, gravity=DEFAULT_GRAVITY, side="right", passive="thesis"):
+        """A user model: a URDF and a muscle file (format of :mod:`hand_ocp.model.muscle_file`)."""
+        return cls.from_urdf(urdf_path, gravity=gravity, side=side, muscles=muscles, passive=passive)
+
+    def with_passive(self, passive):
+        """A copy of this hand with other passive joint torques.
+
+        Parameters
+        ----------
+        passive : {"thesis", "none"} or skeletal_dynamics.PassiveParameters
+        """
+        return type(self)(**{**self._init, "passive": passive})
+
+    def with_gravity(self, gravity):
+        """A copy of this hand with another gravity vector (m/s², base frame)."""
+        return type(self)(**{**self._init, "gravity": gravity})
 
     def __repr__(self):
         return f"Hand({self.description or self.urdf_path.name}, nq={self.nq}, backend={symbolic.backend_name()!r})"
 
-    # -- validation --------------------------------------------------------------------
-    def _vector(self, x, name):
-        arr = np.asarray(x, dtype=float)
-        if arr.ndim not in (1, 2) or arr.shape[-1] != self.nq:
-            raise ValueError(
-                f"{name} must have shape ({self.nq},) or (T, {self.nq}) -- one value per joint in "
-                f"Hand.joint_names order -- got shape {arr.shape}"
-            )
-        bad = ~np.isfinite(arr)
-        if bad.any():
-            cols = sorted(set(np.nonzero(bad)[-1].tolist()))
-            names = ", ".join(self.joint_names[c] for c in cols[:5])
-            raise ValueError(f"{name} has non-finite values (NaN or inf) for joint(s) {names}")
-        return arr
+    # -- names -------------------------------------------------------------------------
+    @property
+    def joint_names(self):
+        """Joint names in the order of ``q`` (a new list each call)."""
+        return list(self._joint_names)
 
+    @property
+    def path_names(self):
+        """Musculotendon path names in the order of ``l_mt`` and the rows of ``J`` (Table 3.2)."""
+        return [p.name for p in self.muscle_paths]
+
+    @property
+    def muscle_names(self):
+        """Deprecated alias of :attr:`path_names` (the 47 path names, not the 27 muscles)."""
+        checks.deprecated("Hand.muscle_names", "Hand.path_names")
+        return self.path_names
+
+    @property
+    def muscles(self):
+        """The 27 muscles, in order of first appearance in :attr:`path_names`."""
+        return list(dict.fromkeys(p.muscle for p in self.muscle_paths))
+
+    @property
+    def n_paths(self):
+        return len(self.muscle_paths)
+
+    @property
+    def body_names(self):
+        """Links in the column order of :meth:`body_placements_fun`."""
+        return self._pinocchio()[1]
+
+    # -- evaluation --------------------------------------------------------------------
     def out_of_range(self, q, tolerance=1e-9):
         """Names of joints whose angle lies outside the range of motion in any row of ``q``."""
-        q = np.atleast_2d(self._vector(q, "q"))
+        q = np.atleast_2d(checks.states(q, self._joint_names, "q"))
         lo, hi = self.pinocchio_model.lowerPositionLimit, self.pinocchio_model.upperPositionLimit
         bad = ((q < lo - tolerance) | (q > hi + tolerance)).any(axis=0)
-        return [n for n, b in zip(self.joint_names, bad) if b]
+        return [n for n, b in zip(self._joint_names, bad) if b]
 
-    def _evaluate(self, fun, *arrays, names=("q", "v", "a")):
-        arrays = [self._vector(x, n) for x, n in zip(arrays, names)]
-        batch = arrays[0].ndim == 2
-        if any((x.ndim == 2) != batch or (batch and x.shape[0] != arrays[0].shape[0]) for x in arrays):
+    def _evaluate(self, fun, *arrays, names=("q", "v", "a"), matrix=None):
+        """Evaluate ``fun`` on checked single states or trajectories (see :func:`symbolic.evaluate.evaluate`)."""
+        arrays = [checks.states(x, self._joint_names, n) for x, n in zip(arrays, names)]
+        if any(x.shape != arrays[0].shape for x in arrays):
             raise ValueError("all inputs must be single states (nq,) or trajectories with the same number of rows (T, nq)")
-        if not batch:
-            res = fun(*arrays)
-            return np.asarray(res.full()).ravel() if fun.n_out() == 1 else [np.asarray(r.full()) for r in res]
-        mapped = fun.map(arrays[0].shape[0], "serial")
-        res = mapped(*[x.T for x in arrays])
-        return np.asarray(res.full()).T if fun.n_out() == 1 else [np.asarray(r.full()) for r in res]
+        return evaluate(fun, *arrays, matrix=matrix)
 
-    # -- symbolic Functions ------------------------------------------------------------
     def _pinocchio(self):
-        if self._pin_functions is None:
-            self._pin_functions, self.body_names = symbolic.load_functions(self.urdf_text, self.pinocchio_model, self.gravity_vector)
-        return self._pin_functions
-
-    def _cached(self, name, build, compiled=False):
-        if name not in self._functions:
-            self._functions[name] = build()
-        if not compiled:
-            return self._functions[name]
-        if name not in self._compiled:
-            self._compiled[name] = codegen.compiled(self._functions[name])
-        return self._compiled[name]
+        if "pinocchio" not in self._derived:
+            self._derived["pinocchio"] = symbolic.load_functions(self.urdf_text, self.pinocchio_model, self.gravity_vector)
+        return self._derived["pinocchio"]
 
     def _symbols(self):
         return ca.SX.sym("q", self.nq), ca.SX.sym("v", self.nq), ca.SX.sym("a", self.nq)
 
-    def inverse_dynamics_fun(self, compiled=False):
+    def _function(self, name, inputs, output, build):
+        """The Function ``name`` of ``build(*symbols)``, its inputs named from "qva" (SX)."""
+        syms = [dict(zip("qva", self._symbols()))[i] for i in inputs]
+        return ca.Function(name, syms, [build(*syms)], list(inputs), [output])
+
+    # -- skeletal dynamics (model 2) ---------------------------------------------------
+    @cached_function(compilable=True)
+    def inverse_dynamics_fun(self):
         """``inverse_dynamics(q, v, a) -> tau``: link torque ``M q'' + c + g`` (Eq 2.29b), N·m.
 
         Pinocchio's RNEA on ``casadi.SX``. ``compiled=True`` returns the same graph as
         generated, compiled C.
         """
-
-        def build():
-            q, v, a = self._symbols()
-            tau = self._pinocchio()["rnea"](q, v, a)
-            return ca.Function("inverse_dynamics", [q, v, a], [tau], ["q", "v", "a"], ["tau"])
-
-        return self._cached("inverse_dynamics", build, compiled)
+        return self._function("inverse_dynamics", "qva", "tau", self._pinocchio()[0]["rnea"])
 
     def inverse_dynamics(self, q, v, a):
         """Link torque ``tau_Link = M(q) q'' + c(q, q') + g(q)`` (Eq 2.29b).
@@ -273,124 +292,94 @@ class Hand:
         """
         return self._evaluate(self.inverse_dynamics_fun(), q, v, a)
 
-    def mass_matrix_fun(self, compiled=False):
+    @cached_function(compilable=True)
+    def mass_matrix_fun(self):
         """``mass_matrix(q) -> M`` (nq, nq), kg·m²: Pinocchio's CRBA on ``casadi.SX``."""
-
-        def build():
-            q = ca.SX.sym("q", self.nq)
-            return ca.Function("mass_matrix", [q], [self._pinocchio()["mass_matrix"](q)], ["q"], ["M"])
-
-        return self._cached("mass_matrix", build, compiled)
+        return self._function("mass_matrix", "q", "M", self._pinocchio()[0]["mass_matrix"])
 
     def mass_matrix(self, q):
-        """Joint-space inertia matrix ``M(q)``, kg·m², shape (nq, nq) (single state only)."""
-        q = self._vector(q, "q")
-        if q.ndim != 1:
-            raise ValueError("mass_matrix takes one state q of shape (nq,)")
-        return np.asarray(self.mass_matrix_fun()(q).full())
+        """Joint-space inertia matrix ``M(q)``, kg·m²: shape (nq, nq), or (T, nq, nq) for (T, nq) input."""
+        return self._evaluate(self.mass_matrix_fun(), q, matrix=True)
 
-    def gravity_fun(self, compiled=False):
+    @cached_function(compilable=True)
+    def gravity_fun(self):
         """``gravity(q) -> g``: generalised gravity ``g(q)`` (Eq 2.29b), N·m."""
-
-        def build():
-            q = ca.SX.sym("q", self.nq)
-            return ca.Function("gravity", [q], [self._pinocchio()["gravity"](q)], ["q"], ["g"])
-
-        return self._cached("gravity", build, compiled)
+        return self._function("gravity", "q", "g", self._pinocchio()[0]["gravity"])
 
     def gravity(self, q):
         """Generalised gravity torque ``g(q)``, N·m."""
         return self._evaluate(self.gravity_fun(), q)
 
+    @cached_function
     def body_placements_fun(self):
         """``body_placements(q) -> (p, R)``: p (3, n_bodies) m, R (3, 3 n_bodies); see :attr:`body_names`."""
-
-        def build():
-            q = ca.SX.sym("q", self.nq)
-            p, R = self._pinocchio()["body_placements"](q)
-            return ca.Function("body_placements", [q], [p, R], ["q"], ["p", "R"])
-
-        return self._cached("body_placements", build)
+        q = ca.SX.sym("q", self.nq)
+        p, R = self._pinocchio()[0]["body_placements"](q)
+        return ca.Function("body_placements", [q], [p, R], ["q"], ["p", "R"])
 
     def body_placements(self, q):
-        """World (base-frame) placement of every link at one posture.
+        """Base-frame placement of every link.
+
+        Parameters
+        ----------
+        q : array_like, shape (nq,) or (T, nq)
+            rad.
 
         Returns
         -------
-        dict of str -> numpy.ndarray, shape (4, 4)
+        dict of str -> numpy.ndarray, shape (4, 4) or (T, 4, 4)
             Homogeneous transforms, metres, keyed by link name.
         """
-        q = self._vector(q, "q")
-        if q.ndim != 1:
-            raise ValueError("body_placements takes one state q of shape (nq,)")
-        p, R = self.body_placements_fun()(q)
-        p, R = np.asarray(p.full()), np.asarray(R.full())
+        q = checks.states(q, self._joint_names, "q")
+        qs = np.atleast_2d(q)
+        p, R = self._evaluate(self.body_placements_fun(), qs, matrix=True)  # (T, 3, n), (T, 3, 3n)
         out = {}
         for k, name in enumerate(self.body_names):
-            T = np.eye(4)
-            T[:3, :3] = R[:, 3 * k : 3 * k + 3]
-            T[:3, 3] = p[:, k]
-            out[name] = T
+            T = np.tile(np.eye(4), (qs.shape[0], 1, 1))
+            T[:, :3, :3] = R[:, :, 3 * k : 3 * k + 3]
+            T[:, :3, 3] = p[:, :, k]
+            out[name] = T[0] if q.ndim == 1 else T
         return out
 
+    @cached_function
     def damping_torque_fun(self):
         """``damping_torque(v) -> tau_d``: the thesis' ``K q'`` (Eq 2.31, Table 2.6), N·m."""
-
-        def build():
-            v = ca.SX.sym("v", self.nq)
-            tau = skeletal_dynamics.damping_torque_expr(v, self.passive_parameters)
-            return ca.Function("damping_torque", [v], [tau], ["v"], ["tau_d"])
-
-        return self._cached("damping_torque", build)
+        return self._function("damping_torque", "v", "tau_d", lambda v: skeletal_dynamics.damping_torque_expr(v, self.passive_parameters))
 
     def damping_torque(self, v):
         """Thesis damping torque ``tau_d = K q'`` (Eq 2.31), N·m: the torque that overcomes damping."""
         return self._evaluate(self.damping_torque_fun(), v, names=("v",))
 
+    @cached_function
     def stiffness_torque_fun(self):
         """``stiffness_torque(q) -> tau_s``: Eqs 2.32-2.33 (Table 2.8), the torque the tissues apply, N·m."""
-
-        def build():
-            q = ca.SX.sym("q", self.nq)
-            tau = skeletal_dynamics.stiffness_torque_expr(q, self.passive_parameters)
-            return ca.Function("stiffness_torque", [q], [tau], ["q"], ["tau_s"])
-
-        return self._cached("stiffness_torque", build)
+        return self._function("stiffness_torque", "q", "tau_s", lambda q: skeletal_dynamics.stiffness_torque_expr(q, self.passive_parameters))
 
     def stiffness_torque(self, q):
         """Stiffness torque ``tau_s(q)`` the tissues apply (Eqs 2.32-2.33), N·m."""
         return self._evaluate(self.stiffness_torque_fun(), q)
 
+    @cached_function
     def passive_torque_fun(self):
         """``passive_torque(q, v) -> tau_p``: ``-K v + tau_s(q)``, the torque the tissues apply, N·m."""
-
-        def build():
-            q, v, _ = self._symbols()
-            tau = skeletal_dynamics.passive_torque_expr(q, v, self.passive_parameters)
-            return ca.Function("passive_torque", [q, v], [tau], ["q", "v"], ["tau_p"])
-
-        return self._cached("passive_torque", build)
+        return self._function("passive_torque", "qv", "tau_p", lambda q, v: skeletal_dynamics.passive_torque_expr(q, v, self.passive_parameters))
 
     def passive_torque(self, q, v):
         """Torque the passive tissues apply to each joint, ``-K q' + tau_s(q)``, N·m."""
         return self._evaluate(self.passive_torque_fun(), q, v)
 
-    def joint_torque_fun(self, convention="physical", compiled=False):
+    @cached_function(compilable=True)
+    def joint_torque_fun(self, convention="physical"):
         """``joint_torque(q, v, a) -> tau``: torque the muscles must supply (Eq 2.29), N·m.
 
         ``convention="physical"`` (default): ``tau_Link + K v - tau_s(q)``;
         ``convention="thesis"``: Eq 2.29b as printed, ``tau_Link + K v + tau_s(q)``.
         """
-
-        def build():
-            q, v, a = self._symbols()
-            tau_link = self._pinocchio()["rnea"](q, v, a)
-            tau = skeletal_dynamics.joint_torque_expr(tau_link, q, v, self.passive_parameters, convention)
-            return ca.Function(f"joint_torque_{convention}", [q, v, a], [tau], ["q", "v", "a"], ["tau"])
-
         if convention not in ("physical", "thesis"):
             raise ValueError(f"convention must be 'physical' or 'thesis', got {convention!r}")
-        return self._cached(f"joint_torque_{convention}", build, compiled)
+        rnea = self._pinocchio()[0]["rnea"]
+        return self._function(f"joint_torque_{convention}", "qva", "tau",
+                              lambda q, v, a: skeletal_dynamics.joint_torque_expr(rnea(q, v, a), q, v, self.passive_parameters, convention))  # fmt: skip
 
     def joint_torque(self, q, v, a, convention="physical"):
         """Torque the muscles must supply, ``tau_Link - passive_torque`` (Eq 2.29), N·m.
@@ -407,136 +396,108 @@ class Hand:
     # -- skeletal kinematics (model 1) -------------------------------------------------
     @property
     def marker_set(self):
-        """The Fig 2.7 markers on this hand (:func:`hand_ocp.skeletal_kinematics.default_marker_set`)."""
-        if getattr(self, "_marker_set", None) is None:
-            from hand_ocp import skeletal_kinematics
+        """The Fig 2.7 markers on this hand (:func:`hand_ocp.kinematics.default_marker_set`), a tuple."""
+        if "marker_set" not in self._derived:
+            self._derived["marker_set"] = tuple(kinematics.default_marker_set(self))
+        return self._derived["marker_set"]
 
-            if not hasattr(self, "geometry"):
-                raise ValueError("the default marker set needs a generated hand (Hand.default, from_hand_length, upper_limb)")
-            self._marker_set = skeletal_kinematics.default_marker_set(self)
-        return self._marker_set
-
+    @cached_function(key=_marker_key)
     def marker_positions_fun(self, markers=None):
         """``marker_positions(q) -> X`` (3, n_markers): markers in the base frame, m."""
         markers = self.marker_set if markers is None else list(markers)
-        key = "marker_positions:" + ",".join(f"{m.name}@{m.body}:{m.position.tolist()}" for m in markers)
+        q = ca.SX.sym("q", self.nq)
+        p, R = self._pinocchio()[0]["body_placements"](q)
+        col = {name: k for k, name in enumerate(self.body_names)}
+        X = ca.horzcat(*[p[:, col[m.body]] + ca.mtimes(R[:, 3 * col[m.body] : 3 * col[m.body] + 3], ca.DM(m.position)) for m in markers])
+        return ca.Function("marker_positions", [q], [X], ["q"], ["X"])
 
-        def build():
-            q = ca.SX.sym("q", self.nq)
-            p, R = self._pinocchio()["body_placements"](q)
-            col = {name: k for k, name in enumerate(self.body_names)}
-            X = ca.horzcat(*[p[:, col[m.body]] + ca.mtimes(R[:, 3 * col[m.body] : 3 * col[m.body] + 3], ca.DM(m.position)) for m in markers])
-            return ca.Function("marker_positions", [q], [X], ["q"], ["X"])
-
-        return self._cached(key, build)
+    def marker_positions(self, q, markers=None):
+        """Marker positions in the base frame, m: shape (n_markers, 3), or (T, n_markers, 3)."""
+        X = self._evaluate(self.marker_positions_fun(markers), q, matrix=True)
+        return X.T if X.ndim == 2 else X.transpose(0, 2, 1)
 
     def synthesize_markers(self, q, **options):
-        """Synthetic marker trajectories from joint angles; see :func:`hand_ocp.skeletal_kinematics.synthesize_markers`."""
-        from hand_ocp import skeletal_kinematics
-
-        return skeletal_kinematics.synthesize_markers(self, q, **options)
+        """Synthetic marker trajectories from joint angles; see :func:`hand_ocp.kinematics.synthesize_markers`."""
+        return kinematics.synthesize_markers(self, q, **options)
 
     def markers_to_angles(self, markers, method="optimal", **options):
-        """Joint angles from markers; see :func:`hand_ocp.skeletal_kinematics.markers_to_angles`."""
-        from hand_ocp import skeletal_kinematics
-
-        return skeletal_kinematics.markers_to_angles(self, markers, method=method, **options)
+        """Joint angles from markers; see :func:`hand_ocp.kinematics.markers_to_angles`."""
+        return kinematics.markers_to_angles(self, markers, method=method, **options)
 
     # -- musculotendon kinematics (model 3) --------------------------------------------
-    @property
-    def muscle_names(self):
-        """Path names in the order of ``l_mt`` and the rows of ``J`` (Table 3.2 order)."""
-        return [p.name for p in self.muscle_paths]
-
-    @property
-    def n_paths(self):
-        return len(self.muscle_paths)
-
     def _require_muscles(self):
         if not self.muscle_paths:
             raise ValueError("this model has no muscle paths; build it with Hand.from_files(urdf, muscle_file)")
 
+    def _placements(self, q):
+        p, R = self._pinocchio()[0]["body_placements"](q)
+        return {name: (p[:, k], R[:, 3 * k : 3 * k + 3]) for k, name in enumerate(self.body_names)}
+
     def _length_expr(self, q):
         self._require_muscles()
-        p, R = self._pinocchio()["body_placements"](q)
-        placements = {name: (p[:, k], R[:, 3 * k : 3 * k + 3]) for k, name in enumerate(self.body_names)}
-        return ca.vertcat(*[musculotendon_paths.path_length(path, placements) for path in self.muscle_paths]), placements
+        placements = self._placements(q)
+        return ca.vertcat(*[musculotendon_paths.path_length(path, placements) for path in self.muscle_paths])
 
-    def musculotendon_length_fun(self, compiled=False):
+    @cached_function(compilable=True)
+    def musculotendon_length_fun(self):
         """``musculotendon_length(q) -> l_mt`` (n_paths,), m: Eq 3.1 with Garner-Pandy wrapping."""
-
-        def build():
-            q = ca.SX.sym("q", self.nq)
-            return ca.Function("musculotendon_length", [q], [self._length_expr(q)[0]], ["q"], ["l_mt"])
-
-        return self._cached("musculotendon_length", build, compiled)
+        return self._function("musculotendon_length", "q", "l_mt", self._length_expr)
 
     def musculotendon_length(self, q):
         """Musculotendon lengths ``l_mt(q)`` (Eq 3.1), m, shape (n_paths,) or (T, n_paths)."""
         return self._evaluate(self.musculotendon_length_fun(), q)
 
-    def moment_arm_fun(self, compiled=False):
+    @cached_function(compilable=True)
+    def moment_arms_fun(self):
         """``moment_arms(q) -> J`` (n_paths, nq), m: ``J = -dl_mt/dq`` (Eq 3.13) by exact AD."""
+        return self._function("moment_arms", "q", "J", lambda q: -ca.jacobian(self._length_expr(q), q))
 
-        def build():
-            q = ca.SX.sym("q", self.nq)
-            length = self._length_expr(q)[0]
-            return ca.Function("moment_arms", [q], [-ca.jacobian(length, q)], ["q"], ["J"])
-
-        return self._cached("moment_arms", build, compiled)
+    def moment_arm_fun(self, compiled=False):
+        """Deprecated alias of :meth:`moment_arms_fun`."""
+        checks.deprecated("Hand.moment_arm_fun", "Hand.moment_arms_fun")
+        return self.moment_arms_fun(compiled=compiled)
 
     def moment_arms(self, q):
         """Moment arms ``J(q) = -dl_mt/dq`` (Eq 3.13), m; shape (n_paths, nq) or (T, n_paths, nq)."""
-        q = self._vector(q, "q")
-        f = self.moment_arm_fun()
-        if q.ndim == 1:
-            return np.asarray(f(q).full())
-        out = f.map(q.shape[0], "serial")(q.T)
-        return np.asarray(out.full()).reshape(self.n_paths, q.shape[0], self.nq).transpose(1, 0, 2)
+        return self._evaluate(self.moment_arms_fun(), q, matrix=True)
 
-    def lengths_and_moment_arms_fun(self, compiled=False):
+    @cached_function(compilable=True)
+    def lengths_and_moment_arms_fun(self):
         """``lengths_and_moment_arms(q) -> (l_mt, J)`` in one Function (shared subexpressions)."""
+        q = ca.SX.sym("q", self.nq)
+        length = self._length_expr(q)
+        return ca.Function("lengths_and_moment_arms", [q], [length, -ca.jacobian(length, q)], ["q"], ["l_mt", "J"])
 
-        def build():
-            q = ca.SX.sym("q", self.nq)
-            length = self._length_expr(q)[0]
-            return ca.Function("lengths_and_moment_arms", [q], [length, -ca.jacobian(length, q)], ["q"], ["l_mt", "J"])
-
-        return self._cached("lengths_and_moment_arms", build, compiled)
-
+    @cached_function
     def musculotendon_velocity_fun(self):
         """``musculotendon_velocity(q, v) -> ldot_mt`` (n_paths,), m/s: ``-J(q) v`` (Eq 3.16)."""
-
-        def build():
-            q, v, _ = self._symbols()
-            length = self._length_expr(q)[0]
-            return ca.Function("musculotendon_velocity", [q, v], [ca.jtimes(length, q, v)], ["q", "v"], ["ldot_mt"])
-
-        return self._cached("musculotendon_velocity", build)
+        return self._function("musculotendon_velocity", "qv", "ldot_mt", lambda q, v: ca.jtimes(self._length_expr(q), q, v))
 
     def musculotendon_velocity(self, q, v):
         """Length change rates ``-J(q) q'`` (Eq 3.16), m/s."""
         return self._evaluate(self.musculotendon_velocity_fun(), q, v)
 
+    @cached_function
     def moment_arm_derivative_fun(self):
         """``moment_arm_derivative(q) -> dJ_dq`` (n_paths * nq, nq), m/rad.
 
         Row ``i * nq + k`` holds ``dJ[i, k] / dq`` (exact second derivatives of ``l_mt``).
         """
+        return self._function("moment_arm_derivative", "q", "dJ_dq", lambda q: ca.jacobian(ca.vec(-ca.jacobian(self._length_expr(q), q).T), q))
 
-        def build():
-            q = ca.SX.sym("q", self.nq)
-            J = -ca.jacobian(self._length_expr(q)[0], q)
-            return ca.Function("moment_arm_derivative", [q], [ca.jacobian(ca.vec(J.T), q)], ["q"], ["dJ_dq"])
-
-        return self._cached("moment_arm_derivative", build)
+    def moment_arm_derivative(self, q):
+        """``dJ[i, k] / dq[m]``, m/rad: shape (n_paths, nq, nq), or (T, n_paths, nq, nq)."""
+        q = checks.states(q, self._joint_names, "q")
+        D = self._evaluate(self.moment_arm_derivative_fun(), np.atleast_2d(q), matrix=True)  # (T, n_paths nq, nq)
+        D = D.reshape(D.shape[0], self.n_paths, self.nq, self.nq)
+        return D[0] if q.ndim == 1 else D
 
     def moment_arms_fd(self, q, delta=1e-5, scheme="forward"):
         """Finite-difference moment arms on the same length function (baselines).
 
         Parameters
         ----------
-        q : array_like, shape (nq,)
+        q : array_like, shape (nq,) or (T, nq)
             rad.
         delta : float
             Step, rad; the thesis uses forward differences with 1e-5 rad (Eq 3.15).
@@ -544,44 +505,31 @@ class Hand:
 
         Returns
         -------
-        numpy.ndarray, shape (n_paths, nq)
+        numpy.ndarray, shape (n_paths, nq) or (T, n_paths, nq)
             ``-(l(q + delta e_k) - l(q)) / delta`` or the central quotient, m.
         """
-        q = self._vector(q, "q")
-        if q.ndim != 1:
-            raise ValueError("moment_arms_fd takes one state q of shape (nq,)")
-        if scheme not in ("forward", "central"):
-            raise ValueError(f"scheme must be 'forward' or 'central', got {scheme!r}")
-        if not delta > 0:
-            raise ValueError(f"delta must be positive, got {delta}")
-        f = self.musculotendon_length_fun()
-        E = np.eye(self.nq) * delta
-        if scheme == "forward":
-            cols = np.column_stack([q[:, None] + E, q])
-            out = np.asarray(f.map(self.nq + 1, "serial")(cols).full())
-            return -(out[:, : self.nq] - out[:, -1:]) / delta
-        cols = np.column_stack([q[:, None] + E, q[:, None] - E])
-        out = np.asarray(f.map(2 * self.nq, "serial")(cols).full())
-        return -(out[:, : self.nq] - out[:, self.nq :]) / (2 * delta)
+        return musculotendon_paths.moment_arms_fd(self.musculotendon_length_fun(), checks.states(q, self._joint_names, "q"), delta, scheme)
 
     @property
     def obstacle_names(self):
         """``<path>:<segment>`` of every wrapping obstacle, in :meth:`wrapping_fun` order."""
         return [f"{p.name}:{n}" for p in self.muscle_paths for n in sorted(p.obstacles)]
 
+    @cached_function
     def wrapping_fun(self):
         """``wrapping(q) -> w`` (n_obstacles,): 1 where a path wraps its cylinder (Eq 3.6)."""
+        q = ca.SX.sym("q", self.nq)
+        self._require_muscles()
+        placements = self._placements(q)
+        flags = []
+        for p in self.muscle_paths:
+            w = musculotendon_paths.wrapping_flags(p, placements)
+            flags += [w[n] for n in sorted(p.obstacles)]
+        return ca.Function("wrapping", [q], [ca.vertcat(*flags)], ["q"], ["w"])
 
-        def build():
-            q = ca.SX.sym("q", self.nq)
-            _, placements = self._length_expr(q)
-            flags = []
-            for p in self.muscle_paths:
-                w = musculotendon_paths.wrapping_flags(p, placements)
-                flags += [w[n] for n in sorted(p.obstacles)]
-            return ca.Function("wrapping", [q], [ca.vertcat(*flags)], ["q"], ["w"])
-
-        return self._cached("wrapping", build)
+    def wrapping(self, q):
+        """Wrap flags (Eq 3.6), bool: shape (n_obstacles,) or (T, n_obstacles); see :attr:`obstacle_names`."""
+        return self._evaluate(self.wrapping_fun(), q) > 0.5
 
     # -- musculotendon dynamics (model 4) ----------------------------------------------
     @property
@@ -592,75 +540,55 @@ class Hand:
     @property
     def hill_parameters(self):
         """:class:`~hand_ocp.musculotendon_dynamics.HillParameters` of every path (l_t,o by Eq 3.28)."""
-        if getattr(self, "_hill", None) is None:
+        if "hill" not in self._derived:
             self._require_muscles()
-            missing = [p.name for p in self.muscle_paths if not p.hill]
-            if missing:
-                raise ValueError(f"paths without Hill parameters in the muscle file: {', '.join(missing[:6])}")
-            F = np.array([p.hill["max_isometric_force"] for p in self.muscle_paths])
-            l_mo = np.array([p.hill["optimal_fiber_length"] for p in self.muscle_paths])
-            l_to = musculotendon_dynamics.tendon_slack_lengths(self.musculotendon_length(self.rest_posture), l_mo)
-            self._hill = musculotendon_dynamics.HillParameters(F, l_mo, l_to)
-        return self._hill
+            l_mt_rest = self.musculotendon_length(self.rest_posture)
+            self._derived["hill"] = musculotendon_dynamics.HillParameters.from_paths(self.muscle_paths, l_mt_rest)
+        return self._derived["hill"]
 
+    @cached_function
     def normalised_muscle_length_fun(self):
         """``normalised_muscle_length(q) -> l_m / l_m,o`` (Eqs 3.19a, 3.24)."""
-
-        def build():
-            q = ca.SX.sym("q", self.nq)
-            hp = self.hill_parameters
-            l_m = self._length_expr(q)[0] - ca.DM(hp.tendon_slack_length)
-            return ca.Function("normalised_muscle_length", [q], [l_m / ca.DM(hp.optimal_fiber_length)], ["q"], ["l_m_norm"])
-
-        return self._cached("normalised_muscle_length", build)
+        hp = self.hill_parameters
+        return self._function("normalised_muscle_length", "q", "l_m_norm",
+                              lambda q: (self._length_expr(q) - ca.DM(hp.tendon_slack_length)) / ca.DM(hp.optimal_fiber_length))  # fmt: skip
 
     def normalised_muscle_length(self, q):
         """``l_m / l_m,o`` of every path, shape (n_paths,) or (T, n_paths)."""
         return self._evaluate(self.normalised_muscle_length_fun(), q)
 
+    @cached_function
     def muscle_force_fun(self, model="hill"):
         """``muscle_force(u, q, v) -> F_mt`` (n_paths,), N: Eq 3.21 (``model="ideal"``: u F_max)."""
-
-        def build():
-            u = ca.SX.sym("u", self.n_paths)
-            q, v, _ = self._symbols()
-            length = self._length_expr(q)[0]
-            F = musculotendon_dynamics.muscle_force_expr(u, length, ca.jtimes(length, q, v), self.hill_parameters, model)
-            return ca.Function(f"muscle_force_{model}", [u, q, v], [F], ["u", "q", "v"], ["F_mt"])
-
-        return self._cached(f"muscle_force_{model}", build)
+        u = ca.SX.sym("u", self.n_paths)
+        q, v, _ = self._symbols()
+        length = self._length_expr(q)
+        F = musculotendon_dynamics.muscle_force_expr(u, length, ca.jtimes(length, q, v), self.hill_parameters, model)
+        return ca.Function(f"muscle_force_{model}", [u, q, v], [F], ["u", "q", "v"], ["F_mt"])
 
     def muscle_force(self, u, q, v, model="hill"):
-        """Musculotendon forces for activations ``u`` (n_paths,) at state (q, v), N (Eq 3.21)."""
-        u = np.asarray(u, dtype=float)
-        if u.shape != (self.n_paths,) or not np.all(np.isfinite(u)):
-            raise ValueError(f"u must be {self.n_paths} finite activations in Hand.muscle_names order, got shape {u.shape}")
-        q, v = self._vector(q, "q"), self._vector(v, "v")
-        return np.asarray(self.muscle_force_fun(model)(u, q, v).full()).ravel()
+        """Musculotendon forces (Eq 3.21), N.
+
+        Parameters
+        ----------
+        u : array_like, shape (n_paths,) or (T, n_paths)
+            Activations in [0, 1], in :attr:`path_names` order.
+        q, v : array_like, shape (nq,) or (T, nq)
+            rad, rad/s.
+
+        Returns
+        -------
+        numpy.ndarray, shape (n_paths,) or (T, n_paths)
+        """
+        u = musculotendon_dynamics.check_activations(u, self.n_paths)
+        q, v = checks.states(q, self._joint_names, "q"), checks.states(v, self._joint_names, "v")
+        if not (u.ndim == q.ndim == v.ndim) or (u.ndim == 2 and not (u.shape[0] == q.shape[0] == v.shape[0])):
+            raise ValueError("u, q and v must all be single states or trajectories with the same number of rows")
+        f = self.muscle_force_fun(model)
+        if u.ndim == 1:
+            return np.asarray(f(u, q, v).full()).ravel()
+        return np.asarray(f.map(u.shape[0], "serial")(u.T, q.T, v.T).full()).T
 
     def estimate_activations(self, t, q, v=None, a=None, mode="frame", dofs=None, **options):
         """Muscle activations by static optimisation (Eq 3.31); see :mod:`hand_ocp.activation_estimation`."""
-        from hand_ocp import activation_estimation
-
         return activation_estimation.estimate(self, t, q, v, a, mode=mode, dofs=dofs, **options)
-
-    # -- tables ------------------------------------------------------------------------
-    def dof_table(self):
-        """Rows (index, name, label, lower °, upper °, axis sign, passive, source) of the DoFs."""
-        rows = []
-        model = self.pinocchio_model
-        for i, name in enumerate(self.joint_names):
-            dof = self.dofs[i] if self.dofs is not None else None
-            rows.append(
-                {
-                    "q": i + 1,
-                    "name": name,
-                    "label": dof.label if dof else "",
-                    "lower_deg": float(np.degrees(model.lowerPositionLimit[i])),
-                    "upper_deg": float(np.degrees(model.upperPositionLimit[i])),
-                    "passive": bool(dof.passive) if dof else False,
-                    "range_source": dof.limit_source if dof else "URDF",
-                    "passive_torque": self.passive_parameters.sources[i],
-                }
-            )
-        return rows

@@ -25,6 +25,8 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from hand_ocp.frozen import readonly
+
 #: Eq 3.27 shape parameter and passive strain at F_max (Thelen 2003).
 K_PE = 5.0
 EPS_MO = 0.6
@@ -83,6 +85,35 @@ class HillParameters:
     max_isometric_force: np.ndarray
     optimal_fiber_length: np.ndarray
     tendon_slack_length: np.ndarray
+
+    def __post_init__(self):
+        for name in ("max_isometric_force", "optimal_fiber_length", "tendon_slack_length"):
+            object.__setattr__(self, name, readonly(getattr(self, name)))
+
+    @classmethod
+    def from_paths(cls, paths, l_mt_rest):
+        """From the muscle file's per-path ``hill`` tables, with ``l_t,o`` by Eq 3.28 from
+        the lengths at the rest posture ``l_mt_rest`` (n_paths,), m."""
+        missing = [p.name for p in paths if not p.hill]
+        if missing:
+            raise ValueError(f"paths without Hill parameters in the muscle file: {', '.join(missing[:6])}")
+        F = np.array([p.hill["max_isometric_force"] for p in paths])
+        l_mo = np.array([p.hill["optimal_fiber_length"] for p in paths])
+        return cls(F, l_mo, tendon_slack_lengths(l_mt_rest, l_mo))
+
+    def subset(self, index):
+        """The parameters of the paths ``index`` (a list of path indices)."""
+        return HillParameters(self.max_isometric_force[index], self.optimal_fiber_length[index], self.tendon_slack_length[index])
+
+
+def check_activations(u, n_paths):
+    """``u`` as a float array (n_paths,) or (T, n_paths) with every value in [0, 1]."""
+    u = np.asarray(u, dtype=float)
+    if u.ndim not in (1, 2) or u.shape[-1] != n_paths or not np.all(np.isfinite(u)):
+        raise ValueError(f"u must be {n_paths} finite activations in Hand.path_names order (or (T, {n_paths})), got shape {u.shape}")
+    if u.min() < 0.0 or u.max() > 1.0:
+        raise ValueError(f"activations must lie in [0, 1], got {u.min():.3g} to {u.max():.3g}")
+    return u
 
 
 def tendon_slack_lengths(l_mt_rest, optimal_fiber_length):

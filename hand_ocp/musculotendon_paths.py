@@ -35,6 +35,8 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from hand_ocp.frozen import FrozenDict, freeze, readonly
+
 
 @dataclass(frozen=True)
 class Obstacle:
@@ -66,6 +68,12 @@ class Obstacle:
         return np.column_stack([x, np.cross(z, x), z])
 
 
+    def __post_init__(self):
+        object.__setattr__(self, "centre", readonly(self.centre))
+        object.__setattr__(self, "axis", readonly(self.axis))
+        object.__setattr__(self, "radius", float(self.radius))
+
+
 @dataclass(frozen=True)
 class Point:
     """A bounding point fixed in a link (``position`` in the link frame, m)."""
@@ -73,8 +81,11 @@ class Point:
     body: str
     position: np.ndarray
 
+    def __post_init__(self):
+        object.__setattr__(self, "position", readonly(self.position))
 
-@dataclass
+
+@dataclass(frozen=True)
 class MusclePath:
     """One musculotendon path (one of the 47 of Table 3.2).
 
@@ -86,20 +97,28 @@ class MusclePath:
         The muscle (one of the 27) the path belongs to.
     role : str
         ``flexor``, ``extensor`` or ``intrinsic`` (used for documentation and sign checks).
-    points : list of Point
-    obstacles : dict of int -> Obstacle
+    points : tuple of Point
+    obstacles : FrozenDict of int -> Obstacle
         Keyed by segment index ``n`` (the segment from ``points[n]`` to ``points[n + 1]``).
-    hill : dict or None
+    hill : FrozenDict or None
         Hill parameters from the muscle file (``max_isometric_force`` N = S PCSA,
         ``optimal_fiber_length`` m, ``pcsa`` m², ``source``).
+
+    Every field is immutable (the lengths and moment arms of a model are cached graphs of it).
     """
 
     name: str
     muscle: str
     role: str
-    points: list
-    obstacles: dict = field(default_factory=dict)
-    hill: dict = None  # max_isometric_force [N], optimal_fiber_length [m], pcsa [m²], source
+    points: tuple
+    obstacles: FrozenDict = field(default_factory=FrozenDict)
+    hill: FrozenDict = None  # max_isometric_force [N], optimal_fiber_length [m], pcsa [m²], source
+
+    def __post_init__(self):
+        object.__setattr__(self, "points", tuple(self.points))
+        object.__setattr__(self, "obstacles", FrozenDict(self.obstacles))
+        if self.hill is not None:
+            object.__setattr__(self, "hill", freeze(dict(self.hill)))
 
 
 def _planar_angle(a, b):
@@ -182,16 +201,18 @@ def point_in_world(point, placements):
     return p + ca.mtimes(R, ca.DM(point.position))
 
 
+def _in_obstacle_frame(obstacle, placements, *points):
+    """World points expressed in the cylinder frame {O} (Eq 3.2)."""
+    p, R = placements[obstacle.body]
+    RO, centre = ca.DM(obstacle.frame()), ca.DM(obstacle.centre)
+    return [ca.mtimes(RO.T, ca.mtimes(R.T, X - p) - centre) for X in points]
+
+
 def segment_length(A, B, obstacle, placements):
     """Length of one segment between world points A and B (Algorithm 3.1 lines 15-19), m."""
     if obstacle is None:
         return ca.norm_2(A - B)
-    p, R = placements[obstacle.body]
-    RO = ca.DM(obstacle.frame())
-    centre = ca.DM(obstacle.centre)
-    to_O = lambda X: ca.mtimes(RO.T, ca.mtimes(R.T, X - p) - centre)  # noqa: E731  Eq 3.2
-    length, _ = wrap_length(to_O(A), to_O(B), obstacle.radius)
-    return length
+    return wrap_length(*_in_obstacle_frame(obstacle, placements, A, B), obstacle.radius)[0]
 
 
 def path_length(path, placements):
@@ -209,11 +230,77 @@ def wrapping_flags(path, placements):
         if obstacle is None:
             flags.append(ca.SX(0))
             continue
-        p, R = placements[obstacle.body]
-        RO, centre = ca.DM(obstacle.frame()), ca.DM(obstacle.centre)
-        to_O = lambda Y: ca.mtimes(RO.T, ca.mtimes(R.T, Y - p) - centre)  # noqa: E731
-        flags.append(wrap_length(to_O(X[n]), to_O(X[n + 1]), obstacle.radius)[1])
+        flags.append(wrap_length(*_in_obstacle_frame(obstacle, placements, X[n], X[n + 1]), obstacle.radius)[1])
     return ca.vertcat(*flags)
+
+
+def joints_between(model, body_a, body_b):
+    """Pinocchio joint ids (> 0) on the kinematic path between two links.
+
+    A path segment from a point on ``body_a`` to one on ``body_b`` crosses exactly these
+    joints (the symmetric difference of the two links' supports).
+    """
+    joint = lambda name: model.frames[model.getFrameId(name)].parentJoint  # noqa: E731
+    between = set(model.supports[joint(body_a)]) ^ set(model.supports[joint(body_b)])
+    return sorted(j for j in between if j > 0)
+
+
+def on_chain(model, link, a, b):
+    """Whether ``link`` is ``a``, ``b`` or a link moved by a joint between them."""
+    return link in (a, b) or model.frames[model.getFrameId(link)].parentJoint in joints_between(model, a, b)
+
+
+def crossed_joints(model, path):
+    """Names of the joints a path crosses (between the links of consecutive points)."""
+    out = set()
+    bodies = [pt.body for pt in path.points]
+    for a, b in zip(bodies[:-1], bodies[1:]):
+        out |= set(joints_between(model, a, b))
+    return [model.names[j] for j in sorted(out)]
+
+
+def length_rate(J, v):
+    """Musculotendon length change rates ``ldot_mt = -J v`` (Eq 3.16), m/s.
+
+    Parameters
+    ----------
+    J : numpy.ndarray, shape (n_paths, nq) or (T, n_paths, nq)
+        Moment arms, m.
+    v : numpy.ndarray, shape (nq,) or (T, nq)
+        Joint velocities, rad/s.
+    """
+    return -np.einsum("...ij,...j->...i", J, v)
+
+
+def moment_arms_fd(length_fun, q, delta=1e-5, scheme="forward"):
+    """Finite-difference moment arms ``-dl/dq`` of a length Function (baselines, Eq 3.15).
+
+    Parameters
+    ----------
+    length_fun : casadi.Function
+        ``q (nq,) -> l_mt (n_paths,)``, m.
+    q : numpy.ndarray, shape (nq,) or (T, nq)
+        rad.
+    delta : float
+        Step, rad.
+    scheme : {"forward", "central"}
+
+    Returns
+    -------
+    numpy.ndarray, shape (n_paths, nq) or (T, n_paths, nq)
+        m.
+    """
+    if scheme not in ("forward", "central"):
+        raise ValueError(f"scheme must be 'forward' or 'central', got {scheme!r}")
+    if not delta > 0:
+        raise ValueError(f"delta must be positive, got {delta}")
+    if q.ndim == 2:
+        return np.stack([moment_arms_fd(length_fun, qk, delta, scheme) for qk in q])
+    nq = q.shape[0]
+    E = np.eye(nq) * delta
+    lower = q[:, None] - E if scheme == "central" else q[:, None]
+    out = np.asarray(length_fun.map(lower.shape[1] + nq, "serial")(np.column_stack([q[:, None] + E, lower])).full())
+    return -(out[:, :nq] - out[:, nq:]) / (delta * (2 if scheme == "central" else 1))
 
 
 def similarity(model, measured):

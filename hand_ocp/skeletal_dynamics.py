@@ -32,7 +32,9 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from hand_ocp import tables
+from hand_ocp.frozen import readonly
+from hand_ocp.model import tables
+from hand_ocp.names import FINGERS
 
 
 @dataclass(frozen=True)
@@ -52,9 +54,37 @@ class PassiveParameters:
     """
 
     damping: np.ndarray
-    linear: list
-    double_exponential: list
-    sources: list
+    linear: tuple
+    double_exponential: tuple
+    sources: tuple
+
+    def __post_init__(self):
+        n = len(self.damping)
+        if not (len(self.linear) == len(self.double_exponential) == len(self.sources) == n):
+            raise ValueError("passive parameters need one damping, linear, double-exponential and source entry per DoF")
+        object.__setattr__(self, "damping", readonly(self.damping))
+        for name in ("linear", "double_exponential"):
+            object.__setattr__(self, name, tuple(None if v is None else tuple(float(x) for x in v) for v in getattr(self, name)))
+        object.__setattr__(self, "sources", tuple(self.sources))
+
+    @classmethod
+    def of(cls, passive, joint_names):
+        """``passive`` as parameters: ``"thesis"`` (:meth:`thesis`), ``"none"`` (:meth:`none`)
+        or a :class:`PassiveParameters` with one entry per joint."""
+        if isinstance(passive, cls):
+            if len(passive.damping) != len(joint_names):
+                raise ValueError(f"passive parameters have {len(passive.damping)} DoFs, the model {len(joint_names)}")
+            return passive
+        if isinstance(passive, str) and passive == "thesis":
+            return cls.thesis(joint_names)
+        if isinstance(passive, str) and passive == "none":
+            return cls.none(len(joint_names))
+        raise ValueError(f"passive must be 'thesis', 'none' or a PassiveParameters, got {passive!r}")
+
+    @classmethod
+    def none(cls, nq):
+        """No passive torque at any of ``nq`` DoFs."""
+        return cls(np.zeros(nq), (None,) * nq, (None,) * nq, ("no passive torque",) * nq)
 
     @classmethod
     def thesis(cls, joint_names):
@@ -65,7 +95,7 @@ class PassiveParameters:
             key = (digit, dof)
             damping.append(tables.TABLE_2_6.get(key, 0.0))
             lin = tables.TABLE_2_8_THUMB.get(dof) if digit == "thumb" else None
-            de = tables.TABLE_2_8_FINGER.get(dof) if digit in ("index", "middle", "ring", "little") else None
+            de = tables.TABLE_2_8_FINGER.get(dof) if digit in FINGERS else None
             linear.append(lin)
             dexp.append(de)
             if key in tables.TABLE_2_6:

@@ -11,7 +11,8 @@ import warnings
 
 import numpy as np
 
-from hand_ocp import Hand, motions
+from hand_ocp import Hand
+from hand_ocp.reports import motions
 
 hand = Hand.default()
 model = hand.pinocchio_model
@@ -34,7 +35,7 @@ for w in caught:
 # %%
 k = len(t) // 2
 order = np.argsort(-frame.u[k])[:8]
-print("closed hand:", ", ".join(f"{hand.muscle_names[i]} {frame.u[k, i]:.2f}" for i in order))
+print("closed hand:", ", ".join(f"{hand.path_names[i]} {frame.u[k, i]:.2f}" for i in order))
 peak = np.abs(frame.reserve).max(axis=0)
 print("largest reserves [N·m]:", ", ".join(f"{frame.dof_names[j]} {peak[j]:.3f}" for j in np.argsort(-peak)[:5]))
 

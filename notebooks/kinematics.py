@@ -9,8 +9,9 @@
 # %%
 import numpy as np
 
-from hand_ocp import Hand, io, motions
-from hand_ocp import skeletal_kinematics as sk
+from hand_ocp import Hand, io
+from hand_ocp.reports import motions
+from hand_ocp import kinematics as sk
 
 hand = Hand.default()
 model = hand.pinocchio_model

@@ -12,7 +12,7 @@ import numpy as np
 from hand_ocp import Hand
 
 hand = Hand.default()
-print(hand.n_paths, "paths:", ", ".join(hand.muscle_names[:8]), "...")
+print(hand.n_paths, "paths:", ", ".join(hand.path_names[:8]), "...")
 
 # %% [markdown]
 # Moment arms of the index finger tendons about the index MCP flexion at neutral, in mm.
@@ -22,7 +22,7 @@ q = np.zeros(hand.nq)
 J = hand.moment_arms(q)
 j = hand.joint_names.index("index_mcp_flex")
 for name in ("FDS2", "FDP2", "EDC2", "EIP", "LU1", "DI1-I", "PI1"):
-    print(f"{name:6s} {J[hand.muscle_names.index(name), j] * 1e3:+7.2f} mm")
+    print(f"{name:6s} {J[hand.path_names.index(name), j] * 1e3:+7.2f} mm")
 
 # %% [markdown]
 # AD against forward (the thesis) and central differences at a random posture: forward
@@ -51,4 +51,4 @@ onset = angles[int(np.argmax(flags))]
 print(f"EDC2 wraps its MCP cylinder from {np.degrees(onset):.1f} deg of MCP flexion")
 q = np.zeros(hand.nq)
 q[j] = onset
-print("moment arm there:", f"{hand.moment_arms(q)[hand.muscle_names.index('EDC2'), j] * 1e3:+.3f} mm")
+print("moment arm there:", f"{hand.moment_arms(q)[hand.path_names.index('EDC2'), j] * 1e3:+.3f} mm")

@@ -10,11 +10,12 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 
-from hand_ocp import Hand, demo
+from hand_ocp import Hand
+from hand_ocp.reports import markdown, scenarios
 
 hand = Hand.default()
 print(hand)
-print(demo.format_dof_table(hand))
+print(markdown.format_dof_table(hand))
 
 # %% [markdown]
 # Link torque of a flexed index finger at rest (gravity along -z of {BH}: palm down),
@@ -47,5 +48,5 @@ print("d tau / d q at the index MCP row:", np.round(np.asarray(dtau_dq(q, zero, 
 # The thesis' Eq 2.34 motion and the figures of §2.3.2.
 
 # %%
-report = demo.skeletal_dynamics_report(hand)
-print(demo.format_report(report, hand))
+report = scenarios.skeletal_dynamics_report(hand)
+print(markdown.format_report(report, hand))

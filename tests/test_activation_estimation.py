@@ -7,7 +7,8 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from hand_ocp import motions, musculotendon_dynamics as md, validation
+from hand_ocp import musculotendon_dynamics as md
+from hand_ocp.reports import motions, validation
 
 
 def _f(expr_fn, *args):
@@ -39,7 +40,7 @@ def test_force_length_curves_at_named_points():
 
 
 def test_fig_3_26_is_plotted(tmp_path):
-    from hand_ocp import plots
+    from hand_ocp.reports import figures as plots
 
     fig = plots.hill_curves()
     path = plots.save(fig, tmp_path / "fig3_26.png")
@@ -84,7 +85,7 @@ def _hold(hand, degrees):
 
 
 def test_holding_the_index_mcp_flexed_uses_flexors_and_extended_uses_extensors(hand):
-    names = hand.muscle_names
+    names = hand.path_names
     for degrees, agonists, antagonists in ((80, ("FDS2", "FDP2"), ("EDC2", "EIP")), (-10, ("EDC2", "EIP"), ("FDS2", "FDP2"))):
         res = _hold(hand, degrees)
         assert res.success.all()

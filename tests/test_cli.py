@@ -144,7 +144,7 @@ def test_activations_command(tmp_path, capsys):
     assert main(["activations", "--motion", str(motion), "--dofs", "index_mcp_flex", "--out", str(tmp_path / "so")]) == 0
     out = capsys.readouterr().out
     assert "40/40 frames converged" in out and "largest reserves" in out
-    labels, data, in_degrees = io._read_storage(tmp_path / "so_activation.sto")
+    labels, data, in_degrees = io.read_storage(tmp_path / "so_activation.sto")
     assert labels[0] == "time" and len(labels) == 48 and data.shape == (40, 48) and in_degrees is False
     assert data[:, labels.index("EDC2")].max() > 0.05
     assert data[:, labels.index("FDS3")].max() == 0  # does not cross the index MCP
@@ -163,7 +163,8 @@ def test_help_lists_every_subcommand(capsys):
 
 
 def test_pipeline_command(tmp_path, capsys):
-    from hand_ocp import Hand, io, motions
+    from hand_ocp import Hand, io
+    from hand_ocp.reports import motions
 
     hand = Hand.default()
     model = hand.pinocchio_model
@@ -177,9 +178,9 @@ def test_pipeline_command(tmp_path, capsys):
     for name in ("joint_angles.mot", "joint_velocities.sto", "joint_torques.sto", "musculotendon.csv", "musculotendon.npz",
                  "activations_activation.sto", "activations_force.sto", "activations_reserve.sto", "pipeline_summary.png"):  # fmt: skip
         assert (out / name).stat().st_size > 0, name
-    labels, data, in_degrees = io._read_storage(out / "joint_angles.mot")
+    labels, data, in_degrees = io.read_storage(out / "joint_angles.mot")
     assert in_degrees and np.allclose(np.radians(data[:, 1:]), q, atol=1e-9)
-    labels, data, _ = io._read_storage(out / "joint_torques.sto")
+    labels, data, _ = io.read_storage(out / "joint_torques.sto")
     col = {name: labels.index(f"index_mcp_flex_{name}") for name in ("link", "passive", "required")}
     # Eq 2.29 with hand_ocp's sign: required = link - passive (N·m, 10 significant digits written)
     assert np.abs(data[:, col["required"]] - (data[:, col["link"]] - data[:, col["passive"]])).max() < 1e-9
@@ -188,7 +189,8 @@ def test_pipeline_command(tmp_path, capsys):
 
 
 def test_pipeline_from_markers(tmp_path, capsys):
-    from hand_ocp import Hand, io, motions
+    from hand_ocp import Hand, io
+    from hand_ocp.reports import motions
 
     hand = Hand.default()
     model = hand.pinocchio_model
@@ -198,11 +200,11 @@ def test_pipeline_from_markers(tmp_path, capsys):
     path = io.write_trc(tmp_path / "grasp.trc", markers.names, markers.positions, 50.0)
     assert main(["pipeline", "--markers", str(path), "--out", str(tmp_path / "run")]) == 0
     assert "markers -> joint angles (optimal): RMS E_i 0.00 mm" in capsys.readouterr().out
-    labels, data, _ = io._read_storage(tmp_path / "run" / "joint_angles.mot")
+    labels, data, _ = io.read_storage(tmp_path / "run" / "joint_angles.mot")
     assert np.abs(np.radians(data[:, 1:]) - q).max() < 1e-4
     assert (tmp_path / "run" / "marker_kinematics_marker_error.sto").is_file()
     assert main(["pipeline", "--markers", str(path), "--ik-method", "thesis", "--out", str(tmp_path / "thesis")]) == 0
-    labels, data, _ = io._read_storage(tmp_path / "thesis" / "joint_angles.mot")
+    labels, data, _ = io.read_storage(tmp_path / "thesis" / "joint_angles.mot")
     assert np.abs(np.radians(data[:, 1:]) - q).max() < 1e-6  # the .mot keeps 10 digits in degrees
     assert (tmp_path / "thesis" / "marker_kinematics_centres.csv").is_file()
     gap = hand.synthesize_markers(q, rate=50.0, occlusions={"Tip4": (3, 6)})

@@ -13,17 +13,17 @@ def test_dof_table_matches_model(hand):
 
 
 def test_sign_table_in_docs_is_current(hand):
-    from hand_ocp import validation
+    from hand_ocp.reports import markdown
 
     text = (DOC.parent / "muscles.md").read_text()
     table = text.split("<!-- sign table begin -->\n")[1].split("\n<!-- sign table end -->")[0]
-    assert table == validation.sign_table_markdown(hand), "docs/muscles.md is stale: run `make docs`"
+    assert table == markdown.sign_table_markdown(hand), "docs/muscles.md is stale: run `make docs`"
     assert "| NO |" not in table
     ketchum = text.split("<!-- ketchum table begin -->\n")[1].split("\n<!-- ketchum table end -->")[0]
-    assert ketchum == validation.ketchum_table_markdown(hand), "docs/muscles.md is stale: run `make docs`"
+    assert ketchum == markdown.ketchum_table_markdown(hand), "docs/muscles.md is stale: run `make docs`"
 
 
 def test_muscle_dynamics_doc_is_current(hand):
-    from hand_ocp import validation
+    from hand_ocp.reports import markdown
 
-    assert (DOC.parent / "muscle_dynamics.md").read_text() == validation.muscle_dynamics_markdown(hand), "run `make docs`"
+    assert (DOC.parent / "muscle_dynamics.md").read_text() == markdown.muscle_dynamics_markdown(hand), "run `make docs`"

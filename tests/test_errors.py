@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from hand_ocp import Hand, urdf
+from hand_ocp import Hand
+from hand_ocp.model import urdf
 from hand_ocp.cli import main
 
 

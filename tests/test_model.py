@@ -8,7 +8,8 @@ import pinocchio as pin
 import pytest
 import yourdfpy
 
-from hand_ocp import Hand, anthropometry, tables, urdf
+from hand_ocp import Hand
+from hand_ocp.model import anthropometry, tables, urdf
 
 ROOT = Path(__file__).resolve().parents[1]
 

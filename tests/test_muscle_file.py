@@ -1,11 +1,14 @@
 """Malformed muscle files get an error naming the path and the field."""
 
 import copy
+import functools
 import tomllib
 
 import pytest
 
-from hand_ocp import Hand, muscle_design, muscle_file
+from hand_ocp import Hand
+from hand_ocp.model import muscle_design, muscle_file
+from hand_ocp.musculotendon_paths import on_chain
 
 
 @pytest.fixture(scope="module")
@@ -19,9 +22,9 @@ def _parse(hand, data):
     import pinocchio as pin
 
     links = [f.name for f in hand.pinocchio_model.frames if f.type == pin.FrameType.BODY]
-    from hand_ocp import muscle_design as md
+    from hand_ocp.model import muscle_design as md
 
-    return muscle_file.parse(data, links, md.reference_lengths(hand.geometry), on_chain=hand._on_chain)
+    return muscle_file.parse(data, links, md.reference_lengths(hand.geometry), on_chain=functools.partial(on_chain, hand.pinocchio_model))
 
 
 def test_default_file_parses(hand, default_data):

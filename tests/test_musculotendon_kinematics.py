@@ -7,23 +7,26 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from hand_ocp import Hand, muscle_design, validation
-from hand_ocp.musculotendon_paths import wrap_length, tangent_points, similarity
+from hand_ocp import Hand
+from hand_ocp.model import muscle_design
+from hand_ocp.reports import validation
+from hand_ocp.musculotendon_paths import crossed_joints, similarity, tangent_points, wrap_length
 from conftest import hinge_urdf, random_states
 
 
-_crossed_dofs = validation.crossed_dofs
+def _crossed_dofs(hand, path):
+    return crossed_joints(hand.pinocchio_model, path)
 
 
 def test_47_paths_named_as_table_3_2(hand):
-    assert hand.muscle_names == list(muscle_design.TABLE_3_2_ORDER)
-    assert len(hand.muscle_names) == 47
+    assert hand.path_names == list(muscle_design.TABLE_3_2_ORDER)
+    assert len(hand.path_names) == 47
     assert len({p.muscle for p in hand.muscle_paths}) == 27
 
 
 def test_default_file_is_current():
     assert muscle_design.DEFAULT_FILE.read_text() == muscle_design.default_file_text(), (
-        "hand_ocp/data/muscles_default.toml is stale: run `python -m hand_ocp.muscle_design`"
+        "hand_ocp/data/muscles_default.toml is stale: run `make docs`"
     )
 
 
@@ -176,13 +179,13 @@ def test_cylinder_wrap_closed_form():
 
 
 def test_length_is_continuous_and_c1_at_wrap_onset(hand):
-    i = hand.muscle_names.index("EDC2")
+    i = hand.path_names.index("EDC2")
     j = hand.joint_names.index("index_mcp_flex")
     k = [n for n in hand.obstacle_names if n.startswith("EDC2:")][0]  # the MCP cylinder
     k = hand.obstacle_names.index(k)
     w = hand.wrapping_fun()
     f = hand.musculotendon_length_fun()
-    J = hand.moment_arm_fun()
+    J = hand.moment_arms_fun()
 
     def q_at(theta):
         q = np.zeros(hand.nq)
@@ -250,7 +253,7 @@ def test_flexor_moment_arms_near_neutral_match_ketchum_1978(hand):
     number = {"index": 2, "middle": 3, "ring": 4, "little": 5}
     for digit, table in KETCHUM_1978_CM.items():
         for (muscle, joint), cm in table.items():
-            value = J[hand.muscle_names.index(f"{muscle}{number[digit]}"), hand.joint_names.index(f"{digit}_{joint}_flex")]
+            value = J[hand.path_names.index(f"{muscle}{number[digit]}"), hand.joint_names.index(f"{digit}_{joint}_flex")]
             assert value == pytest.approx(cm * 1e-2, rel=0.30), f"{muscle}{number[digit]} at {joint}: {value * 1e3:.1f} mm vs {cm * 10:.1f} mm"
 
 
@@ -261,16 +264,16 @@ def test_left_hand_paths_mirror_the_right():
 
 
 def test_upper_limb_extrinsics_cross_the_wrist(upper_limb):
-    assert upper_limb.muscle_names == list(muscle_design.TABLE_3_2_ORDER)
+    assert upper_limb.path_names == list(muscle_design.TABLE_3_2_ORDER)
     J = upper_limb.moment_arms(np.zeros(upper_limb.nq))
     w = upper_limb.joint_names.index("wrist_flex")
     for name in ("FDS3", "FDP3", "FPL"):
-        assert J[upper_limb.muscle_names.index(name), w] > 0.005, name  # wrist flexors, m
+        assert J[upper_limb.path_names.index(name), w] > 0.005, name  # wrist flexors, m
     for name in ("EDC3", "EIP", "EPL"):
-        assert J[upper_limb.muscle_names.index(name), w] < -0.005, name  # wrist extensors, m
+        assert J[upper_limb.path_names.index(name), w] < -0.005, name  # wrist extensors, m
     # the hand part of an extrinsic path is the same as in the 26-DoF hand
     hand = Hand.default()
-    i = hand.muscle_names.index("FDP2")
+    i = hand.path_names.index("FDP2")
     assert np.allclose(J[i, 7:], hand.moment_arms(np.zeros(26))[i], atol=1e-12)
 
 

@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from hand_ocp import demo, motions, tables
+from hand_ocp.model import tables
+from hand_ocp.reports import motions, reference, scenarios
 from conftest import random_states
 
 DEG = np.pi / 180
@@ -58,12 +59,12 @@ def test_passive_and_joint_torque_signs(hand):
 
 @pytest.fixture(scope="module")
 def report(hand):
-    return demo.skeletal_dynamics_report(hand)
+    return scenarios.skeletal_dynamics_report(hand)
 
 
 def test_eq_2_34_damping_maxima(report):
     # max |K q'| = K_j A_j omega exactly; the thesis prints it rounded to 0.01 N·m
-    for dof, printed in demo.THESIS_DAMPING_MAX_INDEX.items():
+    for dof, printed in reference.THESIS_DAMPING_MAX_INDEX.items():
         exact = tables.TABLE_2_6[("index", dof)] * motions.EQ_2_34[dof][0] * DEG * motions.EQ_2_34_OMEGA
         assert report["damping_max_index"][dof] == pytest.approx(exact, rel=0.02)
         assert round(report["damping_max_index"][dof], 2) == printed, f"{dof}: thesis prints {printed} N·m"
@@ -71,9 +72,9 @@ def test_eq_2_34_damping_maxima(report):
 
 def test_eq_2_34_link_torque_peak_to_peak(report):
     # thesis §2.3.2 prints peak-to-peak link torques to 0.001 N·m (gravity along -z of {BH})
-    for finger, printed in demo.THESIS_LINK_PTP_MCP.items():
+    for finger, printed in reference.THESIS_LINK_PTP_MCP.items():
         assert report["link_ptp_mcp"][finger] == pytest.approx(printed, abs=0.001), finger
-    for dof, printed in demo.THESIS_LINK_PTP_MIDDLE.items():
+    for dof, printed in reference.THESIS_LINK_PTP_MIDDLE.items():
         assert report["link_ptp_middle"][dof] == pytest.approx(printed, abs=0.001), dof
 
 

@@ -14,9 +14,10 @@ arccos near 1 keeps half the digits: sqrt(2 eps) |h| / l, about 1e-8 rad; allowe
 import numpy as np
 import pytest
 
-from hand_ocp import Hand, io, motions
-from hand_ocp import skeletal_kinematics as sk
-from hand_ocp.skeletal_kinematics import MarkerData
+from hand_ocp import Hand, io
+from hand_ocp.reports import motions
+from hand_ocp import kinematics as sk
+from hand_ocp.kinematics import MarkerData
 
 THESIS_BOUND = 1e-10  # rad, see the module docstring
 
@@ -57,7 +58,7 @@ def test_numpy_chain_kinematics_match_pinocchio(hand):
     """The batched D-H forward kinematics of the thesis method against Pinocchio's."""
     rng = np.random.default_rng(11)
     q = rng.uniform(hand.pinocchio_model.lowerPositionLimit, hand.pinocchio_model.upperPositionLimit, (25, hand.nq))
-    chains = sk._Chains(hand)
+    chains = sk.chains.Chains(hand)
     fk = chains.fk(q)
     X = np.stack([chains.point(fk, m.body, m.position) for m in hand.marker_set], axis=1)
     X_pin = np.asarray(hand.marker_positions_fun().map(25)(q.T).full()).reshape(3, 25, -1).transpose(1, 2, 0)
@@ -93,9 +94,9 @@ def test_thesis_method_is_exact_over_the_range_of_motion(hand):
     res = hand.markers_to_angles(hand.synthesize_markers(q), method="thesis")
     assert np.abs(res.q - q).max() < THESIS_BOUND
     past = np.nonzero(q[:, hand.joint_names.index("index_pip_flex")] > np.pi / 2 + 1e-3)[0]
-    key = "other law-of-cosines solution at PIP2 (its marker offset is past parallel to the next bone)"
+    key = "other_solution:PIP2"
     assert past.size > 10 and set(past) <= set(res.singular[key])
-    assert not [k for k in res.singular if "does not close" in k]
+    assert not [k for k in res.singular if k.startswith("not_closed:")]
 
 
 def test_thesis_method_at_the_tangency(hand):
@@ -159,7 +160,8 @@ def test_thesis_singular_cases_are_reported(hand):
         lo, hi = (mid, hi) if surface_dip(mid) < 0 else (lo, mid)
     q[0, j] = hi
     res = hand.markers_to_angles(hand.synthesize_markers(q), method="thesis")
-    assert any(k.startswith("Eq 2.19 matrix singular at index_dip_flex") for k in res.singular)
+    assert "eq_2_19_singular:index_dip_flex" in res.singular
+    assert sk.singular_message("eq_2_19_singular:index_dip_flex").startswith("Eq 2.19 matrix singular at index_dip_flex")
     assert np.abs(res.q - q).max() < THESIS_BOUND  # the in-plane rotation needs no inverse
     assert "index_dip_flex" in res.out_of_range  # the estimate is reported outside the range of motion
     # a DIP marker slid 10 mm toward the nail: within 10.5 mm of the Tip marker, it cannot be
@@ -167,7 +169,7 @@ def test_thesis_singular_cases_are_reported(hand):
     markers = hand.synthesize_markers(np.zeros((3, hand.nq)))
     markers.positions[1, markers.names.index("DIP2"), 0] += 0.010
     res = hand.markers_to_angles(markers, method="thesis")
-    frames = [v for k, v in res.singular.items() if "does not close" in k]
+    frames = [v for k, v in res.singular.items() if k.startswith("not_closed:")]
     assert frames and all(f.tolist() == [1] for f in frames)
     assert np.isfinite(res.q).all()
 
@@ -365,7 +367,7 @@ def test_kinematics_command(hand, grasp, tmp_path, capsys):
     markers = hand.synthesize_markers(q[:20], occlusions={"Tip3": (5, 8)})
     path = io.write_c3d(tmp_path / "trial.c3d", markers.names, markers.positions, markers.rate)
     assert main(["kinematics", "--markers", str(path), "--out", str(tmp_path / "q.mot")]) == 0
-    labels, data, in_degrees = io._read_storage(tmp_path / "q.mot")
+    labels, data, in_degrees = io.read_storage(tmp_path / "q.mot")
     err = np.abs(np.radians(data[:, 1:]) - q[:20])
     assert in_degrees and np.delete(err, [5, 6, 7], axis=0).max() < 1e-4
     assert err[5:8].max() < np.radians(1.0)  # the middle DIP without its Tip marker: bridged by smoothness
@@ -374,16 +376,16 @@ def test_kinematics_command(hand, grasp, tmp_path, capsys):
     thick = tmp_path / "h.csv"
     thick.write_text("marker,h_mm\nPIP2,9.9\n")
     assert main(["kinematics", "--markers", str(path), "--method", "thesis", "--thickness", str(thick), "--out", str(tmp_path / "t.mot")]) == 0
-    labels, data, _ = io._read_storage(tmp_path / "t.mot")
+    labels, data, _ = io.read_storage(tmp_path / "t.mot")
     middle = [labels.index(f"middle_{d}") for d in ("mcp_flex", "pip_flex", "dip_flex")]
     assert np.isnan(data[5:8, middle]).all()
     rest = [k for k in range(1, data.shape[1]) if k not in middle]
     assert np.abs(np.radians(data[:, rest]) - q[:20, [k - 1 for k in rest]]).max() < 1e-6  # the .mot keeps 8 digits
-    labels_q, Q, in_degrees = io._read_storage(tmp_path / "t_surface_angles.mot")
+    labels_q, Q, in_degrees = io.read_storage(tmp_path / "t_surface_angles.mot")
     assert in_degrees and Q.shape == (20, hand.nq + 1) and labels_q[1:] == hand.joint_names
     text = (tmp_path / "t_centres.csv").read_text()
     assert text.startswith("# centres of rotation") and "PIP2_x" in text
-    labels, E, _ = io._read_storage(tmp_path / "t_marker_error.sto")
+    labels, E, _ = io.read_storage(tmp_path / "t_marker_error.sto")
     assert np.isnan(E[5:8, labels.index("Tip3")]).all() and np.nanmax(E[:, 1:]) < 1e-4  # mm: C3D keeps single precision
     out = capsys.readouterr().out
     assert "thesis (Algorithm 2.2)" in out and "gap: Tip3 missing in frames 5-7 (the angles that need it are NaN there in the .mot)" in out

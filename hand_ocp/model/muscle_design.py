@@ -1,8 +1,8 @@
 """The default muscle geometry: 27 muscles as 47 paths (thesis Table 3.2), written as a file.
 
 The geometry is designed once here, in anatomical terms, for the default right hand at
-q = 0 and written to ``hand_ocp/data/muscles_default.toml`` (``python -m
-hand_ocp.muscle_design`` regenerates it; a test checks the committed file is current).
+q = 0 and written to ``hand_ocp/data/muscles_default.toml`` (``make docs`` regenerates it with
+:func:`write_default_file`; a test checks the committed file is current).
 Points are stored scaled by their link's reference length so ``Hand.from_hand_length``
 scales them.
 
@@ -44,41 +44,19 @@ from pathlib import Path
 
 import casadi as ca
 import numpy as np
+import pinocchio as pin
 
-from hand_ocp import muscle_file
+from hand_ocp.model import muscle_file, urdf
+from hand_ocp.model.tables import AN_1979_MIDDLE as AN_1979
+from hand_ocp.model.tables import KETCHUM_1978
 from hand_ocp.musculotendon_paths import wrap_length
+from hand_ocp.names import DIGIT_NUMBER, FINGERS, SEGMENT_LINK
 
-DEFAULT_FILE = Path(__file__).with_name("data") / "muscles_default.toml"
-
-#: An et al. (1979) middle-finger tendon locations (Synek et al. 2019, uncalibrated files),
-#: per joint: tendon -> (proximal point, distal point), each (distance from the joint centre
-#: along its bone, dorsal(+)/palmar(-) offset, radial(+)/ulnar(-) offset), normalised.
-AN_1979 = {
-    "MCP": {
-        "FDP": ((0.3, -0.47, 0.012), (0.18, -0.33, 0.023)),
-        "FDS": ((0.3, -0.574, 0.019), (0.18, -0.393, 0.039)),
-        "RI": ((0.4, -0.565, 0.471), (0.38, -0.038, 0.331)),
-        "LU": ((0.4, -0.623, 0.422), (0.38, -0.14, 0.328)),
-        "UI": ((0.4, -0.264, -0.358), (0.38, 0.036, -0.357)),  # P_Y sign fixed (Synek; K.N. An)
-        "LE": ((0.0, 0.393, -0.039), (0.08, 0.322, -0.018)),
-    },
-    "PIP": {
-        "FDP": ((0.4, -0.266, -0.004), (0.28, -0.273, -0.004)),
-        "FDS": ((0.4, -0.217, -0.016), (0.28, -0.207, 0.001)),
-        "RB": ((0.1, 0.1, 0.242), (0.18, 0.172, 0.227)),
-        "UB": ((0.1, 0.076, -0.279), (0.18, 0.161, -0.247)),
-        "ES": ((0.0, 0.236, -0.019), (0.03, 0.247, -0.024)),
-    },
-    "DIP": {
-        "FDP": ((0.3, -0.254, 0.033), (0.05, -0.141, 0.032)),
-        "TE": ((0.0, 0.168, -0.015), (0.05, 0.154, -0.022)),
-    },
-}
+DEFAULT_FILE = Path(__file__).resolve().parents[1] / "data" / "muscles_default.toml"
 
 #: Ketchum et al. (1978) index FDP moment arms at q = 0 that set the per-level scale, m.
-KETCHUM_INDEX_FDP = {"MCP": 0.0101, "PIP": 0.0098, "DIP": 0.0065}
+KETCHUM_INDEX_FDP = {level: KETCHUM_1978[("FDP", "index", level.lower())] for level in ("MCP", "PIP", "DIP")}
 
-FINGERS = ("index", "middle", "ring", "little")
 LEVELS = ("MCP", "PIP", "DIP")
 #: bones on either side of each finger joint level
 _BONES = {"MCP": ("metacarpal", "proximal"), "PIP": ("proximal", "medial"), "DIP": ("medial", "distal")}
@@ -99,19 +77,23 @@ def chord_moment_arm(proximal, distal):
 
 
 class Designer:
-    """Design helpers on the default right hand at q = 0 ({BH} coordinates, metres)."""
+    """Design helpers on the default right hand at q = 0 ({BH} coordinates, metres).
 
-    def __init__(self, hand):
-        import pinocchio as pin
+    Parameters
+    ----------
+    model : pinocchio.Model
+        The hand built from ``geometry`` (no muscles: the design needs none).
+    geometry : hand_ocp.model.urdf.HandGeometry
+    """
 
-        self.hand = hand
-        model = hand.pinocchio_model
+    def __init__(self, model, geometry):
+        self.model = model
         data = model.createData()
         q0 = np.zeros(model.nq)
         pin.forwardKinematics(model, data, q0)
         pin.updateFramePlacements(model, data)
         self.T = {f.name: (data.oMf[i].rotation.copy(), data.oMf[i].translation.copy()) for i, f in enumerate(model.frames) if f.type == pin.FrameType.BODY}
-        self.seg = hand.geometry.segments
+        self.seg = geometry.segments
         self.bt_R, self.bt_p = self.T["thumb_base"]
         self.u = {d: self.seg[(d, "MP")].length for d in FINGERS}
         self.u_thumb = self.seg[("thumb", "PP")].length
@@ -120,9 +102,9 @@ class Designer:
         for level in LEVELS:
             m = chord_moment_arm(*AN_1979[level]["FDP"])
             self.k[level] = KETCHUM_INDEX_FDP[level] / (m * self.u["index"])
-        self.wrist_x = -(0.446 * hand.geometry.hand_length - self.seg[("middle", "MC")].length)
+        self.wrist_x = -(0.446 * geometry.hand_length - self.seg[("middle", "MC")].length)
         self.ray_y = {d: mcp_index[1] if d == "index" else self.joint(d, "MCP")[1] for d in FINGERS}
-        self.reference = reference_lengths(hand.geometry)
+        self.reference = reference_lengths(geometry)
 
     # -- coordinates ---------------------------------------------------------------------
     def joint(self, digit, level):
@@ -210,11 +192,10 @@ def reference_lengths(geometry):
     """Reference length of every link that carries points: its bone length, m."""
     seg = geometry.segments
     out = {"hand_base": seg[("middle", "MC")].length, "thumb_base": seg[("thumb", "MC")].length}
-    names = {"MC": "metacarpal", "PP": "proximal", "MP": "medial", "DP": "distal"}
     for (digit, s), segment in seg.items():
-        out[f"{digit}_{names[s]}"] = segment.length
+        out[f"{digit}_{SEGMENT_LINK[s]}"] = segment.length
     # intermediate (massless) links of 2-DoF joints: the bone they lead to
-    for digit in ("index", "middle", "ring", "little"):
+    for digit in FINGERS:
         out[f"{digit}_mcp_abd_link"] = seg[(digit, "PP")].length
     for digit in ("ring", "little"):
         out[f"{digit}_cmc_abd_link"] = seg[(digit, "MC")].length
@@ -257,13 +238,11 @@ def _finger_extensor(D, digit, name, muscle, radial_shift=0.0, wrist_y=None):
     return {"name": name, "muscle": muscle, "role": "extensor", "points": points, "obstacles": obstacles}
 
 
-def design_paths(hand):
-    """The 47 default paths for ``hand`` (the default right hand), as file dictionaries."""
-    D = Designer(hand)
+def _extrinsic_finger_paths(D):
+    """FDP, FDS, EDC of digits 2-5, EIP and EDM."""
     paths = []
-    number = {"index": 2, "middle": 3, "ring": 4, "little": 5}
     for digit in FINGERS:
-        n = number[digit]
+        n = DIGIT_NUMBER[digit]
         wrist_f = D.hand_base((D.wrist_x, 0.4 * D.ray_y[digit], -0.012))
         fdp = list(ARM_POINTS["FDP"]) + [wrist_f]
         for level in LEVELS:
@@ -272,11 +251,16 @@ def design_paths(hand):
         fds = list(ARM_POINTS["FDS"]) + [wrist_f] + D.an_points(digit, "MCP", "FDS") + D.an_points(digit, "PIP", "FDS")
         paths.append({"name": f"FDS{n}", "muscle": "FDS", "role": "flexor", "points": fds})
     for digit in FINGERS:
-        paths.append(_finger_extensor(D, digit, f"EDC{number[digit]}", "EDC"))
+        paths.append(_finger_extensor(D, digit, f"EDC{DIGIT_NUMBER[digit]}", "EDC"))
     ulnar_shift = -0.05 * D.u["index"]
     paths.append(_finger_extensor(D, "index", "EIP", "EIP", ulnar_shift, wrist_y=0.3 * D.ray_y["index"]))
     paths.append(_finger_extensor(D, "little", "EDM", "EDM", -0.05 * D.u["little"], wrist_y=0.8 * D.ray_y["little"]))
+    return paths
 
+
+def _interossei(D):
+    """The 11 interosseous paths from their metacarpal(s) through An's RI/UI points."""
+    paths = []
     # interossei: (name, muscle, origin digit, origin side (+1 radial, -1 ulnar), insertion digit, An point)
     interossei = (
         ("DI1-T", "DI1", "thumb", 0, "index", "RI"),
@@ -300,7 +284,12 @@ def design_paths(hand):
             shaft = D.joint(origin, "MCP") + np.array([-0.45 * mc, side * 0.35 * D.u[origin], -0.15 * D.u[origin]])
             first = D.point(f"{origin}_metacarpal", shaft)
         paths.append({"name": name, "muscle": muscle, "role": "intrinsic", "points": [first] + D.an_points(insertion, "MCP", tendon)})
+    return paths
 
+
+def _lumbricals(D):
+    """The 6 lumbrical paths: FDP tendon in the palm, LU point, radial band, terminal tendon."""
+    paths = []
     # lumbricals: (name, muscle, origin digit (FDP tendon), origin side shift, insertion digit)
     lumbricals = (
         ("LU1", "LU1", "index", 0.0, "index"),
@@ -318,7 +307,12 @@ def design_paths(hand):
         points += D.an_points(insertion, "MCP", "LU") + D.an_points(insertion, "PIP", "RB") + D.an_points(insertion, "DIP", "TE", 0.1 * D.u[insertion])
         obstacles = [D.dorsal_cylinder(insertion, "PIP", "RB", 3), D.dorsal_cylinder(insertion, "DIP", "TE", 5)]
         paths.append({"name": name, "muscle": muscle, "role": "intrinsic", "points": points, "obstacles": obstacles})
+    return paths
 
+
+def _hypothenar(D):
+    """FDM, AbDM and ODM."""
+    paths = []
     # hypothenar
     u5, s5 = D.u["little"], D.k["MCP"] * D.u["little"]
     hamate = (0.004, 0.5 * (D.ray_y["ring"] + D.ray_y["little"]), -0.012)
@@ -339,7 +333,12 @@ def design_paths(hand):
         D.hand_base(hamate),
         D.point("little_metacarpal", D.joint("little", "CMC") + np.array([0.6 * l_mc5, -0.35 * u5, -0.3 * u5])),
     ]})  # fmt: skip
+    return paths
 
+
+def _thumb_paths(D):
+    """The 13 thumb paths (extrinsics enter at the wrist; intrinsics from the carpus)."""
+    paths = []
     # thumb
     u = D.u_thumb
     l_mc1 = D.seg[("thumb", "MC")].length
@@ -402,6 +401,20 @@ def design_paths(hand):
     paths.append({"name": "OP", "muscle": "OP", "role": "intrinsic", "points": [
         D.hand_base(T("CMC", 0.0, 0.35 * u, 0.3 * u)), D.point(mc, T("CMC", 0.6 * l_mc1, 0.1 * u, 0.3 * u)),
     ]})  # fmt: skip
+    return paths
+
+
+def design_paths(model, geometry):
+    """The 47 default paths, as file dictionaries in Table 3.2 order.
+
+    Parameters
+    ----------
+    model : pinocchio.Model
+        The skeleton built from ``geometry`` (the default right hand).
+    geometry : hand_ocp.model.urdf.HandGeometry
+    """
+    D = Designer(model, geometry)
+    paths = _extrinsic_finger_paths(D) + _interossei(D) + _lumbricals(D) + _hypothenar(D) + _thumb_paths(D)
     _choose_wrap_senses(D, paths)
     hill_parameters(paths)
     return _table_3_2_order(paths)
@@ -428,9 +441,7 @@ def _world_point(D, placements, point):
 def _choose_wrap_senses(D, paths):
     """Give each cylinder the sense whose wrapped route is the shorter one when its joint
     is flexed by 60° (the dorsal route for an extensor)."""
-    import pinocchio as pin
-
-    model = D.hand.pinocchio_model
+    model = D.model
     data = model.createData()
     for path in paths:
         for ob in path.get("obstacles", []):
@@ -526,7 +537,7 @@ def hill_parameters(paths):
 
 
 HEADER = """hand_ocp default muscle geometry: 27 muscles as 47 musculotendon paths (thesis Table 3.2).
-Generated by `python -m hand_ocp.muscle_design` (design rules in hand_ocp/muscle_design.py).
+Generated by `make docs` (hand_ocp.model.muscle_design; design rules in hand_ocp/model/muscle_design.py).
 Units: SI. Points are 'scaled' by their link's reference length (bone length; third
 metacarpal for hand_base; thumb metacarpal for thumb_base), so the file scales with the hand.
 Sources: An et al. (1979) J Biomech 12:775-788 normative tendon locations (middle finger, as
@@ -534,15 +545,18 @@ tabulated in Synek et al. 2019 PeerJ 7:e7470), scaled per joint level so the ind
 Ketchum et al. (1978) J Hand Surg 3:571-578; origins and insertions after Lippert (2011) as
 listed in thesis Table 3.2. Points on humerus/ulna/radius are used by the 33-DoF model only.
 Hill parameters: PCSA and optimal fibre length per path with their sources (each [paths.hill]
-table); max_stress is S of Eq 3.22 (see hand_ocp/muscle_design.py for the choice)."""
+table); max_stress is S of Eq 3.22 (see hand_ocp/model/muscle_design.py for the choice)."""
 
 
 def default_file_text():
-    """Text of the default muscle file, designed on the default right hand."""
-    from hand_ocp import Hand
+    """Text of the default muscle file, designed on the default right hand.
 
-    hand = Hand.default()
-    paths = design_paths(hand)
+    Needs only the skeleton (the URDF of :meth:`HandGeometry.default`), never a loadable
+    muscle file, so a broken default file can always be regenerated.
+    """
+    geometry = urdf.HandGeometry.default()
+    _, text = urdf.build(geometry)
+    paths = design_paths(pin.buildModelFromXML(text), geometry)
     for p in paths:
         for pt in p["points"]:
             if "position" in pt:
@@ -550,11 +564,6 @@ def default_file_text():
     return muscle_file.dumps(paths, header=HEADER, optional_bodies=ARM_BODIES, max_stress=MAX_STRESS)
 
 
-def main():
-    DEFAULT_FILE.parent.mkdir(parents=True, exist_ok=True)
-    muscle_file.write(default_file_text(), DEFAULT_FILE)
-    print(f"wrote {DEFAULT_FILE}")
-
-
-if __name__ == "__main__":
-    main()
+def write_default_file(path=DEFAULT_FILE):
+    """Regenerate the default muscle file (``make docs``); returns its path."""
+    return muscle_file.write(default_file_text(), path)

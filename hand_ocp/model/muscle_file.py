@@ -39,12 +39,13 @@ the path then starts at its first point on a link of the model.
 from __future__ import annotations
 
 import math
-import os
 import tomllib
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from hand_ocp.io.atomic import write_text
 from hand_ocp.musculotendon_paths import MusclePath, Obstacle, Point
 
 FORMAT = "hand_ocp.muscles"
@@ -122,13 +123,12 @@ def parse(data, bodies, reference_lengths=None, side="right", source="muscle fil
     lengths = dict(reference_lengths or {})
     for body, value in data.get("reference_lengths", {}).items():
         lengths[body] = _scalar(value, f"{source}: reference_lengths.{body}")
-    optional = set(data.get("optional_bodies", []))
-    bodies = set(bodies)
+    optional = frozenset(data.get("optional_bodies", []))
+    bodies = frozenset(bodies)
     raw_paths = _require(data, "paths", source)
     if not isinstance(raw_paths, list) or not raw_paths:
         raise MuscleFileError(f"{source}: 'paths' must be a non-empty array of tables")
-    flip = MIRROR if side == "left" else np.eye(3)
-    sense = -1.0 if side == "left" else 1.0
+    ctx = _Context(source, bodies, optional, lengths, MIRROR if side == "left" else np.eye(3), -1.0 if side == "left" else 1.0, on_chain)
     out, seen = [], set()
     for k, raw in enumerate(raw_paths):
         name = raw.get("name", f"#{k}")
@@ -141,73 +141,98 @@ def parse(data, bodies, reference_lengths=None, side="right", source="muscle fil
         role = _require(raw, "role", where)
         if role not in ROLES:
             raise MuscleFileError(f"{where}, field 'role': must be one of {ROLES}, got {role!r}")
-        points, index_map = [], {}
         raw_points = _require(raw, "points", where)
         if not isinstance(raw_points, list):
             raise MuscleFileError(f"{where}, field 'points': must be an array")
-        for i, rp in enumerate(raw_points):
-            pw = f"{where}, points[{i}]"
-            body = _require(rp, "body", pw)
-            if body not in bodies:
-                if body in optional:
-                    continue
-                raise MuscleFileError(f"{pw}, field 'body': unknown link '{body}'")
-            if ("position" in rp) == ("scaled" in rp):
-                raise MuscleFileError(f"{pw}: give exactly one of 'position' (m) or 'scaled'")
-            if "position" in rp:
-                pos = _vector(rp["position"], f"{pw}, field 'position'")
-            else:
-                pos = _vector(rp["scaled"], f"{pw}, field 'scaled'") * _length_of(body, lengths, pw)
-            index_map[i] = len(points)
-            points.append(Point(body, flip @ pos))
-        if len(points) < 2:
-            raise MuscleFileError(f"{where}, field 'points': needs at least 2 points on links of this model, has {len(points)}")
-        obstacles = {}
-        for j, ro in enumerate(raw.get("obstacles", [])):
-            ow = f"{where}, obstacles[{j}]"
-            segment = _require(ro, "segment", ow)
-            if not isinstance(segment, int) or not 0 <= segment < len(raw_points) - 1:
-                raise MuscleFileError(f"{ow}, field 'segment': must be an integer in [0, {len(raw_points) - 2}], got {segment!r}")
-            if segment not in index_map or segment + 1 not in index_map:
-                continue  # a segment on links this model does not have
-            body = _require(ro, "body", ow)
-            ends = (raw_points[segment]["body"], raw_points[segment + 1]["body"])
-            touches = body in ends if on_chain is None else (body in bodies and on_chain(body, *ends))
-            if not touches:
-                raise MuscleFileError(f"{ow}, field 'body': the obstacle is on '{body}', which segment {segment} (joining {ends[0]!r} and {ends[1]!r}) does not touch")
-            if ("centre" in ro) == ("centre_scaled" in ro):
-                raise MuscleFileError(f"{ow}: give exactly one of 'centre' (m) or 'centre_scaled'")
-            if ("radius" in ro) == ("radius_scaled" in ro):
-                raise MuscleFileError(f"{ow}: give exactly one of 'radius' (m) or 'radius_scaled'")
-            if "centre" in ro:
-                centre = _vector(ro["centre"], f"{ow}, field 'centre'")
-            else:
-                centre = _vector(ro["centre_scaled"], f"{ow}, field 'centre_scaled'") * _length_of(body, lengths, ow)
-            axis = _vector(_require(ro, "axis", ow), f"{ow}, field 'axis'")
-            if np.linalg.norm(axis) < 1e-12:
-                raise MuscleFileError(f"{ow}, field 'axis': must not be zero")
-            if "radius" in ro:
-                radius = _scalar(ro["radius"], f"{ow}, field 'radius'")
-            else:
-                radius = _scalar(ro["radius_scaled"], f"{ow}, field 'radius_scaled'") * _length_of(body, lengths, ow)
-            if radius == 0:
-                raise MuscleFileError(f"{ow}, field 'radius': must not be zero")
-            obstacles[index_map[segment]] = Obstacle(body, flip @ centre, flip @ (axis / np.linalg.norm(axis)), sense * radius)
-        hill = None
-        if "hill" in raw:
-            hw = f"{where}, hill"
-            rh = raw["hill"]
-            stress = _scalar(_require(data, "max_stress", f"{source} (needed by the hill table of path '{name}')"), f"{source}: max_stress")
-            pcsa = _scalar(_require(rh, "pcsa", hw), f"{hw}, field 'pcsa'")
-            l_mo = _scalar(_require(rh, "optimal_fiber_length", hw), f"{hw}, field 'optimal_fiber_length'")
-            for key, value in (("pcsa", pcsa), ("optimal_fiber_length", l_mo)):
-                if value <= 0:
-                    raise MuscleFileError(f"{hw}, field '{key}': must be positive, got {value}")
-            if stress <= 0:
-                raise MuscleFileError(f"{source}: max_stress must be positive, got {stress}")
-            hill = {"pcsa": pcsa, "optimal_fiber_length": l_mo, "max_isometric_force": stress * pcsa, "source": str(rh.get("source", ""))}
+        points, index_map = _parse_points(ctx, raw_points, where)
+        obstacles = _parse_obstacles(ctx, raw.get("obstacles", []), raw_points, index_map, where)
+        hill = _parse_hill(data, raw["hill"], f"{where}, hill", name, source) if "hill" in raw else None
         out.append(MusclePath(name, muscle, role, points, obstacles, hill))
     return out
+
+
+@dataclass(frozen=True)
+class _Context:
+    """What every path of one file is parsed against."""
+
+    source: str
+    bodies: frozenset
+    optional: frozenset
+    lengths: dict
+    flip: np.ndarray
+    sense: float
+    on_chain: object
+
+
+def _parse_points(ctx, raw_points, where):
+    """``(points, {file index: model index})``: points on links the model lacks are skipped."""
+    points, index_map = [], {}
+    for i, rp in enumerate(raw_points):
+        pw = f"{where}, points[{i}]"
+        body = _require(rp, "body", pw)
+        if body not in ctx.bodies:
+            if body in ctx.optional:
+                continue
+            raise MuscleFileError(f"{pw}, field 'body': unknown link '{body}'")
+        if ("position" in rp) == ("scaled" in rp):
+            raise MuscleFileError(f"{pw}: give exactly one of 'position' (m) or 'scaled'")
+        if "position" in rp:
+            pos = _vector(rp["position"], f"{pw}, field 'position'")
+        else:
+            pos = _vector(rp["scaled"], f"{pw}, field 'scaled'") * _length_of(body, ctx.lengths, pw)
+        index_map[i] = len(points)
+        points.append(Point(body, ctx.flip @ pos))
+    if len(points) < 2:
+        raise MuscleFileError(f"{where}, field 'points': needs at least 2 points on links of this model, has {len(points)}")
+    return points, index_map
+
+
+def _parse_obstacles(ctx, raw_obstacles, raw_points, index_map, where):
+    """``{model segment index: Obstacle}``; obstacles of skipped segments are dropped."""
+    obstacles = {}
+    for j, ro in enumerate(raw_obstacles):
+        ow = f"{where}, obstacles[{j}]"
+        segment = _require(ro, "segment", ow)
+        if not isinstance(segment, int) or not 0 <= segment < len(raw_points) - 1:
+            raise MuscleFileError(f"{ow}, field 'segment': must be an integer in [0, {len(raw_points) - 2}], got {segment!r}")
+        if segment not in index_map or segment + 1 not in index_map:
+            continue  # a segment on links this model does not have
+        body = _require(ro, "body", ow)
+        ends = (raw_points[segment]["body"], raw_points[segment + 1]["body"])
+        touches = body in ends if ctx.on_chain is None else (body in ctx.bodies and ctx.on_chain(body, *ends))
+        if not touches:
+            raise MuscleFileError(f"{ow}, field 'body': the obstacle is on '{body}', which segment {segment} (joining {ends[0]!r} and {ends[1]!r}) does not touch")
+        centre = _scaled_value(ctx, ro, "centre", body, ow, _vector)
+        radius = _scaled_value(ctx, ro, "radius", body, ow, _scalar)
+        axis = _vector(_require(ro, "axis", ow), f"{ow}, field 'axis'")
+        if np.linalg.norm(axis) < 1e-12:
+            raise MuscleFileError(f"{ow}, field 'axis': must not be zero")
+        if radius == 0:
+            raise MuscleFileError(f"{ow}, field 'radius': must not be zero")
+        obstacles[index_map[segment]] = Obstacle(body, ctx.flip @ centre, ctx.flip @ (axis / np.linalg.norm(axis)), ctx.sense * radius)
+    return obstacles
+
+
+def _scaled_value(ctx, table, key, body, where, read):
+    """``table[key]`` (m) or ``table[key + "_scaled"]`` x the link's reference length."""
+    if (key in table) == (f"{key}_scaled" in table):
+        raise MuscleFileError(f"{where}: give exactly one of '{key}' (m) or '{key}_scaled'")
+    if key in table:
+        return read(table[key], f"{where}, field '{key}'")
+    return read(table[f"{key}_scaled"], f"{where}, field '{key}_scaled'") * _length_of(body, ctx.lengths, where)
+
+
+def _parse_hill(data, rh, hw, name, source):
+    """Hill parameters of one path: PCSA, l_m,o and F_max = max_stress x PCSA (Eq 3.22)."""
+    stress = _scalar(_require(data, "max_stress", f"{source} (needed by the hill table of path '{name}')"), f"{source}: max_stress")
+    pcsa = _scalar(_require(rh, "pcsa", hw), f"{hw}, field 'pcsa'")
+    l_mo = _scalar(_require(rh, "optimal_fiber_length", hw), f"{hw}, field 'optimal_fiber_length'")
+    for key, value in (("pcsa", pcsa), ("optimal_fiber_length", l_mo)):
+        if value <= 0:
+            raise MuscleFileError(f"{hw}, field '{key}': must be positive, got {value}")
+    if stress <= 0:
+        raise MuscleFileError(f"{source}: max_stress must be positive, got {stress}")
+    return {"pcsa": pcsa, "optimal_fiber_length": l_mo, "max_isometric_force": stress * pcsa, "source": str(rh.get("source", ""))}
 
 
 def load(path, bodies, reference_lengths=None, side="right", on_chain=None):
@@ -260,8 +285,4 @@ def dumps(paths, header="", reference_lengths=None, optional_bodies=(), max_stre
 
 def write(text, path):
     """Write muscle-file text atomically."""
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
-    return path
+    return write_text(path, text)

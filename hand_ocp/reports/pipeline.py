@@ -12,7 +12,7 @@ motion (joint angles over time) and writes
 * ``pipeline_summary.png`` and the summary rows it returns.
 
 ``hand-ocp pipeline --markers`` first turns markers into joint angles with the optimal marker
-IK of :mod:`hand_ocp.skeletal_kinematics`.
+IK of :mod:`hand_ocp.kinematics`.
 """
 
 from __future__ import annotations
@@ -22,8 +22,10 @@ from pathlib import Path
 
 import numpy as np
 
-from hand_ocp import io, plots
+from hand_ocp import checks, io
 from hand_ocp.activation_estimation import derivatives_from_spline
+from hand_ocp.musculotendon_paths import length_rate
+from hand_ocp.reports import figures as plots
 
 
 def run(hand, t, q, out_dir, mode="frame", dofs=None, convention="physical", progress=None, stage=None):
@@ -46,20 +48,22 @@ def run(hand, t, q, out_dir, mode="frame", dofs=None, convention="physical", pro
 
     Returns
     -------
-    list of dict
-        One summary row per stage: ``stage``, ``seconds``, ``outputs``, ``figures`` (text).
+    rows : list of dict
+        One summary row per stage: ``stage``, ``seconds``, ``outputs`` (paths),
+        ``summary`` (one line of text).
+    result : ActivationResult
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     say = stage or (lambda name: None)
     rows = []
 
-    def record(name, start, outputs, figures):
-        rows.append({"stage": name, "seconds": time.perf_counter() - start, "outputs": [str(p) for p in outputs], "figures": figures})
+    def record(name, start, outputs, summary):
+        rows.append({"stage": name, "seconds": time.perf_counter() - start, "outputs": [str(p) for p in outputs], "summary": summary})
 
     say("kinematics: joint velocities and accelerations")
     tic = time.perf_counter()
-    q = np.atleast_2d(hand._vector(q, "q"))
+    q = np.atleast_2d(checks.states(q, hand.joint_names, "q"))
     v, a = derivatives_from_spline(np.asarray(t, float), q)
     names = hand.joint_names
     files = [
@@ -85,8 +89,8 @@ def run(hand, t, q, out_dir, mode="frame", dofs=None, convention="physical", pro
     tic = time.perf_counter()
     lengths = hand.musculotendon_length(q)
     J = hand.moment_arms(q)
-    ldot = -np.einsum("tij,tj->ti", J, v)
-    files = list(io.write_moment_arms(out / "musculotendon", t, q, lengths, ldot, J, hand.muscle_names, names, "ad", "ldot uses q' of the smoothing spline."))
+    ldot = length_rate(J, v)
+    files = list(io.write_moment_arms(out / "musculotendon", t, q, lengths, ldot, J, hand.path_names, names, "ad", "ldot uses q' of the smoothing spline."))
     record("lengths, moment arms (Eqs 3.1, 3.13, 3.16)", tic, files, f"l_mt {lengths.min() * 1e3:.1f}-{lengths.max() * 1e3:.1f} mm, max |J| {np.abs(J).max() * 1e3:.1f} mm")
 
     say(f"activation estimation ({mode} mode)")
@@ -103,7 +107,7 @@ def run(hand, t, q, out_dir, mode="frame", dofs=None, convention="physical", pro
     say("plots")
     tic = time.perf_counter()
     l_norm = hand.normalised_muscle_length(q)
-    fig = plots.pipeline_summary(t, q, tau, l_norm, res, names, hand.muscle_names)
+    fig = plots.pipeline_summary(t, q, tau, l_norm, res, names, hand.path_names)
     files = [plots.save(fig, out / "pipeline_summary.png")]
     record("summary figure", tic, files, "angles, torques, l_m/l_m,o, activations")
     return rows, res
@@ -113,5 +117,5 @@ def format_summary(rows):
     """The summary rows as a fixed-width table."""
     lines = [f"{'stage':<44} {'time [s]':>9}  result"]
     for r in rows:
-        lines.append(f"{r['stage']:<44} {r['seconds']:9.2f}  {r['figures']}")
+        lines.append(f"{r['stage']:<44} {r['seconds']:9.2f}  {r['summary']}")
     return "\n".join(lines)

@@ -2,18 +2,25 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
+import casadi as ca
+import matplotlib
 import numpy as np
 
-FINGERS = ("index", "middle", "ring", "little")
+from hand_ocp import musculotendon_dynamics as md
+from hand_ocp.io.atomic import atomic_path
+from hand_ocp.musculotendon_paths import crossed_joints
+from hand_ocp.names import FINGERS
+
 FE = (("dip_flex", "DIP"), ("pip_flex", "PIP"), ("mcp_flex", "MCP"))
 
 
 def _plt():
-    import matplotlib
-
+    """pyplot with a headless backend unless an interactive one was chosen."""
     if matplotlib.get_backend().lower() not in ("agg", "pdf", "svg", "ps", "cairo", "module://matplotlib_inline.backend_inline"):
         matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # lazy: the backend must be chosen before pyplot is imported
 
     return plt
 
@@ -113,16 +120,12 @@ def torque_components(t, q, components, totals):
 
 def save(fig, path):
     """Save atomically (write a temporary file, then rename) and close the figure."""
-    from pathlib import Path
-
-    import matplotlib.pyplot as plt
-
-    path = Path(path)
-    tmp = path.with_name(path.stem + ".tmp" + path.suffix)
-    fig.savefig(tmp, dpi=110)
-    plt.close(fig)
-    tmp.replace(path)
-    return path
+    try:
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=110)
+    finally:
+        _plt().close(fig)
+    return Path(path)
 
 
 def activations(t, q_deg, results, title):
@@ -141,13 +144,13 @@ def activations(t, q_deg, results, title):
     fig, axes = plt.subplots(4, len(labels), figsize=(6.5 * len(labels), 10), sharex=True, squeeze=False)
     for c, label in enumerate(labels):
         res = results[label]
-        idx = [res.muscle_names.index(n) for n in res.paths]
+        idx = [res.path_names.index(n) for n in res.paths]
         axes[0, c].plot(t, q_deg)
         axes[0, c].set_ylabel("q [°]")
         axes[0, c].set_title(label, fontsize=10)
         for i in idx:
-            axes[1, c].plot(t, res.u[:, i], label=res.muscle_names[i])
-            axes[2, c].plot(t, res.F_mt[:, i], label=res.muscle_names[i])
+            axes[1, c].plot(t, res.u[:, i], label=res.path_names[i])
+            axes[2, c].plot(t, res.F_mt[:, i], label=res.path_names[i])
         axes[1, c].set_ylabel("activation u")
         axes[2, c].set_ylabel("F_mt [N]")
         axes[1, c].legend(fontsize=7, ncol=2)
@@ -165,10 +168,6 @@ def activations(t, q_deg, results, title):
 
 def hill_curves():
     """Fig 3.26: active and passive force-length and force-velocity curves (Eqs 3.23-3.27)."""
-    import casadi as ca
-
-    from hand_ocp import musculotendon_dynamics as md
-
     plt = _plt()
     x = np.linspace(0.3, 1.8, 400)
     fl = np.array([float(ca.evalf(md.active_force_length(ca.SX(v)))) for v in x])
@@ -196,7 +195,7 @@ def hill_curves():
     return fig
 
 
-def pipeline_summary(t, q, tau, l_norm, result, joint_names, muscle_names, top=8):
+def pipeline_summary(t, q, tau, l_norm, result, joint_names, path_names, top=8):
     """Four panels: joint angles, required torques, l_m / l_m,o and the most active paths' activations."""
     plt = _plt()
     fig, axes = plt.subplots(4, 1, figsize=(10, 12), sharex=True)
@@ -216,7 +215,7 @@ def pipeline_summary(t, q, tau, l_norm, result, joint_names, muscle_names, top=8
     axes[2].set_ylabel("l_m / l_m,o")
     active = np.argsort(-result.u.max(axis=0))[:top]
     for i in active:
-        axes[3].plot(t, result.u[:, i], label=muscle_names[i])
+        axes[3].plot(t, result.u[:, i], label=path_names[i])
     axes[3].set_ylabel("activation u")
     axes[3].set_xlabel("t [s]")
     axes[3].legend(fontsize=7, ncol=2)
@@ -248,7 +247,7 @@ def normalised_lengths(t, q_deg, l_norm, names, groups, title):
     return fig
 
 
-def surface_vs_skeletal(res, joint_names, fingers=("index", "middle", "ring", "little")):
+def surface_vs_skeletal(res, joint_names, fingers=FINGERS):
     """Skeletal ``q_k`` against surface ``Q_k`` angles per finger joint (like thesis Figs 2.15-2.16)."""
     plt = _plt()
     rows = ("dip_flex", "pip_flex", "mcp_flex")
@@ -285,3 +284,42 @@ def model_comparison(comparisons, markers, title):
     ax.legend(fontsize=7, loc="best")
     fig.tight_layout()
     return fig
+
+
+#: Figures like thesis Figs 3.23-3.25: file stem -> DoFs.
+MOMENT_ARM_FIGURES = {
+    "fig3_23_index_mcp": ("index_mcp_flex", "index_mcp_abd"),
+    "fig3_24_thumb_cmc": ("thumb_cmc_flex", "thumb_cmc_abd"),
+    "fig3_25_thumb_mcp_ip": ("thumb_mcp_flex", "thumb_mcp_abd", "thumb_ip_flex"),
+}
+
+
+def moment_arm_figures(hand, result, out_dir):
+    """Figures like Figs 3.23-3.25: moment arm of every crossing path against the joint angle.
+
+    ``result`` is :func:`hand_ocp.reports.validation.sweep`'s; returns the written paths.
+    """
+    plt = _plt()
+    files = []
+    crossed = [crossed_joints(hand.pinocchio_model, path) for path in hand.muscle_paths]
+    for stem, dofs in MOMENT_ARM_FIGURES.items():
+        dofs = [d for d in dofs if d in hand.joint_names]
+        if not dofs:
+            continue
+        fig, axes = plt.subplots(1, len(dofs), figsize=(6 * len(dofs), 4.5), squeeze=False)
+        for ax, dof in zip(axes[0], dofs):
+            j = hand.joint_names.index(dof)
+            angle = np.degrees(result["q"][:, j])
+            order = np.argsort(angle)
+            for i, path in enumerate(hand.muscle_paths):
+                if dof in crossed[i]:
+                    ax.plot(angle[order], result["J"][order, i, j] * 1e3, label=path.name)
+            ax.set_xlabel(f"{dof} [°]")
+            ax.set_ylabel("moment arm [mm]")
+            ax.axhline(0, color="k", lw=0.5)
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=6, ncol=2)
+        fig.suptitle(f"Moment arms over the Eq 3.17 motion (cf. thesis {stem.split('_')[0].replace('fig', 'Fig ')})")
+        fig.tight_layout()
+        files.append(save(fig, Path(out_dir) / f"{stem}.png"))
+    return files

@@ -1,202 +1,19 @@
-"""Motion and result files: OpenSim Storage (.mot/.sto) and CSV. No CasADi here.
+"""Marker files: C3D (ezc3d), TRC and CSV, with unit checks; the kinematics outputs.
 
-Units at this boundary: angles in radians unless a file says ``inDegrees=yes`` (OpenSim) or
-the caller passes ``degrees=True`` (CSV); everything returned is SI/radians. Writers write to
-a temporary file and rename it, so an output is either complete or absent.
+Positions cross this boundary in the file's units (m or mm, declared or refused when
+ambiguous) and leave it in metres, shape (T, n_markers, 3), NaN where a marker is missing.
 """
 
 from __future__ import annotations
 
-import csv
-import os
 from pathlib import Path
 
+import ezc3d
 import numpy as np
 
+from hand_ocp.io.atomic import atomic_path, atomic_write
+from hand_ocp.io.motion import MotionFileError, read_csv_table, write_csv, write_storage
 
-class MotionFileError(ValueError):
-    """A motion file that cannot be used; the message says why."""
-
-
-def _read_storage(path):
-    header, in_degrees = [], None
-    with open(path) as handle:
-        lines = handle.read().splitlines()
-    for k, line in enumerate(lines):
-        if line.strip().lower() == "endheader":
-            body = lines[k + 1 :]
-            break
-        header.append(line)
-        key, _, value = line.partition("=")
-        if key.strip() == "inDegrees":
-            in_degrees = value.strip().lower() == "yes"
-    else:
-        raise MotionFileError(f"{path}: no 'endheader' line; not an OpenSim Storage (.mot/.sto) file")
-    body = [b for b in body if b.strip()]
-    if not body:
-        raise MotionFileError(f"{path}: no column labels after 'endheader'")
-    labels = body[0].split()
-    try:
-        data = np.array([[float(x) for x in row.split()] for row in body[1:]], dtype=float)
-    except ValueError as exc:
-        raise MotionFileError(f"{path}: a data row is not numeric ({exc})") from None
-    if data.ndim != 2 or data.shape[0] == 0 or data.shape[1] != len(labels):
-        raise MotionFileError(f"{path}: {len(labels)} column labels but rows of other lengths (or no rows)")
-    if in_degrees is None:
-        raise MotionFileError(f"{path}: the header has no 'inDegrees=yes|no' line; hand_ocp will not guess the angle unit")
-    return labels, data, in_degrees
-
-
-def _read_csv(path, degrees):
-    with open(path, newline="") as handle:
-        rows = [r for r in csv.reader(handle) if r and not r[0].startswith("#")]
-    if len(rows) < 2:
-        raise MotionFileError(f"{path}: needs a header row and at least one data row")
-    labels = [x.strip() for x in rows[0]]
-    try:
-        data = np.array([[float(x) for x in r] for r in rows[1:]], dtype=float)
-    except ValueError as exc:
-        raise MotionFileError(f"{path}: a data row is not numeric ({exc})") from None
-    if data.shape[1] != len(labels):
-        raise MotionFileError(f"{path}: rows do not have {len(labels)} columns")
-    return labels, data, bool(degrees)
-
-
-def read_motion(path, joint_names, degrees=None):
-    """Read joint angles over time.
-
-    Parameters
-    ----------
-    path : str or Path
-        ``.mot``/``.sto`` (OpenSim Storage; its ``inDegrees`` header is honoured) or ``.csv``
-        (a ``time`` column and joint-name columns; radians unless ``degrees=True``).
-    joint_names : list of str
-        The model's joints; columns must be a subset. Joints absent from the file are 0.
-    degrees : bool, optional
-        CSV only; for Storage files the header decides and this must be None or agree.
-
-    Returns
-    -------
-    t : numpy.ndarray, shape (T,)
-        s, strictly increasing.
-    q : numpy.ndarray, shape (T, nq)
-        rad.
-    missing : list of str
-        Joints not in the file (held at 0).
-    """
-    path = Path(path)
-    if not path.exists():
-        raise MotionFileError(f"motion file {path} does not exist")
-    suffix = path.suffix.lower()
-    if suffix in (".mot", ".sto"):
-        labels, data, in_degrees = _read_storage(path)
-        if degrees is not None and bool(degrees) != in_degrees:
-            raise MotionFileError(f"{path}: --degrees contradicts the file's inDegrees={'yes' if in_degrees else 'no'}")
-    elif suffix == ".csv":
-        labels, data, in_degrees = _read_csv(path, degrees)
-    else:
-        raise MotionFileError(f"{path}: unknown motion format '{suffix}' (use .mot, .sto or .csv)")
-    if "time" not in labels:
-        raise MotionFileError(f"{path}: no 'time' column")
-    unknown = [c for c in labels if c != "time" and c not in joint_names]
-    if unknown:
-        raise MotionFileError(f"{path}: unknown joint column(s) {unknown[:5]}; the model's joints are {joint_names[:4]} ...")
-    if not np.all(np.isfinite(data)):
-        row, col = np.argwhere(~np.isfinite(data))[0]
-        raise MotionFileError(f"{path}: non-finite value in column '{labels[col]}' at row {row + 1}")
-    t = data[:, labels.index("time")]
-    if t.size > 1 and np.any(np.diff(t) <= 0):
-        raise MotionFileError(f"{path}: time must be strictly increasing")
-    q = np.zeros((t.size, len(joint_names)))
-    scale = np.pi / 180.0 if in_degrees else 1.0
-    for c, label in enumerate(labels):
-        if label != "time":
-            q[:, joint_names.index(label)] = data[:, c] * scale
-    missing = [n for n in joint_names if n not in labels]
-    return t, q, missing
-
-
-def _atomic_open(path):
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    return path, path.with_name(path.name + ".tmp")
-
-
-def write_storage(path, t, columns, name="hand_ocp", in_degrees=False):
-    """Write an OpenSim Storage file (.sto/.mot): ``time`` then ``columns`` (dict of (T,) arrays)."""
-    path, tmp = _atomic_open(path)
-    labels = ["time", *columns]
-    data = np.column_stack([np.asarray(t, float), *[np.asarray(v, float) for v in columns.values()]])
-    with open(tmp, "w") as handle:
-        handle.write(f"{name}\nversion=1\nnRows={data.shape[0]}\nnColumns={data.shape[1]}\n")
-        handle.write(f"inDegrees={'yes' if in_degrees else 'no'}\nendheader\n")
-        handle.write("\t".join(labels) + "\n")
-        for row in data:
-            handle.write("\t".join(f"{x:.10g}" for x in row) + "\n")
-    os.replace(tmp, path)
-    return path
-
-
-def write_csv(path, t, columns, comment=""):
-    """Write ``time`` + named columns as CSV (``#`` comment lines first)."""
-    path, tmp = _atomic_open(path)
-    data = np.column_stack([np.asarray(t, float), *[np.asarray(v, float) for v in columns.values()]])
-    with open(tmp, "w", newline="") as handle:
-        for line in comment.strip().splitlines():
-            handle.write(f"# {line}\n")
-        writer = csv.writer(handle)
-        writer.writerow(["time", *columns])
-        for row in data:
-            writer.writerow([f"{x:.12g}" for x in row])
-    os.replace(tmp, path)
-    return path
-
-
-def write_npz(path, **arrays):
-    """``numpy.savez_compressed`` written atomically."""
-    path, tmp = _atomic_open(path)
-    with open(tmp, "wb") as handle:
-        np.savez_compressed(handle, **arrays)
-    os.replace(tmp, path)
-    return path
-
-
-def write_moment_arms(stem, t, q, lengths, ldot, J, muscle_names, joint_names, method, velocity_note=""):
-    """``<stem>.csv`` and ``<stem>.npz`` of l_mt [m], ldot_mt [m/s] and J [m] over a motion.
-
-    CSV columns: ``time``, ``l_mt_<path>``, ``ldot_mt_<path>``, ``J_<path>__<joint>``.
-    NPZ arrays: ``time, q, l_mt, ldot_mt, J (T, n_paths, nq), muscle_names, joint_names, method``.
-    """
-    stem = Path(stem)
-    columns = {f"l_mt_{n}": lengths[:, i] for i, n in enumerate(muscle_names)}
-    columns.update({f"ldot_mt_{n}": ldot[:, i] for i, n in enumerate(muscle_names)})
-    columns.update({f"J_{n}__{d}": J[:, i, j] for i, n in enumerate(muscle_names) for j, d in enumerate(joint_names)})
-    comment = (
-        f"hand_ocp moment arms ({method}); SI units: l_mt_<path> [m], ldot_mt_<path> [m/s], "
-        f"J_<path>__<joint> = -d l_mt / d q [m]. {velocity_note}"
-    )
-    csv_path = write_csv(stem.with_name(stem.name + ".csv"), t, columns, comment=comment)
-    npz_path = write_npz(
-        stem.with_name(stem.name + ".npz"), time=t, q=q, l_mt=lengths, ldot_mt=ldot, J=J,
-        muscle_names=np.array(muscle_names), joint_names=np.array(joint_names), method=np.array(method),
-    )  # fmt: skip
-    return csv_path, npz_path
-
-
-def write_activations(stem, result):
-    """OpenSim Static Optimization-style outputs of an ActivationResult:
-    ``<stem>_activation.sto``, ``<stem>_force.sto`` (N) and ``<stem>_reserve.sto`` (N·m)."""
-    stem = Path(stem)
-    t, names = result.t, result.muscle_names
-    act = write_storage(stem.with_name(stem.name + "_activation.sto"), t, {n: result.u[:, i] for i, n in enumerate(names)}, name="Static Optimization activations")
-    force = write_storage(stem.with_name(stem.name + "_force.sto"), t, {n: result.F_mt[:, i] for i, n in enumerate(names)}, name="Static Optimization forces (N)")
-    reserve = write_storage(
-        stem.with_name(stem.name + "_reserve.sto"), t, {f"{d}_reserve": result.reserve[:, j] for j, d in enumerate(result.dof_names)}, name="reserve torques (N·m)"
-    )
-    return act, force, reserve
-
-
-# -- markers ---------------------------------------------------------------------------------
 _UNIT = {"m": 1.0, "mm": 1e-3}
 
 
@@ -229,10 +46,10 @@ def _guess_units(positions, source):
 
 def write_trc(path, names, positions, rate, units="mm"):
     """Write markers (T, n, 3) m to a TRC file (Motion Analysis format) in ``units``."""
-    path, tmp = _atomic_open(path)
+    path = Path(path)
     X = np.asarray(positions, float) / _UNIT[units]
     T = X.shape[0]
-    with open(tmp, "w") as handle:
+    with atomic_write(path) as handle:
         handle.write(f"PathFileType\t4\t(X/Y/Z)\t{path.name}\n")
         handle.write("DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames\n")
         handle.write(f"{rate:g}\t{rate:g}\t{T}\t{len(names)}\t{units}\t{rate:g}\t1\t{T}\n")
@@ -241,7 +58,6 @@ def write_trc(path, names, positions, rate, units="mm"):
         for k in range(T):
             values = "\t".join("" if not np.isfinite(v) else f"{v:.6f}" for v in X[k].ravel())
             handle.write(f"{k + 1}\t{k / rate:.6f}\t{values}\n")
-    os.replace(tmp, path)
     return path
 
 
@@ -274,9 +90,6 @@ def read_trc(path):
 
 def write_c3d(path, names, positions, rate, units="mm"):
     """Write markers (T, n, 3) m to a C3D file with ezc3d (missing markers are NaN, residual -1)."""
-    import ezc3d
-
-    path, tmp = _atomic_open(path)
     X = np.asarray(positions, float) / _UNIT[units]
     c3d = ezc3d.c3d()
     c3d["parameters"]["POINT"]["RATE"]["value"] = [float(rate)]
@@ -285,15 +98,13 @@ def write_c3d(path, names, positions, rate, units="mm"):
     points = np.ones((4, len(names), X.shape[0]))
     points[:3] = X.transpose(2, 1, 0)
     c3d["data"]["points"] = points
-    c3d.write(str(tmp.with_suffix(".c3d")))
-    os.replace(tmp.with_suffix(".c3d"), path)
-    return path
+    with atomic_path(path) as tmp:
+        c3d.write(str(tmp))
+    return Path(path)
 
 
 def read_c3d(path):
     """Read markers from a C3D file with ezc3d: ``(names, positions (T, n, 3) m, rate)``."""
-    import ezc3d
-
     path = Path(path)
     try:
         c3d = ezc3d.c3d(str(path))
@@ -335,7 +146,7 @@ def read_markers(path, units=None):
     for line in comments:
         if "units:" in line and units is None:
             units = line.split("units:")[1].split()[0].strip()
-    labels, data, _ = _read_csv(path, False)
+    labels, data, _ = read_csv_table(path, False)
     if "time" not in labels:
         raise MotionFileError(f"{path}: no 'time' column")
     t = data[:, labels.index("time")]
@@ -390,7 +201,7 @@ def read_thickness(path):
 
 
 def write_kinematics(path, result, joint_names):
-    """Write a :class:`~hand_ocp.skeletal_kinematics.KinematicsResult`.
+    """Write a :class:`~hand_ocp.kinematics.KinematicsResult`.
 
     ``path`` (.mot, degrees) gets the joint angles; next to it ``<stem>_marker_error.sto``
     gets ``E_i`` per marker in mm (NaN where a marker was missing) and, for the thesis method,

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hand_ocp import tables
+from hand_ocp.model import tables
 
 #: Segments of each digit, proximal to distal. Thumb has no medial phalanx.
 DIGIT_SEGMENTS = {

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-DEG = np.pi / 180.0
+from hand_ocp.names import DEG, FINGERS
 
 #: Eq 2.34: repetitive F/E of the MCP, PIP and DIP joints, (amplitude °, offset °);
 #: q = A sin(2t + 5.5) + B.
@@ -16,7 +16,6 @@ EQ_2_34 = {"mcp_flex": (55.0, 45.0), "pip_flex": (55.0, 55.0), "dip_flex": (40.0
 EQ_2_34_OMEGA = 2.0  # rad/s
 EQ_2_34_PHASE = 5.5  # rad
 
-FINGERS = ("index", "middle", "ring", "little")
 
 
 def sinusoid(joint_names, t, amplitudes, omega, phase=0.0):

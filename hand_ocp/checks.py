@@ -1,0 +1,57 @@
+"""Argument checks shared by every layer (no hand_ocp imports, no CasADi)."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+
+_DEPRECATED_WARNED = set()
+
+
+def side(value):
+    """``value`` if it is ``"right"`` or ``"left"``; else a ValueError."""
+    if value not in ("right", "left"):
+        raise ValueError(f"side must be 'right' or 'left', got {value!r}")
+    return value
+
+
+def deprecated(old, new):
+    """Warn once per process (DeprecationWarning) that ``old`` is a deprecated alias of ``new``."""
+    if old not in _DEPRECATED_WARNED:
+        _DEPRECATED_WARNED.add(old)
+        warnings.warn(f"{old} is deprecated; use {new}", DeprecationWarning, stacklevel=3)
+
+
+def states(x, joint_names, name="q"):
+    """``x`` as a float array of one state ``(nq,)`` or a trajectory ``(T, nq)``.
+
+    Parameters
+    ----------
+    x : array_like
+        Values in the order of ``joint_names``.
+    joint_names : sequence of str
+        The model's joints; ``nq = len(joint_names)``.
+    name : str
+        What ``x`` is, for the error message.
+
+    Raises
+    ------
+    ValueError
+        Wrong shape, an empty trajectory, or a non-finite value (the joints are named).
+    """
+    nq = len(joint_names)
+    arr = np.asarray(x, dtype=float)
+    if arr.ndim not in (1, 2) or arr.shape[-1] != nq:
+        raise ValueError(
+            f"{name} must have shape ({nq},) or (T, {nq}) -- one value per joint in "
+            f"Hand.joint_names order -- got shape {arr.shape}"
+        )
+    if arr.ndim == 2 and arr.shape[0] == 0:
+        raise ValueError(f"{name} has no rows (shape {arr.shape}); give at least one state")
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        cols = sorted(set(np.nonzero(bad)[-1].tolist()))
+        names = ", ".join(joint_names[c] for c in cols[:5])
+        raise ValueError(f"{name} has non-finite values (NaN or inf) for joint(s) {names}")
+    return arr

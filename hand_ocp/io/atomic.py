@@ -1,0 +1,61 @@
+"""Atomic outputs: a file is either complete or absent, never half-written.
+
+Every writer of hand_ocp goes through :func:`atomic_write` (an open file handle) or
+:func:`atomic_path` (a temporary path, for writers that want a file name, such as
+matplotlib's ``savefig`` or ezc3d). The data go to a hidden temporary file in the target's
+folder, which is renamed over the target only when writing succeeded; on any error,
+``KeyboardInterrupt`` included, the temporary file is removed.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from pathlib import Path
+
+
+def _umask():
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+@contextlib.contextmanager
+def atomic_path(path):
+    """Yield a temporary path beside ``path`` (same suffix); rename it to ``path`` on success.
+
+    Parameters
+    ----------
+    path : str or Path
+        The final file; its folder is created if needed.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=f".tmp{path.suffix}", dir=path.parent)
+    os.close(fd)
+    try:
+        yield Path(tmp)
+        os.chmod(tmp, 0o666 & ~_umask())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+
+
+@contextlib.contextmanager
+def atomic_write(path, mode="w", newline=None):
+    """Open ``path`` for writing atomically (``mode`` ``"w"`` or ``"wb"``); yields the handle."""
+    if mode not in ("w", "wb"):
+        raise ValueError(f"mode must be 'w' or 'wb', got {mode!r}")
+    with atomic_path(path) as tmp:
+        with open(tmp, mode, newline=newline, **({} if "b" in mode else {"encoding": "utf-8"})) as handle:
+            yield handle
+
+
+def write_text(path, text):
+    """Write ``text`` to ``path`` atomically; returns the path."""
+    with atomic_write(path) as handle:
+        handle.write(text)
+    return Path(path)

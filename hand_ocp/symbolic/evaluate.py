@@ -1,0 +1,41 @@
+"""Numeric evaluation of a ``casadi.Function`` on one state or on a trajectory."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def evaluate(fun, *arrays, matrix=None):
+    """``fun(*arrays)`` as numpy, for one state per input or T of them.
+
+    Parameters
+    ----------
+    fun : casadi.Function
+        Column-vector inputs.
+    *arrays : numpy.ndarray, shape (n_i,) or (T, n_i)
+        All single states or all trajectories with the same T (checked by the caller).
+    matrix : bool, optional
+        Whether the outputs are matrices (kept 2-D even with one column); default: those
+        with more than one column.
+
+    Returns
+    -------
+    numpy.ndarray or list of numpy.ndarray
+        Per output: ``(rows,)`` or ``(rows, cols)`` for single states; ``(T, rows)`` or
+        ``(T, rows, cols)`` for trajectories (``fun.map`` over the rows, serially).
+    """
+    is_matrix = [fun.size_out(k)[1] > 1 if matrix is None else matrix for k in range(fun.n_out())]
+    if arrays[0].ndim == 1:
+        res = fun(*arrays)
+        res = [res] if fun.n_out() == 1 else res
+        out = [np.asarray(r.full()) if is_matrix[k] else np.asarray(r.full()).ravel() for k, r in enumerate(res)]
+    else:
+        T = arrays[0].shape[0]
+        res = fun.map(T, "serial")(*[x.T for x in arrays])
+        res = [res] if fun.n_out() == 1 else res
+        out = []
+        for k, r in enumerate(res):
+            rows, cols = fun.size_out(k)
+            r = np.asarray(r.full())
+            out.append(r.reshape(rows, T, cols).transpose(1, 0, 2) if is_matrix[k] else r.T)
+    return out[0] if fun.n_out() == 1 else out
