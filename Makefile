@@ -23,7 +23,7 @@ test: $(STAMP)
 	MPLBACKEND=Agg $(BIN)/python -m pytest
 
 bench: $(STAMP)
-	$(BIN)/python benchmarks/run_all.py
+	$(BIN)/python -m benchmarks.run_all
 
 docs: $(STAMP)  # regenerate the generated data and tables (muscle file, docs tables)
 	$(BIN)/python -c "from hand_ocp.model import muscle_design; print('wrote', muscle_design.write_default_file())"

@@ -1,6 +1,6 @@
 """Activation estimation of the full hand (26 DoF, 47 paths): per-frame and trajectory modes.
 
-Run:  .venv/bin/python benchmarks/bench_activations.py [--sizes 100,200,500,1000]
+Run:  .venv/bin/python -m benchmarks.bench_activations [--sizes 100,200,500,1000]
 
 Motion: a whole-hand grasp and release (hand_ocp.reports.motions.grasp_release) lasting the number of
 frames at 100 Hz. Measured in one run:
@@ -14,10 +14,10 @@ frames at 100 Hz. Measured in one run:
 from __future__ import annotations
 
 import argparse
-import time
 import warnings
 
 import numpy as np
+from benchmarks._timing import median_time
 
 from hand_ocp import Hand
 from hand_ocp.reports import motions
@@ -30,12 +30,12 @@ def motion(hand, frames):
 
 
 def run(hand, frames, **options):
+    """One call, setup included (each call builds its NLP), timed by the shared rule."""
     t, q, v, a = motion(hand, frames)
-    tic = time.perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        res = hand.estimate_activations(t, q, v, a, **options)
-    return res, time.perf_counter() - tic
+        seconds, res = median_time(lambda: hand.estimate_activations(t, q, v, a, **options), repeats=1, warmup=0)
+    return res, seconds
 
 
 def main(argv=None):
@@ -45,7 +45,7 @@ def main(argv=None):
     sizes = [int(s) for s in args.sizes.split(",")]
     hand = Hand.default()
     print("# bench_activations: full hand, 47 paths, 26 DoFs")
-    print(f"command: .venv/bin/python benchmarks/bench_activations.py --sizes {args.sizes}")
+    print(f"command: .venv/bin/python -m benchmarks.bench_activations --sizes {args.sizes}")
     res, total = run(hand, 500)
     med = float(np.median(res.timing["per_frame"]))
     print(f"\nper-frame mode, 500 frames: median {med * 1e3:.2f} ms/frame ({1 / med:.0f} frames/s; target <= 2 ms), "

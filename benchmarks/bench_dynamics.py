@@ -1,6 +1,6 @@
 """Time one RNEA evaluation: CasADi VM, generated + compiled C, and numeric ``pin.rnea``.
 
-Run:  .venv/bin/python benchmarks/bench_dynamics.py [--n 2000]
+Run:  .venv/bin/python -m benchmarks.bench_dynamics [--n 2000]
 
 Prints median per-evaluation times and their ratios, measured in this run, for the
 default 26-DoF hand and the 33-DoF upper limb. "single" = one call from Python per state
@@ -11,21 +11,12 @@ default 26-DoF hand and the 33-DoF upper limb. "single" = one call from Python p
 from __future__ import annotations
 
 import argparse
-import time
 
 import numpy as np
+from benchmarks._timing import median_time
 import pinocchio as pin
 
 from hand_ocp import Hand
-
-
-def _median_time(fn, repeats):
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return float(np.median(times))
 
 
 def bench(hand, n, repeats=7):
@@ -48,11 +39,11 @@ def bench(hand, n, repeats=7):
         return run
 
     rows = {
-        "pin.rnea (numeric, single)": _median_time(lambda: [pin.rnea(model, data, Q[k], V[k], A[k]) for k in range(n)], repeats) / n,
-        "CasADi VM (single)": _median_time(loop(vm), repeats) / n,
-        "compiled C (single)": _median_time(loop(c), repeats) / n,
-        "CasADi VM (batch map)": _median_time(lambda: vm_map(Qt, Vt, At), repeats) / n,
-        "compiled C (batch map)": _median_time(lambda: c_map(Qt, Vt, At), repeats) / n,
+        "pin.rnea (numeric, single)": median_time(lambda: [pin.rnea(model, data, Q[k], V[k], A[k]) for k in range(n)], repeats)[0] / n,
+        "CasADi VM (single)": median_time(loop(vm), repeats)[0] / n,
+        "compiled C (single)": median_time(loop(c), repeats)[0] / n,
+        "CasADi VM (batch map)": median_time(lambda: vm_map(Qt, Vt, At), repeats)[0] / n,
+        "compiled C (batch map)": median_time(lambda: c_map(Qt, Vt, At), repeats)[0] / n,
     }
     # same numbers, checked once
     ref = np.array([pin.rnea(model, data, Q[k], V[k], A[k]) for k in range(n)])
@@ -65,7 +56,7 @@ def main(argv=None):
     parser.add_argument("--n", type=int, default=2000, help="states per timing")
     args = parser.parse_args(argv)
     print("# bench_dynamics: one RNEA evaluation")
-    print(f"command: .venv/bin/python benchmarks/bench_dynamics.py --n {args.n}")
+    print(f"command: .venv/bin/python -m benchmarks.bench_dynamics --n {args.n}")
     summary = {}
     for label, hand in (("26-DoF hand", Hand.default()), ("33-DoF upper limb", Hand.upper_limb())):
         rows, err = bench(hand, args.n)

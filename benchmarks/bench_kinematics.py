@@ -1,6 +1,6 @@
 """Markers -> joint angles, full hand: the thesis method (Algorithm 2.2) and the optimal method.
 
-Run:  .venv/bin/python benchmarks/bench_kinematics.py [--frames 600]
+Run:  .venv/bin/python -m benchmarks.bench_kinematics [--frames 600]
 
 A synthetic whole-hand grasp (26 markers, moving hand base, 0.5 mm noise). The thesis
 method is timed end to end through ``markers_to_angles`` (frames -> {BH} -> f^-1, h_i,
@@ -11,9 +11,9 @@ solves the trial as one trajectory NLP and frame by frame, warm-started from the
 from __future__ import annotations
 
 import argparse
-import time
 
 import numpy as np
+from benchmarks._timing import median_time
 
 from hand_ocp import Hand
 from hand_ocp.reports import motions
@@ -36,26 +36,21 @@ def main(argv=None):
     hand = Hand.default()
     q, markers = _trial(hand, args.frames)
     print("# bench_kinematics: markers -> joint angles, full hand (26 DoF, 26 markers, 0.5 mm noise)")
-    print(f"command: .venv/bin/python benchmarks/bench_kinematics.py --frames {args.frames}")
+    print(f"command: .venv/bin/python -m benchmarks.bench_kinematics --frames {args.frames}")
     rms = lambda res: np.degrees(np.sqrt(np.mean((res.q - q) ** 2)))  # noqa: E731
     hand.markers_to_angles(markers, method="thesis")  # first call: imports
     rows = {}
     for frames in (args.frames, 10 * args.frames):
         qq, mm = (q, markers) if frames == args.frames else _trial(hand, frames, rate=1000.0)
-        best = np.inf
-        for _ in range(3):
-            tic = time.perf_counter()
-            res = hand.markers_to_angles(mm, method="thesis")
-            best = min(best, time.perf_counter() - tic)
+        best, res = median_time(lambda: hand.markers_to_angles(mm, method="thesis"), repeats=3)
         rows[frames] = frames / best
         err = np.degrees(np.sqrt(np.mean((res.q - qq) ** 2)))
-        print(f"thesis method: {frames} frames in {best * 1e3:.1f} ms (best of 3) = {frames / best:.0f} frames/s, "
+        print(f"thesis method: {frames} frames in {best * 1e3:.1f} ms (median of 3) = {frames / best:.0f} frames/s, "
               f"joint-angle RMS error {err:.2f}°, RMS E_i {1e3 * np.sqrt(np.nanmean(res.marker_error ** 2)):.2f} mm")
     times = {}
     for mode in ("trajectory", "frame"):
-        tic = time.perf_counter()
-        res = hand.markers_to_angles(markers, mode=mode, smoothness=1e-5 if mode == "trajectory" else 0.0)
-        times[mode] = time.perf_counter() - tic
+        smooth = 1e-5 if mode == "trajectory" else 0.0
+        times[mode], res = median_time(lambda: hand.markers_to_angles(markers, mode=mode, smoothness=smooth), repeats=1, warmup=0)
         print(f"optimal method, {mode}: {times[mode]:.2f} s for {args.frames} frames ({args.frames / times[mode]:.0f} frames/s), "
               f"joint-angle RMS error {rms(res):.2f}°, RMS E_i {1e3 * np.sqrt(np.nanmean(res.marker_error ** 2)):.2f} mm, "
               f"{int(res.converged.sum())}/{args.frames} converged")

@@ -1,6 +1,6 @@
 """Lengths + the full moment-arm matrix J per frame: exact AD against the thesis' finite differences.
 
-Run:  .venv/bin/python benchmarks/bench_moment_arms.py [--frames 1000]
+Run:  .venv/bin/python -m benchmarks.bench_moment_arms [--frames 1000]
 
 Measured in one run on the default 26-DoF hand (47 paths):
 * l_mt + J (47 x 26) per frame: CasADi VM, generated + compiled C (single call from Python),
@@ -16,23 +16,13 @@ tendon x DoF entry.
 from __future__ import annotations
 
 import argparse
-import time
 
 import numpy as np
+from benchmarks._timing import median_time
 
 from hand_ocp import Hand
 
 MUJOCO_NS_PER_ENTRY = 30e3 / (39 * 23)
-
-
-def _median(fn, repeats=5):
-    fn()
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return float(np.median(times))
 
 
 def main(argv=None):
@@ -67,11 +57,11 @@ def main(argv=None):
 
     m = min(n, 200)
     rows = {
-        "CasADi VM, single call": _median(lambda: [vm(Q[k]) for k in range(m)]) / m,
-        "compiled C, single call": _median(lambda: [c(Q[k]) for k in range(m)]) / m,
-        f"compiled C, batch map({n})": _median(lambda: batch(Qt)) / n,
-        "forward differences (Eq 3.15) on compiled lengths, batch": _median(forward) / n,
-        "central differences on compiled lengths, batch": _median(central) / n,
+        "CasADi VM, single call": median_time(lambda: [vm(Q[k]) for k in range(m)])[0] / m,
+        "compiled C, single call": median_time(lambda: [c(Q[k]) for k in range(m)])[0] / m,
+        f"compiled C, batch map({n})": median_time(lambda: batch(Qt))[0] / n,
+        "forward differences (Eq 3.15) on compiled lengths, batch": median_time(forward)[0] / n,
+        "central differences on compiled lengths, batch": median_time(central)[0] / n,
     }
     J_ad = np.asarray(batch(Qt)[1].full()).reshape(npaths, n, nq)
     err_fwd = np.abs(forward() - J_ad).max()
@@ -92,7 +82,7 @@ def main(argv=None):
     onset_fd = abs(hand.moment_arms_fd(q_on)[i, j] - hand.moment_arms(q_on)[i, j])
 
     print("# bench_moment_arms: l_mt + J (47 x 26) per frame, default hand")
-    print(f"command: .venv/bin/python benchmarks/bench_moment_arms.py --frames {n}")
+    print(f"command: .venv/bin/python -m benchmarks.bench_moment_arms --frames {n}")
     print("| method | µs / frame |")
     print("|---|---:|")
     for name, sec in rows.items():

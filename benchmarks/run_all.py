@@ -1,6 +1,6 @@
 """Run every ``benchmarks/bench_*.py`` and write one markdown table of their key ratios.
 
-Run:  .venv/bin/python benchmarks/run_all.py [--out benchmarks/RESULTS.md]   (``make bench``)
+Run:  .venv/bin/python -m benchmarks.run_all [--out benchmarks/RESULTS.md]   (``make bench``)
 
 Each benchmark's full output is printed; the table collects what its ``main()`` returns:
 ``{metric: (value, target)}``, measured in this one run.
@@ -9,11 +9,13 @@ Each benchmark's full output is printed; the table collects what its ``main()`` 
 from __future__ import annotations
 
 import argparse
-import importlib.util
+import importlib
 import os
 import platform
 import time
 from pathlib import Path
+
+from hand_ocp.io import write_text
 
 HERE = Path(__file__).resolve().parent
 
@@ -24,9 +26,7 @@ def main():
     args = parser.parse_args()
     rows = []
     for path in sorted(HERE.glob("bench_*.py")):
-        spec = importlib.util.spec_from_file_location(path.stem, path)
-        module = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(module)
+        module = importlib.import_module(f"benchmarks.{path.stem}")
         print(f"\n===== {path.name} =====")
         summary = module.main([]) or {}
         rows += [(path.name, metric, value, target) for metric, (value, target) in summary.items()]
@@ -40,10 +40,7 @@ def main():
         "|---|---|---:|---|",
     ]
     lines += [f"| {b} | {m} | {v} | {t} |" for b, m, v, t in rows]
-    out = Path(args.out)
-    tmp = out.with_name(out.name + ".tmp")
-    tmp.write_text("\n".join(lines) + "\n")
-    tmp.replace(out)
+    write_text(args.out, "\n".join(lines) + "\n")
     print("\n" + "\n".join(lines))
 
 

@@ -40,6 +40,7 @@ from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
+from scipy.interpolate import make_smoothing_spline
 
 from hand_ocp import checks, musculotendon_dynamics
 from hand_ocp.musculotendon_paths import length_rate
@@ -115,8 +116,6 @@ def derivatives_from_spline(t, q, spline_lambda=None):
     spline_lambda : float, optional
         Smoothing parameter of ``scipy.interpolate.make_smoothing_spline``; default GCV.
     """
-    from scipy.interpolate import make_smoothing_spline
-
     if t.size < 5:
         raise ValueError("v and a from a smoothing spline need at least 5 frames; pass v and a")
     v, a = np.zeros_like(q), np.zeros_like(q)

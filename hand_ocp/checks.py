@@ -39,6 +39,15 @@ def states(x, joint_names, name="q"):
     ------
     ValueError
         Wrong shape, an empty trajectory, or a non-finite value (the joints are named).
+
+    Examples
+    --------
+    >>> states([0.1, 0.2], ["a_flex", "b_flex"]).shape
+    (2,)
+    >>> states([[0.1, float("nan")]], ["a_flex", "b_flex"])
+    Traceback (most recent call last):
+    ...
+    ValueError: q has non-finite values (NaN or inf) for joint(s) b_flex
     """
     nq = len(joint_names)
     arr = np.asarray(x, dtype=float)

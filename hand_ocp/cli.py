@@ -241,80 +241,89 @@ def cmd_pipeline(args):
         print(f"warning: {w}")
 
 
+def _model_options(p):
+    p.add_argument("--hand-length", type=float, metavar="MM", help="hand length in millimetres (Buchholz et al. 1992 scaling)")
+    p.add_argument("--side", choices=("right", "left"), default="right")
+    p.add_argument("--upper-limb", action="store_true", help="33-DoF upper-limb variant")
+
+
+def _muscle_model_options(p):
+    _model_options(p)
+    p.add_argument("--urdf", help="a user URDF (with --muscles) instead of the generated hand")
+    p.add_argument("--muscles", help="muscle file (TOML, format hand_ocp.muscles) for --urdf")
+
+
+def _motion_options(p, required=True):
+    p.add_argument("--motion", required=required, help=".mot/.sto (inDegrees honoured) or .csv (time + joint columns)")
+    p.add_argument("--degrees", action="store_true", help="CSV angles are in degrees")
+    p.add_argument("--allow-out-of-range", action="store_true", help="evaluate postures outside the range of motion")
+
+
+def _optional_motion_options(p):
+    _motion_options(p, required=False)
+
+
+def _arg(*flags, **options):
+    return flags, options
+
+
+_OUT_DIR = "output directory"
+_UNITS = _arg("--units", choices=("m", "mm"), help="marker units of a CSV file when it does not say")
+#: Subcommands: name -> (function, help, option groups, own arguments).
+COMMANDS = {
+    "demo": (cmd_demo, "the default hand: thesis figures, then synthetic markers through the whole pipeline", (),
+             [_arg("--out", default="demo_output", help=_OUT_DIR)]),
+    "model": (cmd_model, "write a hand URDF", (_model_options,), [_arg("--out", required=True, help="output .urdf file")]),
+    "info": (cmd_info, "print versions, the symbolic backend and the DoF table", (_model_options,), []),
+    "moment-arms": (cmd_moment_arms, "write l_mt, ldot_mt and J over a motion (CSV + NPZ)", (_muscle_model_options, _motion_options), [
+        _arg("--out", required=True, help="output path; .csv and .npz are written"),
+        _arg("--method", choices=("ad", "fd", "fd-central"), default="ad",
+             help="exact AD (default), the thesis' forward differences (1e-5 rad), or central differences (1e-6 rad)"),
+    ]),
+    "export-functions": (cmd_export_functions, "write l_mt, J and dJ/dq as CasADi files, C source and a shared library", (_muscle_model_options,),
+                         [_arg("--out", required=True, help=_OUT_DIR)]),
+    "activations": (cmd_activations, "estimate muscle activations over a motion (OpenSim-style .sto outputs)", (_muscle_model_options, _motion_options), [
+        _arg("--out", required=True, help="output stem: <stem>_activation.sto, <stem>_force.sto, <stem>_reserve.sto"),
+        _arg("--mode", choices=("frame", "trajectory"), default="frame"),
+        _arg("--dofs", help="comma-separated DoFs to balance (default: all), e.g. index_mcp_flex"),
+        _arg("--convention", choices=("physical", "thesis"), default="physical", help="sign of the passive torques"),
+        _arg("--activation-dynamics", action="store_true", help="trajectory mode: first-order activation dynamics"),
+        _arg("--smoothness", type=float, default=0.0, help="trajectory mode: weight of the activation-rate penalty"),
+    ]),
+    "kinematics": (cmd_kinematics, "joint angles from markers (thesis method or optimal marker IK), written as an OpenSim .mot", (_model_options,), [
+        _arg("--markers", required=True, help=".c3d (ezc3d), .trc or .csv (time + <marker>_x/_y/_z)"),
+        _arg("--method", choices=("optimal", "thesis"), default="optimal",
+             help="optimal: marker least squares with joint limits (default); thesis: the surface-to-skeleton mapping of Algorithm 2.2"),
+        _arg("--mode", choices=("trajectory", "frame"), default="trajectory", help="optimal method: one NLP over the trial or one per frame"),
+        _arg("--thickness", metavar="FILE", help="thesis method: CSV 'marker,h_mm' of joint-centre-to-marker distances (default: the model's)"),
+        _UNITS,
+        _arg("--out", required=True, help="output .mot file"),
+    ]),
+    "pipeline": (cmd_pipeline, "markers or joint angles -> torques -> moment arms -> activations, every stage written and plotted",
+                 (_muscle_model_options, _optional_motion_options), [
+        _arg("--markers", help=".c3d, .trc or .csv markers: joint angles by marker IK first"),
+        _arg("--ik-method", choices=("optimal", "thesis"), default="optimal", help="with --markers: optimal marker IK (default) or the thesis' Algorithm 2.2"),
+        _UNITS,
+        _arg("--out", required=True, help=_OUT_DIR),
+        _arg("--mode", choices=("frame", "trajectory"), default="frame"),
+        _arg("--dofs", help="comma-separated DoFs to balance (default: all)"),
+        _arg("--convention", choices=("physical", "thesis"), default="physical"),
+    ]),
+    "validate": (cmd_validate, "moment-arm validation report and plots like Figs 3.23-3.25", (_muscle_model_options,),
+                 [_arg("--out", default="validation_output", help=_OUT_DIR)]),
+}  # fmt: skip
+
+
 def build_parser():
     parser = _Parser(prog="hand-ocp", description="Human-hand neuromusculoskeletal estimation (Pinocchio + CasADi).")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-
-    def model_options(p):
-        p.add_argument("--hand-length", type=float, metavar="MM", help="hand length in millimetres (Buchholz et al. 1992 scaling)")
-        p.add_argument("--side", choices=("right", "left"), default="right")
-        p.add_argument("--upper-limb", action="store_true", help="33-DoF upper-limb variant")
-
-    p = sub.add_parser("demo", help="the default hand: thesis figures, then synthetic markers through the whole pipeline")
-    p.add_argument("--out", default="demo_output", help="output directory")
-    p.set_defaults(func=cmd_demo)
-    p = sub.add_parser("model", help="write a hand URDF")
-    model_options(p)
-    p.add_argument("--out", required=True, help="output .urdf file")
-    p.set_defaults(func=cmd_model)
-    p = sub.add_parser("info", help="print versions, the symbolic backend and the DoF table")
-    model_options(p)
-    p.set_defaults(func=cmd_info)
-
-    def muscle_model_options(p):
-        model_options(p)
-        p.add_argument("--urdf", help="a user URDF (with --muscles) instead of the generated hand")
-        p.add_argument("--muscles", help="muscle file (TOML, format hand_ocp.muscles) for --urdf")
-
-    def motion_options(p, required=True):
-        p.add_argument("--motion", required=required, help=".mot/.sto (inDegrees honoured) or .csv (time + joint columns)")
-        p.add_argument("--degrees", action="store_true", help="CSV angles are in degrees")
-        p.add_argument("--allow-out-of-range", action="store_true", help="evaluate postures outside the range of motion")
-
-    p = sub.add_parser("moment-arms", help="write l_mt, ldot_mt and J over a motion (CSV + NPZ)")
-    muscle_model_options(p)
-    motion_options(p)
-    p.add_argument("--out", required=True, help="output path; .csv and .npz are written")
-    p.add_argument("--method", choices=("ad", "fd", "fd-central"), default="ad", help="exact AD (default), the thesis' forward differences (1e-5 rad), or central differences (1e-6 rad)")
-    p.set_defaults(func=cmd_moment_arms)
-    p = sub.add_parser("export-functions", help="write l_mt, J and dJ/dq as CasADi files, C source and a shared library")
-    muscle_model_options(p)
-    p.add_argument("--out", required=True, help="output directory")
-    p.set_defaults(func=cmd_export_functions)
-    p = sub.add_parser("activations", help="estimate muscle activations over a motion (OpenSim-style .sto outputs)")
-    muscle_model_options(p)
-    motion_options(p)
-    p.add_argument("--out", required=True, help="output stem: <stem>_activation.sto, <stem>_force.sto, <stem>_reserve.sto")
-    p.add_argument("--mode", choices=("frame", "trajectory"), default="frame")
-    p.add_argument("--dofs", help="comma-separated DoFs to balance (default: all), e.g. index_mcp_flex")
-    p.add_argument("--convention", choices=("physical", "thesis"), default="physical", help="sign of the passive torques")
-    p.add_argument("--activation-dynamics", action="store_true", help="trajectory mode: first-order activation dynamics")
-    p.add_argument("--smoothness", type=float, default=0.0, help="trajectory mode: weight of the activation-rate penalty")
-    p.set_defaults(func=cmd_activations)
-    p = sub.add_parser("kinematics", help="joint angles from markers (thesis method or optimal marker IK), written as an OpenSim .mot")
-    model_options(p)
-    p.add_argument("--markers", required=True, help=".c3d (ezc3d), .trc or .csv (time + <marker>_x/_y/_z)")
-    p.add_argument("--method", choices=("optimal", "thesis"), default="optimal", help="optimal: marker least squares with joint limits (default); thesis: the surface-to-skeleton mapping of Algorithm 2.2")
-    p.add_argument("--mode", choices=("trajectory", "frame"), default="trajectory", help="optimal method: one NLP over the trial or one per frame")
-    p.add_argument("--thickness", metavar="FILE", help="thesis method: CSV 'marker,h_mm' of joint-centre-to-marker distances (default: the model's)")
-    p.add_argument("--units", choices=("m", "mm"), help="marker units of a CSV file when it does not say")
-    p.add_argument("--out", required=True, help="output .mot file")
-    p.set_defaults(func=cmd_kinematics)
-    p = sub.add_parser("pipeline", help="markers or joint angles -> torques -> moment arms -> activations, every stage written and plotted")
-    muscle_model_options(p)
-    motion_options(p, required=False)
-    p.add_argument("--markers", help=".c3d, .trc or .csv markers: joint angles by marker IK first")
-    p.add_argument("--ik-method", choices=("optimal", "thesis"), default="optimal", help="with --markers: optimal marker IK (default) or the thesis' Algorithm 2.2")
-    p.add_argument("--units", choices=("m", "mm"), help="marker units of a CSV file when it does not say")
-    p.add_argument("--out", required=True, help="output directory")
-    p.add_argument("--mode", choices=("frame", "trajectory"), default="frame")
-    p.add_argument("--dofs", help="comma-separated DoFs to balance (default: all)")
-    p.add_argument("--convention", choices=("physical", "thesis"), default="physical")
-    p.set_defaults(func=cmd_pipeline)
-    p = sub.add_parser("validate", help="moment-arm validation report and plots like Figs 3.23-3.25")
-    muscle_model_options(p)
-    p.add_argument("--out", default="validation_output", help="output directory")
-    p.set_defaults(func=cmd_validate)
+    for name, (func, text, groups, arguments) in COMMANDS.items():
+        p = sub.add_parser(name, help=text)
+        for group in groups:
+            group(p)
+        for flags, options in arguments:
+            p.add_argument(*flags, **options)
+        p.set_defaults(func=func)
     return parser
 
 

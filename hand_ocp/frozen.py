@@ -12,7 +12,18 @@ import numpy as np
 
 
 class FrozenDict(dict):
-    """A ``dict`` that refuses every change after construction (picklable, JSON-friendly)."""
+    """A ``dict`` that refuses every change after construction (picklable, JSON-friendly).
+
+    Examples
+    --------
+    >>> d = FrozenDict(a=1)
+    >>> d["a"]
+    1
+    >>> d["a"] = 2
+    Traceback (most recent call last):
+    ...
+    TypeError: FrozenDict is immutable; build a new one instead
+    """
 
     def _refuse(self, *args, **kwargs):
         raise TypeError(f"{type(self).__name__} is immutable; build a new one instead")

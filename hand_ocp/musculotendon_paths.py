@@ -142,6 +142,16 @@ def wrap_length(P, S, radius):
         m, ``l_PQTS`` when wrapping, ``l_PS`` otherwise.
     wrapping : casadi.SX
         1 when the path touches the cylinder (Eq 3.6), else 0.
+
+    Examples
+    --------
+    Points at distance 2 on either side of a unit cylinder: two tangents of length sqrt(3)
+    and the arc between the tangent points, pi - 2 acos(1/2) = pi/3.
+
+    >>> import math
+    >>> length, wraps = wrap_length(np.array([2.0, 0.0, 0.0]), np.array([-2.0, 0.0, 0.0]), 1.0)
+    >>> abs(float(length) - (2 * math.sqrt(3) + math.pi / 3)) < 1e-14, int(wraps)
+    (True, 1)
     """
     P, S = ca.SX(P) if not isinstance(P, ca.SX) else P, ca.SX(S) if not isinstance(S, ca.SX) else S
     R = abs(float(radius))
@@ -268,6 +278,11 @@ def length_rate(J, v):
         Moment arms, m.
     v : numpy.ndarray, shape (nq,) or (T, nq)
         Joint velocities, rad/s.
+
+    Examples
+    --------
+    >>> length_rate(np.array([[0.01, 0.0]]), np.array([2.0, 5.0]))
+    array([-0.02])
     """
     return -np.einsum("...ij,...j->...i", J, v)
 
@@ -316,6 +331,14 @@ def similarity(model, measured):
     float
         ``s = 1 - (1 - rho) sqrt(c12)``, ``c12 = sigma1/(|mu1|+sigma1) * sigma2/(|mu2|+sigma2)``;
         ``rho`` is Pearson's correlation (taken as 0 when a curve is constant).
+
+    Examples
+    --------
+    Blind to scale: a curve and three times it are "identical".
+
+    >>> a = np.array([1.0, 2.0, 3.0])
+    >>> similarity(a, 3 * a)
+    1.0
     """
     a, b = np.asarray(model, float), np.asarray(measured, float)
     if a.shape != b.shape or a.ndim != 1 or a.size < 2:

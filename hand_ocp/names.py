@@ -28,5 +28,11 @@ IPOPT_SUCCESS = frozenset({"Solve_Succeeded", "Solved_To_Acceptable_Level"})
 
 
 def link_name(digit, segment):
-    """URDF link of a Table 2.5 bone, e.g. ``("index", "PP") -> "index_proximal"``."""
+    """URDF link of a Table 2.5 bone.
+
+    Examples
+    --------
+    >>> link_name("index", "PP")
+    'index_proximal'
+    """
     return f"{digit}_{SEGMENT_LINK[segment]}"

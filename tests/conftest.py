@@ -14,6 +14,19 @@ def upper_limb():
     return Hand.upper_limb()
 
 
+EPS = np.finfo(float).eps
+
+
+def central_difference_bound(d_h, d_2h, f_max, h, safety=4.0):
+    """Elementwise error bound of a central difference ``d_h`` with step ``h``.
+
+    The truncation error is O(h^2), so the same difference at 2h estimates it by Richardson:
+    ``d_2h - d_h ~ 3 e(h)``; rounding adds ``eps f_max / h`` for function values of size
+    ``f_max``. ``safety`` covers the higher-order terms of both estimates.
+    """
+    return safety * (np.abs(d_2h - d_h) / 3.0 + EPS * f_max / h)
+
+
 def random_states(hand, n, seed):
     """``n`` seeded states: q uniform within the joint limits, v ~ N(0, 2) rad/s, a ~ N(0, 20) rad/s²."""
     rng = np.random.default_rng(seed)

@@ -7,7 +7,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from hand_ocp import musculotendon_dynamics as md
+from hand_ocp import activation_estimation, musculotendon_dynamics as md
 from hand_ocp.reports import motions, validation
 
 
@@ -58,30 +58,80 @@ def test_operating_range_of_every_path(hand):
     assert np.all(r["single_min"] >= 0.5) and np.all(r["single_max"] <= 1.7), "Eq 3.29 over single-DoF sweeps"
 
 
+def _eq_3_23(x):
+    """f_l^ce of Eq 3.23, written from the thesis' printed cases (numpy, not the package's code)."""
+    return np.select(
+        [x < 0.545, x < 0.625, x < 0.969, x < 1.032, x < 1.4],
+        [0.7 / (1 + np.exp(-23.3 * (x - 0.545))), 4.436 * x - 2.0674, 0.8697 * x + 0.1574, np.ones_like(x), -1.9056 * x + 2.965],
+        0.6 - 0.6 / (1 + np.exp(-12 * (x - 1.40))),
+    )
+
+
+def _eq_3_25(u, ldot_m, l_mo):
+    """f_v^ce of Eqs 3.25-3.26 as printed."""
+    return 0.1433 / (0.1074 + np.exp(-1.3 * np.sinh(2.8 * ldot_m / (2.5 * (u + 1) * l_mo) + 1.64)))
+
+
+def _eq_3_27(x, k_pe=5.0, eps=0.6):
+    """f_l^pe of Eq 3.27 as printed (k_pe = 5, eps_m,o = 0.6, Thelen 2003)."""
+    return np.where(x >= 1, (np.exp(k_pe / eps * (x - 1)) - 1) / (np.exp(k_pe) - 1), 0.0)
+
+
+def _central_velocity(hand, q, v, h=1e-6):
+    """ldot_mt = dl_mt/dt along (q, v) by a central difference of the lengths (not AD)."""
+    return (hand.musculotendon_length(q + h * v) - hand.musculotendon_length(q - h * v)) / (2 * h)
+
+
 def test_muscle_force_matches_eq_3_21(hand):
+    """F_mt = F_max (u f_l f_v + f_pe) (Eq 3.21) rebuilt from the printed Eqs 3.23-3.27, with
+    l_m = l_mt - l_t,o (rigid tendon) and ldot_m from a central difference of l_mt."""
     rng = np.random.default_rng(31)
-    q = rng.uniform(hand.pinocchio_model.lowerPositionLimit, hand.pinocchio_model.upperPositionLimit)
-    v = rng.normal(0, 1, hand.nq)
-    u = rng.uniform(0, 1, hand.n_paths)
-    F = hand.muscle_force(u, q, v)
+    q = rng.uniform(hand.pinocchio_model.lowerPositionLimit, hand.pinocchio_model.upperPositionLimit, (4, hand.nq))
+    v = rng.normal(0, 1, (4, hand.nq))
+    u = rng.uniform(0, 1, (4, hand.n_paths))
+    F = hand.muscle_force(u, q, v)  # (T, n_paths): the batched call
     hp = hand.hill_parameters
-    l_m = hand.musculotendon_length(q) - hp.tendon_slack_length
-    ld = hand.musculotendon_velocity(q, v)
-    for i in (0, 8, 25, 40):
-        x = l_m[i] / hp.optimal_fiber_length[i]
-        ref = hp.max_isometric_force[i] * (
-            u[i] * _f(md.active_force_length, x) * _f(md.force_velocity, u[i], ld[i], hp.optimal_fiber_length[i]) + _f(md.passive_force_length, x)
-        )
-        assert F[i] == pytest.approx(ref, rel=1e-12)
-    assert np.allclose(hand.muscle_force(u, q, v, model="ideal"), u * hp.max_isometric_force)
+    for k in range(4):
+        x = (hand.musculotendon_length(q[k]) - hp.tendon_slack_length) / hp.optimal_fiber_length
+        ld = _central_velocity(hand, q[k], v[k])
+        ref = hp.max_isometric_force * (u[k] * _eq_3_23(x) * _eq_3_25(u[k], ld, hp.optimal_fiber_length) + _eq_3_27(x))
+        # the central difference of l_mt (h = 1e-6 rad) is exact to ~1e-10 m/s, and |df_v/dldot| F_max <~ 1e3 N s/m
+        assert np.abs(F[k] - ref).max() < 1e-6, k  # N
+        assert np.allclose(F[k], hand.muscle_force(u[k], q[k], v[k]), rtol=0, atol=1e-12)
+    assert np.allclose(hand.muscle_force(u[0], q[0], v[0], model="ideal"), u[0] * hp.max_isometric_force)
+    with pytest.raises(ValueError, match=r"in \[0, 1\]"):
+        hand.muscle_force(np.full(hand.n_paths, 2.0), q[0], v[0])
+    with pytest.raises(ValueError, match=r"in \[0, 1\]"):
+        hand.muscle_force(np.full(hand.n_paths, -1.0), q[0], v[0])
+
+
+def _posture(hand, degrees, frames=5):
+    q = np.zeros((frames, hand.nq))
+    q[:, hand.joint_names.index("index_mcp_flex")] = math.radians(degrees)
+    return q
 
 
 def _hold(hand, degrees):
     t = np.linspace(0.0, 0.04, 5)
-    q = np.zeros((5, hand.nq))
-    q[:, hand.joint_names.index("index_mcp_flex")] = math.radians(degrees)
+    q = _posture(hand, degrees)
     z = np.zeros_like(q)
     return hand.estimate_activations(t, q, z, z, dofs=["index_mcp_flex"], reserves=False)
+
+
+#: Torque balance of a solved frame, recomputed outside the NLP: the muscles' J^T F_mt from
+#: Hand.moment_arms and Hand.muscle_force against Hand.joint_torque. IPOPT's constraint
+#: violation is below tol x s_c <= 1e-10 x 100 (s_max) in N·m, so 1e-8 N·m is met by a
+#: solution and missed by a wrong J or F.
+BALANCE_TOL = 1e-8  # N·m
+
+
+def _balance_residual(hand, res, q, v, a):
+    """max |J^T F_mt(u) + r - tau| over frames and the balanced DoFs, N·m, from public methods."""
+    dof = [hand.joint_names.index(d) for d in res.dof_names]
+    tau = hand.joint_torque(q, v, a)[:, dof]
+    F = hand.muscle_force(res.u, q, v)
+    tau_mt = np.einsum("tij,ti->tj", hand.moment_arms(q)[:, :, dof], F)
+    return np.abs(tau_mt + res.reserve - tau).max()
 
 
 def test_holding_the_index_mcp_flexed_uses_flexors_and_extended_uses_extensors(hand):
@@ -91,11 +141,35 @@ def test_holding_the_index_mcp_flexed_uses_flexors_and_extended_uses_extensors(h
         assert res.success.all()
         F = res.F_mt[0]
         assert sum(F[names.index(n)] for n in agonists) > sum(F[names.index(n)] for n in antagonists), degrees
-        assert np.abs(res.tau_mt - res.tau).max() <= 1e-6  # N·m, no reserve
-        assert np.all(res.reserve == 0)
+        q, z = _posture(hand, degrees), np.zeros((res.t.size, hand.nq))
+        assert _balance_residual(hand, res, q, z, z) < BALANCE_TOL
         assert set(res.paths) == {"FDS2", "FDP2", "EDC2", "EIP", "DI1-T", "DI1-I", "PI1", "LU1"}
-        other = [i for i, n in enumerate(names) if n not in res.paths]
-        assert np.all(res.u[:, other] == 0)
+        # exactly the paths with a moment arm about the balanced DoF take part
+        J = hand.moment_arms(q[0])[:, hand.joint_names.index("index_mcp_flex")]
+        assert {names[i] for i in np.nonzero(np.abs(J) > 0)[0]} == set(res.paths)
+
+
+def test_the_balance_check_sees_a_wrong_moment_arm(hand, monkeypatch):
+    """One entry of J inside the NLP's parameters off by 1 mm: the recomputed balance fails."""
+    original = activation_estimation._Problem.frame_parameters
+
+    def perturbed(self, tau, l, ld, J):
+        J = J.copy()
+        J[:, self.paths[0], self.dof_index[0]] += 1e-3  # m
+        return original(self, tau, l, ld, J)
+
+    monkeypatch.setattr(activation_estimation._Problem, "frame_parameters", perturbed)
+    res = _hold(hand, 80)
+    z = np.zeros((res.t.size, hand.nq))
+    assert res.success.all()
+    assert _balance_residual(hand, res, _posture(hand, 80), z, z) > 1e3 * BALANCE_TOL
+
+
+#: IPOPT (tol = 1e-10) stops at complementarity u_i z_i <= s_c tol with s_c <= 100 (its
+#: s_max). A path at a weakly active bound (u_i = 0 with a zero multiplier: stationarity then
+#: gives z_i = 2 u_i for the cost sum u^2) is left at u_i = sqrt(s_c tol / 2) <= 7.1e-5, so two
+#: solutions of the same strictly convex problem may differ by twice that in u.
+MODES_AGREE = 2 * math.sqrt(100 * 1e-10 / 2)
 
 
 @pytest.fixture(scope="module")
@@ -110,7 +184,9 @@ def test_frame_and_trajectory_modes_agree(hand, thesis_scenario):
     frame = hand.estimate_activations(t, q, v, a, dofs=["index_mcp_flex"])
     traj = hand.estimate_activations(t, q, v, a, dofs=["index_mcp_flex"], mode="trajectory")
     assert frame.success.all() and traj.success.all()
-    assert np.abs(frame.u - traj.u).max() < 1e-4
+    assert np.abs(frame.u - traj.u).max() < MODES_AGREE
+    for res in (frame, traj):
+        assert _balance_residual(hand, res, q, v, a) < BALANCE_TOL
 
 
 def test_coupling_options_change_the_trajectory(hand, thesis_scenario):
@@ -122,7 +198,7 @@ def test_coupling_options_change_the_trajectory(hand, thesis_scenario):
     roughness = lambda u: (np.diff(u, axis=0) ** 2).sum()  # noqa: E731  what the penalty weighs
     assert roughness(smooth.u) < 0.9 * roughness(base.u)
     assert dyn.e is not None and np.abs(dyn.e - dyn.u).max() > 1e-4  # activation lags excitation
-    assert np.abs(dyn.tau_mt + dyn.reserve - dyn.tau).max() < 1e-8
+    assert _balance_residual(hand, dyn, q, v, a) < BALANCE_TOL
     with pytest.raises(ValueError, match="use mode='trajectory'"):
         hand.estimate_activations(t, q, v, a, smoothness=1.0)
 
@@ -139,9 +215,9 @@ def test_full_hand_grasp_both_modes(hand):
         assert res.success.all(), set(res.status)
         assert res.u.shape == (201, 47) and res.reserve.shape == (201, 25)
         assert "thumb_ip_ps" not in res.dof_names  # passive DoF: driven by contact
-        assert np.abs(res.tau_mt + res.reserve - res.tau).max() < 1e-6
+        assert _balance_residual(hand, res, q, v, a) < BALANCE_TOL
         assert res.u.min() >= 0 and res.u.max() <= 1
-    assert np.abs(frame.u - traj.u).max() < 1e-3
+    assert np.abs(frame.u - traj.u).max() < MODES_AGREE
     assert len(frame.timing["per_frame"]) == 201
 
 

@@ -1,6 +1,8 @@
 """The model card lists every DoF in the order of the model."""
 
 import re
+
+import numpy as np
 from pathlib import Path
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "model.md"
@@ -27,3 +29,18 @@ def test_muscle_dynamics_doc_is_current(hand):
     from hand_ocp.reports import markdown
 
     assert (DOC.parent / "muscle_dynamics.md").read_text() == markdown.muscle_dynamics_markdown(hand), "run `make docs`"
+
+
+def test_fig_3_30_pattern_of_the_thesis(hand):
+    """The thesis' qualitative finding (§3.3.2): flexors work while the finger flexes, extensors
+    while it extends, extensors harder. Checked on the scenario the model card reports."""
+    from hand_ocp.reports import scenarios
+
+    scenario = scenarios.thesis_activation_scenario(hand)
+    v = np.gradient(scenario["q"], scenario["t"])
+    res = scenario["results"]["passive sign of hand_ocp"]
+    flex = res.u[:, [res.path_names.index(n) for n in ("FDS2", "FDP2")]].mean(axis=1)
+    ext = res.u[:, [res.path_names.index(n) for n in ("EDC2", "EIP")]].mean(axis=1)
+    assert flex[v > 0].mean() > 2 * ext[v > 0].mean()
+    assert ext[v < 0].mean() > 2 * flex[v < 0].mean()
+    assert ext.max() > flex.max()

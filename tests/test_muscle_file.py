@@ -82,3 +82,15 @@ def test_hand_without_muscles_says_how_to_get_them(tmp_path):
     hand = Hand.from_urdf(Hand.default().urdf_path)
     with pytest.raises(ValueError, match="Hand.from_files"):
         hand.moment_arms([0.0] * 26)
+
+
+def test_default_file_regenerates_without_a_loadable_default(monkeypatch, tmp_path):
+    """The design needs only the skeleton: with every muscle-file load failing, the default
+    file is still regenerated, identical to the committed one."""
+
+    def broken(*args, **kwargs):
+        raise muscle_file.MuscleFileError("the default file is broken")
+
+    monkeypatch.setattr(muscle_file, "load", broken)
+    path = muscle_design.write_default_file(tmp_path / "muscles.toml")
+    assert path.read_text() == muscle_design.DEFAULT_FILE.read_text()

@@ -1,6 +1,7 @@
 """Model 3: 47 paths, Garner-Pandy wrapping, lengths, exact moment arms (thesis §3.2.1)."""
 
 import math
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -8,10 +9,10 @@ import pinocchio as pin
 import pytest
 
 from hand_ocp import Hand
-from hand_ocp.model import muscle_design
-from hand_ocp.reports import validation
+from hand_ocp.model import muscle_design, tables
+from hand_ocp.names import DIGIT_NUMBER
 from hand_ocp.musculotendon_paths import crossed_joints, similarity, tangent_points, wrap_length
-from conftest import hinge_urdf, random_states
+from conftest import central_difference_bound, hinge_urdf, random_states
 
 
 def _crossed_dofs(hand, path):
@@ -87,11 +88,13 @@ def test_ad_moment_arms_match_central_differences(hand):
         if near_onset:
             continue
         used += 1
-        err = np.abs(hand.moment_arms(q[k]) - hand.moment_arms_fd(q[k], delta=h, scheme="central")).max()
-        worst = max(worst, err)
+        d_h = hand.moment_arms_fd(q[k], delta=h, scheme="central")
+        d_2h = hand.moment_arms_fd(q[k], delta=2 * h, scheme="central")
+        bound = central_difference_bound(d_h, d_2h, hand.musculotendon_length(q[k]).max(), h)
+        err = np.abs(hand.moment_arms(q[k]) - d_h)
+        assert np.all(err <= bound), f"posture {k}: AD - FD {err.max():.2e} m beyond the step's bound"
+        worst = max(worst, float((err / bound).max()))
     assert used >= 150, f"only {used} postures away from wrap onset"
-    # central differences: truncation ~h² l''' and rounding ~eps l / h ~ 3e-11 m
-    assert worst < 1e-7, f"AD vs central differences: {worst:.2e} m"
 
 
 def test_forward_differences_of_the_thesis_are_close_but_not_exact(hand):
@@ -122,12 +125,14 @@ def test_moment_arm_derivative_matches_differences_of_J(hand):
     q = q[0]
     dJ = np.asarray(hand.moment_arm_derivative_fun()(q).full())
     assert dJ.shape == (47 * hand.nq, hand.nq)
-    h = 1e-6
+    h = 1e-5
     j = hand.joint_names.index("index_pip_flex")
     e = np.zeros(hand.nq)
-    e[j] = h
-    fd = (hand.moment_arms(q + e) - hand.moment_arms(q - e)) / (2 * h)
-    assert np.abs(dJ[:, j].reshape(47, hand.nq) - fd).max() < 1e-6  # m/rad
+    e[j] = 1.0
+    fd = {s: (hand.moment_arms(q + s * e) - hand.moment_arms(q - s * e)) / (2 * s) for s in (h, 2 * h)}
+    bound = central_difference_bound(fd[h], fd[2 * h], np.abs(hand.moment_arms(q)).max(), h)
+    assert np.all(np.abs(dJ[:, j].reshape(47, hand.nq) - fd[h]) <= bound)  # m/rad
+    assert np.all(hand.moment_arm_derivative(q) == dJ.reshape(47, hand.nq, hand.nq))  # the numeric twin
 
 
 def test_straight_segment_closed_form(tmp_path):
@@ -240,21 +245,24 @@ def test_signs_hold_over_each_range_of_motion(hand):
                 assert J.min() > 0, f"{path.name} about {dof}: {J.min() * 1e3:+.2f} mm"
 
 
-KETCHUM_1978_CM = {  # ../shared/reference/ketchum1978_flexor_moment_arms.csv (cm)
-    "index": {("FDP", "dip"): 0.65, ("FDP", "pip"): 0.98, ("FDS", "pip"): 0.83, ("FDP", "mcp"): 1.01, ("FDS", "mcp"): 1.21},
-    "middle": {("FDP", "dip"): 0.70, ("FDP", "pip"): 1.07, ("FDS", "pip"): 0.87, ("FDP", "mcp"): 1.16, ("FDS", "mcp"): 1.40},
-    "ring": {("FDP", "dip"): 0.68, ("FDP", "pip"): 1.04, ("FDS", "pip"): 0.85, ("FDP", "mcp"): 1.04, ("FDS", "mcp"): 1.30},
-    "little": {("FDP", "dip"): 0.60, ("FDP", "pip"): 0.85, ("FDS", "pip"): 0.74, ("FDP", "mcp"): 0.89, ("FDS", "mcp"): 0.98},
-}
+SHARED_KETCHUM = Path(__file__).resolve().parents[2] / "shared" / "reference" / "ketchum1978_flexor_moment_arms.csv"
+
+
+@pytest.mark.skipif(not SHARED_KETCHUM.exists(), reason="the shared reference data are not beside this clone")
+def test_ketchum_table_is_transcribed_as_published():
+    rows = [line.split(",") for line in SHARED_KETCHUM.read_text().splitlines() if line and not line.startswith("#")]
+    header, data = rows[0], {r[0]: r for r in rows[1:]}
+    columns = ("MA_DIP_FDP_cm", "MA_PIP_FDP_cm", "MA_PIP_FDS_cm", "MA_MCP_FDP_cm", "MA_MCP_FDS_cm")
+    for digit, printed in tables.KETCHUM_1978_PRINTED.items():
+        assert printed == tuple(float(data[digit][header.index(c)]) for c in columns), digit
 
 
 def test_flexor_moment_arms_near_neutral_match_ketchum_1978(hand):
     J = hand.moment_arms(np.zeros(hand.nq))
-    number = {"index": 2, "middle": 3, "ring": 4, "little": 5}
-    for digit, table in KETCHUM_1978_CM.items():
-        for (muscle, joint), cm in table.items():
-            value = J[hand.path_names.index(f"{muscle}{number[digit]}"), hand.joint_names.index(f"{digit}_{joint}_flex")]
-            assert value == pytest.approx(cm * 1e-2, rel=0.30), f"{muscle}{number[digit]} at {joint}: {value * 1e3:.1f} mm vs {cm * 10:.1f} mm"
+    for (muscle, digit, joint), ref in tables.KETCHUM_1978.items():
+        name = f"{muscle}{DIGIT_NUMBER[digit]}"
+        value = J[hand.path_names.index(name), hand.joint_names.index(f"{digit}_{joint}_flex")]
+        assert value == pytest.approx(ref, rel=0.30), f"{name} at {joint}: {value * 1e3:.1f} mm vs {ref * 1e3:.1f} mm"
 
 
 def test_left_hand_paths_mirror_the_right():

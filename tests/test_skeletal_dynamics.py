@@ -37,14 +37,43 @@ def test_thumb_linear_stiffness(hand):
     assert hand.stiffness_torque(q)[j] == pytest.approx(-1.745 * 20 * 1e-3, rel=1e-12)
 
 
+def _printed_damping(name, v_rad):
+    """K q' of Eq 2.31 with the printed Table 2.6 (N·mm·s/°) and q' in °/s: N·mm."""
+    digit, _, dof = name.partition("_")
+    return tables.TABLE_2_6_PRINTED.get((digit, dof), 0.0) * np.degrees(v_rad)
+
+
+def _printed_stiffness(name, q_rad):
+    """tau_s of Eqs 2.32-2.33 with the printed Table 2.8 and q in degrees: N·mm."""
+    digit, _, dof = name.partition("_")
+    q_deg = np.degrees(q_rad)
+    if digit == "thumb":
+        h, q0 = tables.TABLE_2_8_THUMB_PRINTED[dof]
+        return -h * (q_deg - q0)
+    if dof in tables.TABLE_2_8_FINGER_PRINTED:
+        A, B, C, D, E, F = tables.TABLE_2_8_FINGER_PRINTED[dof]
+        return A * (np.exp(-B * (q_deg - E)) - 1) - C * (np.exp(D * (q_deg - F)) - 1)
+    return 0.0
+
+
 def test_passive_and_joint_torque_signs(hand):
+    """Eq 2.29 against independent pieces: Pinocchio's numeric RNEA for the link torque and the
+    passive torques from the printed tables in N·mm and degrees (converted here, once)."""
+    import pinocchio as pin
+
     q, v, a = random_states(hand, 5, seed=7)
-    link = hand.inverse_dynamics(q, v, a)
-    tau_d, tau_s = hand.damping_torque(v), hand.stiffness_torque(q)
-    passive = hand.passive_torque(q, v)
-    assert np.abs(passive - (-tau_d + tau_s)).max() < 1e-15
-    assert np.abs(hand.joint_torque(q, v, a) - (link + tau_d - tau_s)).max() < 1e-14
-    assert np.abs(hand.joint_torque(q, v, a, convention="thesis") - (link + tau_d + tau_s)).max() < 1e-14
+    data = hand.pinocchio_model.createData()
+    names = hand.joint_names
+    for k in range(5):
+        link = pin.rnea(hand.pinocchio_model, data, q[k], v[k], a[k])
+        tau_d = 1e-3 * np.array([_printed_damping(n, v[k, j]) for j, n in enumerate(names)])
+        tau_s = 1e-3 * np.array([_printed_stiffness(n, q[k, j]) for j, n in enumerate(names)])
+        # round-off: |tau| <~ 1 N·m with exp() terms of up to e^5: 1e-12 N·m is 1e4 eps
+        assert np.abs(hand.damping_torque(v[k]) - tau_d).max() < 1e-12
+        assert np.abs(hand.stiffness_torque(q[k]) - tau_s).max() < 1e-12
+        assert np.abs(hand.passive_torque(q[k], v[k]) - (tau_s - tau_d)).max() < 1e-12
+        assert np.abs(hand.joint_torque(q[k], v[k], a[k]) - (link + tau_d - tau_s)).max() < 1e-12
+        assert np.abs(hand.joint_torque(q[k], v[k], a[k], convention="thesis") - (link + tau_d + tau_s)).max() < 1e-12
     # a flexed index MCP at rest: tissues extend it (tau_s < 0), muscles must flex (tau > 0)
     q0 = np.zeros(hand.nq)
     j = hand.joint_names.index("index_mcp_flex")

@@ -81,7 +81,21 @@ def test_batch_equals_single(hand):
         assert np.abs(batch[k] - hand.joint_torque(q[k], v[k], a[k])).max() < 1e-14
 
 
-def test_backend_is_reported():
+def test_backend_choice_follows_the_environment(monkeypatch):
+    """HAND_OCP_BACKEND forces a backend; an unknown or unavailable one is refused; unset, the
+    choice follows whether pinocchio.casadi imports."""
     from hand_ocp import symbolic
 
-    assert symbolic.backend_name() in ("compiled bridge", "pinocchio.casadi")
+    monkeypatch.setenv("HAND_OCP_BACKEND", "bridge")
+    assert symbolic.backend_name() == "compiled bridge"
+    monkeypatch.setenv("HAND_OCP_BACKEND", "cppad")
+    with pytest.raises(symbolic.BackendError, match="must be 'bridge' or 'pinocchio.casadi'"):
+        symbolic.backend_name()
+    monkeypatch.setattr(symbolic, "_pinocchio_casadi", lambda: None)
+    monkeypatch.setenv("HAND_OCP_BACKEND", "pinocchio.casadi")
+    with pytest.raises(symbolic.BackendError, match="not importable"):
+        symbolic.backend_name()
+    monkeypatch.delenv("HAND_OCP_BACKEND")
+    assert symbolic.backend_name() == "compiled bridge"
+    monkeypatch.setattr(symbolic, "_pinocchio_casadi", lambda: object())
+    assert symbolic.backend_name() == "pinocchio.casadi"

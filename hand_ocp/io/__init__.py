@@ -1,7 +1,7 @@
 """Files in and out: motions and results (:mod:`.motion`), markers (:mod:`.markers`), and
 the atomic writes every output goes through (:mod:`.atomic`). No CasADi, no model here."""
 
-from hand_ocp.io.atomic import atomic_path, atomic_write, write_text
+from hand_ocp.io.atomic import atomic_directory, atomic_path, atomic_write, write_text
 from hand_ocp.io.markers import (
     read_c3d,
     read_markers,
@@ -26,6 +26,7 @@ from hand_ocp.io.motion import (
 
 __all__ = [
     "MotionFileError",
+    "atomic_directory",
     "atomic_path",
     "atomic_write",
     "read_c3d",
@@ -44,4 +45,5 @@ __all__ = [
     "write_npz",
     "write_storage",
     "write_text",
+    "write_trc",
 ]

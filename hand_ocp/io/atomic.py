@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import shutil
 import tempfile
 from pathlib import Path
 
@@ -52,6 +53,26 @@ def atomic_write(path, mode="w", newline=None):
     with atomic_path(path) as tmp:
         with open(tmp, mode, newline=newline, **({} if "b" in mode else {"encoding": "utf-8"})) as handle:
             yield handle
+
+
+@contextlib.contextmanager
+def atomic_directory(path):
+    """Yield a temporary folder beside ``path``; on success it replaces ``path`` whole.
+
+    For outputs that are a set of files (a cache entry, compiled code): readers see the old
+    set or the new one, never a mixture. On any error the temporary folder is removed.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", dir=path.parent))
+    try:
+        yield tmp
+        if path.exists():
+            shutil.rmtree(path)
+        tmp.replace(path)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
 
 
 def write_text(path, text):

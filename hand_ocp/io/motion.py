@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from hand_ocp.io.atomic import atomic_write
+from hand_ocp.names import DEG
 
 
 class MotionFileError(ValueError):
@@ -111,7 +112,7 @@ def read_motion(path, joint_names, degrees=None):
     if t.size > 1 and np.any(np.diff(t) <= 0):
         raise MotionFileError(f"{path}: time must be strictly increasing")
     q = np.zeros((t.size, len(joint_names)))
-    scale = np.pi / 180.0 if in_degrees else 1.0
+    scale = DEG if in_degrees else 1.0
     for c, label in enumerate(labels):
         if label != "time":
             q[:, joint_names.index(label)] = data[:, c] * scale

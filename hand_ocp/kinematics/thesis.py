@@ -40,7 +40,7 @@ class ThesisModel:
     bone_length : dict of str -> float
         Distance between consecutive centres of rotation, m, keyed by the distal joint
         (or ``<digit>_tip``).
-    side : dict of str -> float
+    branch : dict of str -> float
         Which of the two law-of-cosines solutions is the joint centre (+1/-1 about the
         plane normal), found on the model at q = 0 so that mirrored hands work.
     e1 : dict of str -> numpy.ndarray
@@ -52,7 +52,7 @@ class ThesisModel:
     chains: Chains
     thickness: dict
     bone_length: dict
-    side: dict
+    branch: dict
     e1: dict
     bt_in_parent: tuple
 
@@ -106,7 +106,7 @@ def thesis_model(hand, thickness=None, marker_set=None):
     model = ThesisModel(ch, h, lengths, {}, {}, (np.eye(3), np.zeros(3)))
     # branch signs and plane references from the model at q = 0 (so mirrored hands work)
     Xb = {n: x[None, :] for n, x in X0.items()}
-    model.side.update(_ThesisSolver(model, Xb, None, calibrate=True).solve().sides)
+    model.branch.update(_ThesisSolver(model, Xb, None, calibrate=True).solve().branches)
     return model
 
 
@@ -134,7 +134,7 @@ class ThesisSolution:
         Frames where a law-of-cosines triangle did not close (cosine clipped), per marker.
     spread : dict of str -> numpy.ndarray (T,)
         In-plane spread of each F/E plane fit, m² (0: the plane is undefined).
-    sides : dict of str -> float
+    branches : dict of str -> float
         Calibration only: which law-of-cosines solution is the centre at q = 0.
     flipped : dict of str -> numpy.ndarray of bool (T,)
         Frames where the other law-of-cosines solution was chosen, per marker.
@@ -144,7 +144,7 @@ class ThesisSolution:
     centres: dict = field(default_factory=dict)
     not_closed: dict = field(default_factory=dict)
     spread: dict = field(default_factory=dict)
-    sides: dict = field(default_factory=dict)
+    branches: dict = field(default_factory=dict)
     flipped: dict = field(default_factory=dict)
 
 
@@ -228,9 +228,9 @@ class _ThesisSolver:
             truth = self.truth[key.removesuffix("_cmc")]
             x_plus, _ = circle_point(A, rA, B, rB, o, n, 1.0)
             x_minus, _ = circle_point(A, rA, B, rB, o, n, -1.0)
-            self.sol.sides[key] = 1.0 if np.linalg.norm(x_plus - truth) < np.linalg.norm(x_minus - truth) else -1.0
+            self.sol.branches[key] = 1.0 if np.linalg.norm(x_plus - truth) < np.linalg.norm(x_minus - truth) else -1.0
             return truth, np.zeros(self.T, bool)
-        return circle_point(A, rA, B, rB, o, n, flip * self.model.side[key])
+        return circle_point(A, rA, B, rB, o, n, flip * self.model.branch[key])
 
     def recorded_circle(self, key, *args):
         x, bad = self.circle(key, *args)
@@ -239,7 +239,7 @@ class _ThesisSolver:
 
     def thumb(self):
         """Thumb, proximal to distal: {BT} known, each F/E plane once the joints before it are."""
-        X, h, L, (R, p) = self.X, self.model.thickness, self.model.bone_length, self.fk
+        X, h, L, p = self.X, self.model.thickness, self.model.bone_length, self.fk[1]
         cmc, mcp, ip, tip = ROLES["thumb"]
         self.plane("thumb", "cmc_abd", [X[mcp], X[cmc]], _thumb_frame(self.model, self.bt_pose, self.T))
         x_cmc = p[self.jid("thumb", "cmc_abd")]
@@ -304,7 +304,7 @@ class _ThesisSolver:
         proximal bones (markers over the bone heads, Fig 2.4), the metacarpal and the MCP
         centre being known (fixed in {BH} for digits 2-3, from the CMC step for 4-5).
         """
-        X, h, L, (R, p) = self.X, self.model.thickness, self.model.bone_length, self.fk
+        X, h, L, p = self.X, self.model.thickness, self.model.bone_length, self.fk[1]
         mcp, pip, dip, tip = ROLES[digit]
         if digit in ("ring", "little"):  # CMC4/5 (palm arc): plane and depth from the MCP marker
             self.plane(digit, "cmc_abd", [X[mcp]])

@@ -31,7 +31,7 @@ from __future__ import annotations
 
 from types import MappingProxyType
 
-from hand_ocp.names import DEG, DIGITS, FINGERS, GRAM, MM, N_MM, PER_DEG
+from hand_ocp.names import DEG, FINGERS, GRAM, MM, N_MM, PER_DEG
 
 G_CM2 = 1e-7  # g·cm² -> kg·m²
 CM = 1e-2  # cm -> m

@@ -38,7 +38,6 @@ from __future__ import annotations
 import io
 import math
 from dataclasses import dataclass, field, replace
-from pathlib import Path
 
 import numpy as np
 

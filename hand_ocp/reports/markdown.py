@@ -143,10 +143,8 @@ def operating_range_markdown(hand, result=None):
 
 
 def muscle_dynamics_markdown(hand):
-    """``docs/muscle_dynamics.md``: Hill parameters, tendon slack lengths (Eq 3.28) and Eq 3.29."""
-    hp = hand.hill_parameters
-    arm = Hand.upper_limb()
-    thesis = reference.THESIS_TABLE_3_5_SLACK_MM
+    """``docs/muscle_dynamics.md``: Hill parameters, tendon slack lengths (Eq 3.28), Eq 3.29 and
+    the activation scenario of Fig 3.30. Every number and comparison in it is computed."""
     lines = [
         "# hand_ocp model card: musculotendon dynamics (model 4)",
         "",
@@ -157,6 +155,14 @@ def muscle_dynamics_markdown(hand):
         f"{hand.muscle_paths[0].hill['max_isometric_force'] / hand.muscle_paths[0].hill['pcsa'] / 1e4:.0f} N/cm² (Eq 3.22; the choice is explained in "
         "`hand_ocp/model/muscle_design.py`), `k_pe = 5`, `eps_m,o = 0.6` (Thelen 2003). Tendon slack lengths from the",
         "rest posture q = 0 (Task S1, all joints extended; Eq 3.28).",
+    ]
+    lines += _slack_section(hand) + _operating_range_section(hand) + _scenario_section(hand) + _sources_section(hand)
+    return "\n".join(lines) + "\n"
+
+
+def _slack_section(hand):
+    hp, arm = hand.hill_parameters, Hand.upper_limb()
+    lines = [
         "",
         "## Tendon slack lengths of the index paths beside thesis Table 3.5",
         "",
@@ -166,54 +172,65 @@ def muscle_dynamics_markdown(hand):
         "| path | l_t,o 26-DoF [mm] | l_t,o 33-DoF [mm] | thesis Table 3.5 [mm] |",
         "|---|---:|---:|---:|",
     ]
-    for name, ref in thesis.items():
+    for name, ref in reference.THESIS_TABLE_3_5_SLACK_MM.items():
         i = hand.path_names.index(name)
         lines.append(f"| {name} | {hp.tendon_slack_length[i] * 1e3:.1f} | {arm.hill_parameters.tendon_slack_length[i] * 1e3:.1f} | {ref} |")
-    lines += [
+    return lines
+
+
+def _operating_range_section(hand):
+    r = validation.operating_range(hand)
+    below = [n for n, lo in zip(r["names"], r["all_min"]) if lo < 0.5]
+    above = [n for n, hi in zip(r["names"], r["all_max"]) if hi > 1.7]
+    return [
         "",
         "## Parameters and operating range of every path (Eq 3.29, 26-DoF hand)",
         "",
         "`single-DoF`: each DoF swept over its range of motion with the others at 0 (the thesis' check).",
         "`all postures` adds all DoFs at their lower and at their upper limits together and 2000 seeded",
-        "random postures: composite extreme flexion takes the long flexors and the adductor below 0.5 --",
-        "two-point pulley paths bowstring and the tendon is rigid, so their excursion exceeds the",
-        "anatomical one; a natural grasp does not flex every joint to its limit with the wrist neutral.",
+        f"random postures. Over those, {len(below)} of {len(r['names'])} paths go below 0.5 ({', '.join(below) or 'none'}) and",
+        f"{len(above)} above 1.7 ({', '.join(above) or 'none'}): Eq 3.29 holds one DoF at a time only.",
         "",
-        operating_range_markdown(hand),
+        operating_range_markdown(hand, r),
     ]
+
+
+def _scenario_section(hand):
     scenario = scenarios.thesis_activation_scenario(hand)
-    lines += [
+    lines = [
         "",
         "## The thesis' activation scenario (Fig 3.30)",
         "",
         "Eq 3.17's `q8 = 45° sin 2t + 45°` at the index MCP, torque balance at the index MCP F/E only",
         "(the 8 index paths), 0-2π s at 50 Hz; `make demo` draws `fig3_30_index_mcp_activations.png`.",
         "",
-        "| passive-torque sign | peak u flexors (FDS2, FDP2) | peak u extensors (EDC2, EIP) | required torque [N·m] | frames converged |",
-        "|---|---|---|---|---|",
+        "| passive-torque sign | peak u flexors (FDS2, FDP2) | peak u extensors (EDC2, EIP) | mean u flexors / extensors while flexing | while extending | required torque [N·m] | frames converged |",
+        "|---|---|---|---|---|---|---|",
     ]
+    v = np.gradient(scenario["q"], scenario["t"])
     for label, res in scenario["results"].items():
         pk = {n: res.u[:, res.path_names.index(n)].max() for n in ("FDS2", "FDP2", "EDC2", "EIP")}
+        flex = res.u[:, [res.path_names.index(n) for n in ("FDS2", "FDP2")]].mean(axis=1)
+        ext = res.u[:, [res.path_names.index(n) for n in ("EDC2", "EIP")]].mean(axis=1)
         lines.append(
             f"| {label} | {pk['FDS2']:.2f}, {pk['FDP2']:.2f} | {pk['EDC2']:.2f}, {pk['EIP']:.2f} | "
+            f"{flex[v > 0].mean():.3f} / {ext[v > 0].mean():.3f} | {flex[v < 0].mean():.3f} / {ext[v < 0].mean():.3f} | "
             f"{res.tau.min():+.3f} to {res.tau.max():+.3f} | {int(res.success.sum())}/{len(res.t)} |"
         )
+    ref = reference.THESIS_FIG_3_30
     lines += [
         "",
-        "The thesis reports flexor activations up to about 0.1 while the finger flexes and extensor",
-        "activations up to about 0.6 while it extends, and a muscle torque between -0.26 and 0.14 N·m.",
-        "hand_ocp reproduces the pattern -- extensors well above flexors, flexors active while the",
-        "finger flexes, extensors while it extends -- at lower activations: its forces come from",
-        "S x PCSA with S = 96 N/cm², and its required torque range is smaller. With the thesis' literal",
-        "sign (Eq 2.29b adds the stiffness torque the tissues apply) the extensors work harder, because",
-        "the passive extension torque of a flexed MCP is then added to, instead of subtracted from, the",
-        "demand; hand_ocp's default subtracts it (docs/model.md).",
-        "",
-        "## Sources of the parameters",
-        "",
-        "| path | F_max [N] | l_m,o [mm] | source |",
-        "|---|---:|---:|---|",
+        f"The thesis' text reports flexor activations up to about {ref['flexor_peak_u']} while the finger flexes, extensor",
+        f"activations up to about {ref['extensor_peak_u']} while it extends, and a muscle torque between {ref['torque_min']} and",
+        f"{ref['torque_max']} N·m (§3.3.2). With the thesis' literal sign, Eq 2.29b adds the stiffness torque the tissues",
+        "apply to the demand instead of subtracting it; hand_ocp's default subtracts it (docs/model.md).",
     ]
+    return lines
+
+
+def _sources_section(hand):
+    hp = hand.hill_parameters
+    lines = ["", "## Sources of the parameters", "", "| path | F_max [N] | l_m,o [mm] | source |", "|---|---:|---:|---|"]
     for k, p in enumerate(hand.muscle_paths):
         lines.append(f"| {p.name} | {hp.max_isometric_force[k]:.1f} | {hp.optimal_fiber_length[k] * 1e3:.1f} | {p.hill['source']} |")
-    return "\n".join(lines) + "\n"
+    return lines

@@ -19,6 +19,9 @@ THESIS_STIFFNESS_MCP_90 = 0.151
 #: Thesis Table 3.5, tendon slack lengths of the index paths, mm.
 THESIS_TABLE_3_5_SLACK_MM = MappingProxyType({"FDS2": 318, "FDP2": 335, "EDC2": 381, "EIP": 215, "DI1-I": 10, "DI1-T": 35, "PI1": 28, "LU1": 37})
 
+#: Thesis §3.3.2 text on Fig 3.30 (index MCP F/E): peak activations and the muscle torque range, N·m.
+THESIS_FIG_3_30 = MappingProxyType({"flexor_peak_u": 0.1, "extensor_peak_u": 0.6, "torque_min": -0.26, "torque_max": 0.14})
+
 #: Eq 3.17 (q1..q5 thumb, q7-q8 index MCP): joint -> (amplitude °, offset °), q = A sin(2t) + B.
 EQ_3_17 = MappingProxyType({
     "thumb_cmc_abd": (20.0, 0.0),

@@ -26,6 +26,8 @@ from __future__ import annotations
 import os
 
 import casadi as ca
+import numpy as np
+import pinocchio as pin
 
 from hand_ocp.symbolic import bridge
 
@@ -36,7 +38,7 @@ BackendError = bridge.BackendError
 
 def _pinocchio_casadi():
     try:
-        import pinocchio.casadi as cpin  # noqa: F401
+        import pinocchio.casadi as cpin  # lazy and optional: only conda-forge builds of Pinocchio have it
     except ImportError:
         return None
     return cpin
@@ -65,8 +67,6 @@ def _from_pinocchio_casadi(model):
     g = cpin.computeGeneralizedGravity(cmodel, cdata, q)
     cpin.forwardKinematics(cmodel, cdata, q)
     cpin.updateFramePlacements(cmodel, cdata)
-    import pinocchio as pin
-
     bodies = [i for i, f in enumerate(model.frames) if f.type == pin.FrameType.BODY]
     p = ca.horzcat(*[cdata.oMf[i].translation for i in bodies])
     R = ca.horzcat(*[cdata.oMf[i].rotation for i in bodies])
@@ -102,8 +102,6 @@ def load_functions(urdf_text, model, gravity, progress=None):
     """
     name = backend_name()
     if name == "pinocchio.casadi":
-        import numpy as np
-
         model = model.copy()
         model.gravity.linear = np.asarray(gravity, dtype=float)
         return _from_pinocchio_casadi(model)

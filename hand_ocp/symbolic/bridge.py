@@ -15,13 +15,14 @@ import os
 import shutil
 import subprocess
 import sys
-import tempfile
 import threading
 import time
 from importlib import metadata
 from pathlib import Path
 
 import casadi as ca
+
+from hand_ocp.io.atomic import atomic_directory, atomic_path
 
 SOURCE = Path(__file__).with_name("bridge.cpp")
 
@@ -95,7 +96,7 @@ def toolchain():
             "macOS: `xcode-select --install`) or set CXX."
         )
     try:
-        import pinocchio
+        import pinocchio  # lazy: a clear message if the hard dependency is missing
     except ImportError as exc:  # pragma: no cover - pin is a hard dependency
         raise BackendError("Pinocchio is not installed: `pip install pin`") from exc
     prefix = _find_up(pinocchio.__file__, "include/pinocchio/autodiff/casadi.hpp")
@@ -213,14 +214,14 @@ def executable(progress=None):
     with _locked(target.parent / ".lock"):
         if target.exists():
             return target
-        cmd = compile_command(tc, target.with_suffix(".tmp"))
         _say(progress, f"compiling Pinocchio's RNEA/CRBA/kinematics on casadi::SX (one time, about 1-2 min) with {tc['cxx']} ...")
         start = time.monotonic()
-        result = _run_with_heartbeat(cmd, progress, "compiling the symbolic bridge")
-        if result.returncode != 0:
-            tail = "\n".join(result.stderr.strip().splitlines()[-25:])
-            raise BackendError(f"compiling the symbolic bridge failed (command: {' '.join(cmd)}):\n{tail}")
-        target.with_suffix(".tmp").replace(target)
+        with atomic_path(target) as tmp:
+            cmd = compile_command(tc, tmp)
+            result = _run_with_heartbeat(cmd, progress, "compiling the symbolic bridge")
+            if result.returncode != 0:
+                tail = "\n".join(result.stderr.strip().splitlines()[-25:])
+                raise BackendError(f"compiling the symbolic bridge failed (command: {' '.join(cmd)}):\n{tail}")
         _say(progress, f"bridge compiled in {time.monotonic() - start:.0f} s -> {target}")
     return target
 
@@ -246,17 +247,13 @@ def load_functions(urdf_text, gravity, progress=None):
     if not (out / "complete").exists():
         with _locked(out.with_name(out.name + ".lock")):
             if not (out / "complete").exists():
-                tmp = Path(tempfile.mkdtemp(prefix=out.name + ".", dir=out.parent))
-                (tmp / "model.urdf").write_text(urdf_text)
-                cmd = [str(exe), str(tmp / "model.urdf"), str(tmp), *(repr(float(g)) for g in gravity)]
-                result = subprocess.run(cmd, capture_output=True, text=True)
-                if result.returncode != 0:
-                    shutil.rmtree(tmp, ignore_errors=True)
-                    raise BackendError(f"the symbolic bridge failed on this URDF: {result.stderr.strip()}")
-                (tmp / "complete").write_text(result.stdout)
-                if out.exists():
-                    shutil.rmtree(out)
-                tmp.replace(out)
+                with atomic_directory(out) as tmp:
+                    (tmp / "model.urdf").write_text(urdf_text)
+                    cmd = [str(exe), str(tmp / "model.urdf"), str(tmp), *(repr(float(g)) for g in gravity)]
+                    result = subprocess.run(cmd, capture_output=True, text=True)
+                    if result.returncode != 0:
+                        raise BackendError(f"the symbolic bridge failed on this URDF: {result.stderr.strip()}")
+                    (tmp / "complete").write_text(result.stdout)
     functions = {name: ca.Function.load(str(out / filename)) for name, filename in FUNCTION_FILES.items()}
     body_names = (out / "body_frames.txt").read_text().split()
     return functions, body_names

@@ -6,11 +6,11 @@ import hashlib
 import os
 import shutil
 import subprocess
-import tempfile
 from pathlib import Path
 
 import casadi as ca
 
+from hand_ocp.io.atomic import atomic_directory
 from hand_ocp.symbolic.bridge import BackendError, _locked, cache_root
 
 
@@ -52,10 +52,6 @@ def compiled(fun):
     if not library.exists():
         with _locked(directory.with_name(directory.name + ".lock")):
             if not library.exists():
-                tmp = Path(tempfile.mkdtemp(prefix=directory.name + ".", dir=directory.parent))
-                c_file = generate_c(fun, tmp)
-                compile_shared(c_file, tmp / library.name)
-                if directory.exists():
-                    shutil.rmtree(directory)
-                tmp.replace(directory)
+                with atomic_directory(directory) as tmp:
+                    compile_shared(generate_c(fun, tmp), tmp / library.name)
     return ca.external(fun.name(), str(library))
