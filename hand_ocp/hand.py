@@ -105,7 +105,8 @@ class Hand:
         if muscles is not None:
             links = [f.name for f in model.frames if f.type == pin.FrameType.BODY]
             chain = functools.partial(musculotendon_paths.on_chain, model)
-            paths = tuple(muscle_file.load(muscles, links, reference_lengths, side=self.side, on_chain=chain))
+            rest = musculotendon_paths.numeric_placements(model, np.zeros(model.nq))
+            paths = tuple(muscle_file.load(muscles, links, reference_lengths, side=self.side, on_chain=chain, rest_placements=rest))
         d["muscle_paths"] = paths
 
     def __setattr__(self, name, value):
@@ -191,12 +192,7 @@ class Hand:
         return cls.from_urdf(urdf_path, gravity=gravity, side=side, muscles=muscles, passive=passive)
 
     def with_passive(self, passive):
-        """A copy of this hand with other passive joint torques.
-
-        Parameters
-        ----------
-        passive : {"thesis", "none"} or skeletal_dynamics.PassiveParameters
-        """
+        """A copy with other passive joint torques: ``"thesis"``, ``"none"`` or a ``PassiveParameters``."""
         return type(self)(**{**self._init, "passive": passive})
 
     def with_gravity(self, gravity):
@@ -528,8 +524,15 @@ class Hand:
         return ca.Function("wrapping", [q], [ca.vertcat(*flags)], ["q"], ["w"])
 
     def wrapping(self, q):
-        """Wrap flags (Eq 3.6), bool: shape (n_obstacles,) or (T, n_obstacles); see :attr:`obstacle_names`."""
-        return self._evaluate(self.wrapping_fun(), q) > 0.5
+        """Wrap flags, int: shape (n_obstacles,) or (T, n_obstacles), in :attr:`obstacle_names` order.
+
+        1 wrapped, 0 clear, 2 wrapped beyond half a turn, -1 a bounding point inside the
+        cylinder (:mod:`hand_ocp.musculotendon_paths`); a RuntimeWarning names the
+        obstacles flagged -1 or 2.
+        """
+        flags = np.rint(self._evaluate(self.wrapping_fun(), q)).astype(int)
+        musculotendon_paths.warn_about_flags(flags, self.obstacle_names)
+        return flags
 
     # -- musculotendon dynamics (model 4) ----------------------------------------------
     @property

@@ -17,23 +17,37 @@ Single-cylinder obstacle set (one formulation, both senses)
     * tangent angles ``alpha = acos(|r| / rho)`` (the tangent points Q, T of Eqs 3.3-3.5);
     * ``Delta``: the angle from P' to S' swept in the direction of travel, in [0, 2 pi);
     * wrap angle ``phi = Delta - alpha_P - alpha_S`` = the arc Q'T' (Algorithm 3.2 line 20);
-    * wrapping iff ``0 < phi <= pi`` (Eq 3.6 / Algorithm 3.2 line 18) and both points lie
-      outside the cylinder; otherwise the straight length ``|PS|`` (Eq 3.8);
+    * wrapping iff ``phi > 0`` and both points lie outside the cylinder; otherwise the
+      straight length ``|PS|`` (Eq 3.8). Eq 3.6 / Algorithm 3.2 line 18 also require
+      ``phi <= pi``; past that the printed rule switches to the straight line *through* the
+      cylinder and the length jumps (3.00 -> 7.36 in a unit example). hand_ocp keeps wrapping
+      past ``pi`` (the length and its derivatives stay continuous there) and flags it: a wrap
+      of more than half a turn means the cylinder's sense is probably wrong;
     * wrapped: the planar path ``L = sqrt(rho_P^2 - r^2) + |r| phi + sqrt(rho_S^2 - r^2)``
       and z varying in proportion to the planar arc length (Eq 3.11, the helix of
       Algorithm 3.2 lines 22-24), so ``l = sqrt(L^2 + (z_S - z_P)^2)`` (Eqs 3.9-3.12).
 
     The two branches are joined with ``casadi.if_else``; at wrap onset (``phi = 0``) the
     lengths and their first derivatives agree (the tangent line is the straight line).
+
+Wrap flags (:func:`wrap_length`, ``Hand.wrapping_fun``)
+    ``0`` the straight line clears the cylinder; ``1`` wrapped, ``0 < phi <= pi``; ``2``
+    wrapped beyond half a turn, ``phi > pi`` (suspect sense); ``-1`` a bounding point lies
+    inside the cylinder: the path cannot be computed and the straight length is returned.
+    A point inside its cylinder at the rest posture is refused when a model is loaded
+    (:func:`points_inside_obstacles`); ``Hand.wrapping(q)`` warns about ``-1`` and ``2``.
+    The only discontinuity left is ``Delta -> 2 pi`` (a wrap of a full turn), flagged ``2``.
 """
 
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
+import pinocchio as pin
 
 from hand_ocp.frozen import FrozenDict, freeze, readonly
 
@@ -140,8 +154,9 @@ def wrap_length(P, S, radius):
     -------
     length : casadi.SX
         m, ``l_PQTS`` when wrapping, ``l_PS`` otherwise.
-    wrapping : casadi.SX
-        1 when the path touches the cylinder (Eq 3.6), else 0.
+    flag : casadi.SX
+        Wrap flag: 1 wrapped (``0 < phi <= pi``), 2 wrapped beyond half a turn, 0 clear,
+        -1 a bounding point inside the cylinder (see the module notes).
 
     Examples
     --------
@@ -165,11 +180,12 @@ def wrap_length(P, S, radius):
     delta = sense * _planar_angle(P, S)
     delta = ca.if_else(delta < 0, delta + 2 * math.pi, delta)
     phi = delta - alpha_P - alpha_S
-    wrapping = ca.logic_and(outside, ca.logic_and(phi > 0, phi <= math.pi))
+    wrapping = ca.logic_and(outside, phi > 0)
     planar = ca.sqrt(rho_Pg**2 - R**2) + R * ca.fmax(phi, 0) + ca.sqrt(rho_Sg**2 - R**2)
     wrapped = ca.sqrt(planar**2 + (S[2] - P[2]) ** 2)
     straight = ca.norm_2(P - S)
-    return ca.if_else(wrapping, wrapped, straight), wrapping
+    flag = ca.if_else(outside, ca.if_else(phi > 0, ca.if_else(phi > math.pi, 2, 1), 0), -1)
+    return ca.if_else(wrapping, wrapped, straight), flag
 
 
 def tangent_points(P, S, radius):
@@ -185,8 +201,8 @@ def tangent_points(P, S, radius):
     wrapping : bool
     """
     P, S = np.asarray(P, float), np.asarray(S, float)
-    length, wrapping = (float(x) for x in ca.evalf(ca.vertcat(*wrap_length(ca.DM(P), ca.DM(S), radius))).full().ravel())
-    if not wrapping:
+    length, flag = (float(x) for x in ca.evalf(ca.vertcat(*wrap_length(ca.DM(P), ca.DM(S), radius))).full().ravel())
+    if flag < 1:
         return None, None, False
     R, sense = abs(radius), -math.copysign(1.0, radius)
     rho_P, rho_S = math.hypot(P[0], P[1]), math.hypot(S[0], S[1])
@@ -232,7 +248,7 @@ def path_length(path, placements):
 
 
 def wrapping_flags(path, placements):
-    """SX vector: 1 where segment ``n`` of ``path`` wraps its obstacle (0 for straight segments)."""
+    """SX vector of the wrap flag of every segment of ``path`` (0 for segments without obstacle)."""
     X = [point_in_world(pt, placements) for pt in path.points]
     flags = []
     for n in range(len(X) - 1):
@@ -242,6 +258,53 @@ def wrapping_flags(path, placements):
             continue
         flags.append(wrap_length(*_in_obstacle_frame(obstacle, placements, X[n], X[n + 1]), obstacle.radius)[1])
     return ca.vertcat(*flags)
+
+
+#: Wrap flags that a numeric evaluation warns about, and what they mean.
+SUSPECT_FLAGS = {-1: "a bounding point lies inside the cylinder (straight length returned)", 2: "wraps beyond half a turn (check the cylinder's sense)"}
+
+
+def warn_about_flags(flags, obstacle_names):
+    """RuntimeWarning naming the obstacles whose flag (..., n_obstacles) is -1 or 2 anywhere."""
+    for code, what in SUSPECT_FLAGS.items():
+        hit = np.nonzero((np.asarray(flags) == code).reshape(-1, len(obstacle_names)).any(axis=0))[0]
+        if hit.size:
+            warnings.warn(f"{', '.join(obstacle_names[k] for k in hit[:6])}: {what}", RuntimeWarning, stacklevel=3)
+
+
+def numeric_placements(model, q):
+    """``{link: (position (3,), rotation (3, 3))}`` of every BODY frame of a Pinocchio model at ``q``, m."""
+    data = model.createData()
+    pin.forwardKinematics(model, data, q)
+    pin.updateFramePlacements(model, data)
+    return {f.name: (data.oMf[i].translation.copy(), data.oMf[i].rotation.copy()) for i, f in enumerate(model.frames) if f.type == pin.FrameType.BODY}
+
+
+def points_inside_obstacles(path, placements):
+    """Bounding points that lie inside their segment's cylinder at the given placements.
+
+    Parameters
+    ----------
+    path : MusclePath
+    placements : dict of str -> (numpy.ndarray (3,), numpy.ndarray (3, 3))
+        Numeric link placements (position, rotation) in the base frame, m.
+
+    Returns
+    -------
+    list of (segment, point index, distance from the axis m, radius m)
+    """
+    out = []
+    for n, ob in sorted(path.obstacles.items()):
+        p, R = placements[ob.body]
+        RO = ob.frame()
+        for i in (n, n + 1):
+            pb, Rb = placements[path.points[i].body]
+            X = pb + Rb @ path.points[i].position
+            local = RO.T @ (R.T @ (X - p) - ob.centre)
+            rho = float(np.hypot(local[0], local[1]))
+            if rho <= abs(ob.radius):
+                out.append((n, i, rho, abs(ob.radius)))
+    return out
 
 
 def joints_between(model, body_a, body_b):

@@ -173,10 +173,10 @@ def test_cylinder_wrap_closed_form():
     assert Q[:2] == pytest.approx([(P2[0] * r**2 + P2[1] * r * sq_P) / d_P, (P2[1] * r**2 - P2[0] * r * sq_P) / d_P], abs=1e-15)
     assert T[:2] == pytest.approx([(S2[0] * r**2 - S2[1] * r * sq_S) / d_S, (S2[1] * r**2 + S2[0] * r * sq_S) / d_S], abs=1e-15)
     assert np.hypot(*Q[:2]) == pytest.approx(r) and np.hypot(*T[:2]) == pytest.approx(r)
-    # a bounding point inside the cylinder: guarded, straight length, no NaN
+    # a bounding point inside the cylinder: guarded, straight length, no NaN, flagged -1
     inside = (float(x) for x in ca.evalf(ca.vertcat(*wrap_length(ca.DM([0.005, 0.0, 0.0]), ca.DM([a, 0.0, 0.0]), r))).full().ravel())
     length, wrapping = inside
-    assert wrapping == 0.0 and length == pytest.approx(a - 0.005)
+    assert wrapping == -1.0 and length == pytest.approx(a - 0.005)
     # no wrap when the straight line clears the cylinder
     far = (float(x) for x in ca.evalf(ca.vertcat(*wrap_length(ca.DM([-a, 2 * r, 0]), ca.DM([a, 2 * r, 0]), r))).full().ravel())
     length, wrapping = far

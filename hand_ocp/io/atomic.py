@@ -16,12 +16,6 @@ import tempfile
 from pathlib import Path
 
 
-def _umask():
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
 @contextlib.contextmanager
 def atomic_path(path):
     """Yield a temporary path beside ``path`` (same suffix); rename it to ``path`` on success.
@@ -35,9 +29,13 @@ def atomic_path(path):
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=f".tmp{path.suffix}", dir=path.parent)
     os.close(fd)
+    # the writer creates the file itself, so it gets the writer's usual permissions (0644 for
+    # data under the usual umask, 0755 for a linker's executable), not mkstemp's 0600
+    os.unlink(tmp)
     try:
         yield Path(tmp)
-        os.chmod(tmp, 0o666 & ~_umask())
+        if not os.path.exists(tmp):
+            raise OSError(f"nothing was written for {path}")
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):

@@ -189,13 +189,22 @@ class Designer:
 
 
 def reference_lengths(geometry):
-    """Reference length of every link that carries points: its bone length, m."""
+    """Reference length of every link that carries points, m: its bone length, except the
+    finger distal phalanges, which take the middle phalanx's.
+
+    Every point on a finger's distal phalanx is an An et al. (1979) point at the DIP (FDP and
+    terminal-extensor insertions), normalised by the middle phalanx like the DIP cylinder on
+    the medial link; scaling them by the distal phalanx instead would move them relative to
+    that cylinder whenever a hand's distal/middle proportion differs from Table 2.5's (with
+    Buchholz et al.'s proportions they fell 12 % inside it at rest).
+    """
     seg = geometry.segments
     out = {"hand_base": seg[("middle", "MC")].length, "thumb_base": seg[("thumb", "MC")].length}
     for (digit, s), segment in seg.items():
         out[f"{digit}_{SEGMENT_LINK[s]}"] = segment.length
     # intermediate (massless) links of 2-DoF joints: the bone they lead to
     for digit in FINGERS:
+        out[f"{digit}_distal"] = seg[(digit, "MP")].length
         out[f"{digit}_mcp_abd_link"] = seg[(digit, "PP")].length
     for digit in ("ring", "little"):
         out[f"{digit}_cmc_abd_link"] = seg[(digit, "MC")].length
@@ -469,8 +478,8 @@ def _choose_wrap_senses(D, paths):
             best = None
             for sign in (1.0, -1.0):
                 r = sign * abs(ob["radius_scaled"]) * L
-                length, wraps = (float(v) for v in ca.evalf(ca.vertcat(*wrap_length(ca.DM(to_O(A)), ca.DM(to_O(B)), r))).full().ravel())
-                if wraps and (best is None or length < best[0]):
+                length, flag = (float(v) for v in ca.evalf(ca.vertcat(*wrap_length(ca.DM(to_O(A)), ca.DM(to_O(B)), r))).full().ravel())
+                if flag == 1 and (best is None or length < best[0]):
                     best = (length, sign)
             if best is None:
                 raise RuntimeError(f"{path['name']}: the cylinder of segment {ob['segment']} is not wrapped at 60° flexion")

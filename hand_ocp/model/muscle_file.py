@@ -46,7 +46,7 @@ from pathlib import Path
 import numpy as np
 
 from hand_ocp.io.atomic import write_text
-from hand_ocp.musculotendon_paths import MusclePath, Obstacle, Point
+from hand_ocp.musculotendon_paths import MusclePath, Obstacle, Point, points_inside_obstacles
 
 FORMAT = "hand_ocp.muscles"
 VERSION = 1
@@ -235,8 +235,13 @@ def _parse_hill(data, rh, hw, name, source):
     return {"pcsa": pcsa, "optimal_fiber_length": l_mo, "max_isometric_force": stress * pcsa, "source": str(rh.get("source", ""))}
 
 
-def load(path, bodies, reference_lengths=None, side="right", on_chain=None):
-    """Read and validate a muscle file (see :func:`parse`)."""
+def load(path, bodies, reference_lengths=None, side="right", on_chain=None, rest_placements=None):
+    """Read and validate a muscle file (see :func:`parse`).
+
+    ``rest_placements`` (numeric link placements at the rest posture, see
+    :func:`hand_ocp.musculotendon_paths.numeric_placements`) adds one more check: no bounding
+    point may lie inside its segment's cylinder there.
+    """
     path = Path(path)
     try:
         with open(path, "rb") as handle:
@@ -245,7 +250,14 @@ def load(path, bodies, reference_lengths=None, side="right", on_chain=None):
         raise MuscleFileError(f"cannot read muscle file {path}: {exc.strerror}") from exc
     except tomllib.TOMLDecodeError as exc:
         raise MuscleFileError(f"{path}: not valid TOML: {exc}") from exc
-    return parse(data, bodies, reference_lengths, side, source=str(path.name), on_chain=on_chain)
+    paths = parse(data, bodies, reference_lengths, side, source=str(path.name), on_chain=on_chain)
+    for p in paths if rest_placements is not None else ():
+        for n, i, rho, radius in points_inside_obstacles(p, rest_placements):
+            raise MuscleFileError(
+                f"{path.name}: path '{p.name}', obstacle of segment {n} (on '{p.obstacles[n].body}'): bounding point {i} "
+                f"(on '{p.points[i].body}') lies inside the cylinder at the rest posture ({rho * 1e3:.2f} mm from its axis, radius {radius * 1e3:.2f} mm)"
+            )
+    return paths
 
 
 def _fmt(values):

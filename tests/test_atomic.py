@@ -1,0 +1,53 @@
+"""Atomic outputs: complete or absent, the writer's own permissions, nothing left behind."""
+
+import os
+import stat
+
+import pytest
+
+from hand_ocp import io
+
+
+def test_a_failed_write_leaves_the_old_file_and_no_temporary(tmp_path):
+    target = tmp_path / "out.sto"
+    io.write_text(target, "old\n")
+    with pytest.raises(RuntimeError):
+        with io.atomic_write(target) as handle:
+            handle.write("half")
+            raise RuntimeError("interrupted")
+    assert target.read_text() == "old\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.sto"]
+
+
+def test_files_get_the_writers_permissions(tmp_path):
+    """Data files as open() makes them; an executable as its writer (a linker) makes it."""
+    mask = os.umask(0o022)
+    try:
+        data = io.write_text(tmp_path / "data.txt", "x")
+        with io.atomic_path(tmp_path / "tool") as tmp:
+            fd = os.open(tmp, os.O_WRONLY | os.O_CREAT, 0o777)
+            os.write(fd, b"#!/bin/sh\n")
+            os.close(fd)
+    finally:
+        os.umask(mask)
+    assert stat.S_IMODE(data.stat().st_mode) == 0o644
+    assert stat.S_IMODE((tmp_path / "tool").stat().st_mode) == 0o755
+
+
+def test_a_writer_that_writes_nothing_is_an_error(tmp_path):
+    with pytest.raises(OSError, match="nothing was written"):
+        with io.atomic_path(tmp_path / "empty.png"):
+            pass
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_directory_is_replaced_whole(tmp_path):
+    target = tmp_path / "cache"
+    with io.atomic_directory(target) as d:
+        (d / "a").write_text("1")
+    with pytest.raises(ValueError):
+        with io.atomic_directory(target) as d:
+            (d / "b").write_text("2")
+            raise ValueError("compile failed")
+    assert sorted(p.name for p in target.iterdir()) == ["a"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cache"]
