@@ -114,8 +114,12 @@ def cmd_validate(args):
     result = scenarios.sweep(hand)
     io.write_text(out / "moment_arm_validation.md", markdown.report_markdown(hand, result))
     files = figures.moment_arm_figures(hand, result, out)
-    for src, name, dof, value, ref, ratio in validation.reference_comparison(hand):
-        print(f"{src:<24} {name:<6} {dof:<16} {value * 1e3:7.2f} mm  ref {ref * 1e3:6.2f} mm  ratio {ratio:.2f}")
+    rows = validation.reference_comparison(hand)
+    for r in rows:
+        print(f"{r['source']:<38} {r['path']:<6} {r['dof']:<16} {r['role']:<5} {r['model'] * 1e3:+7.2f} mm  ref {r['reference'] * 1e3:+6.2f} mm  "
+              f"ratio {r['ratio']:+.2f}{'' if r['sign_ok'] else '  WRONG SIGN'}")
+    summary = validation.comparison_summary(rows)
+    print(f"independent checks: {summary['n']}, sign right {100 * summary['sign_ok']:.0f} %, within ±30 % {100 * summary['magnitude_ok']:.0f} %")
     print("similarity s (Eq 3.18): n.a. -- no measured moment-arm curves available (see report)")
     print(f"wrote {out / 'moment_arm_validation.md'}, " + ", ".join(str(f) for f in files))
 

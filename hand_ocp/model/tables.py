@@ -225,21 +225,30 @@ KETCHUM_1978 = MappingProxyType({
     for (m, j), v in zip((("FDP", "dip"), ("FDP", "pip"), ("FDS", "pip"), ("FDP", "mcp"), ("FDS", "mcp")), row)
 })  # fmt: skip
 
-#: Wu et al. (2008) scale of An et al.'s (1979) normalised index coordinates, m.
-WU_2008_INDEX_SCALE = 0.01974
-#: An et al. (1979) index tendon offsets at the MCP as printed (normalised; Wu et al. 2008):
-#: tendon -> ((proximal, distal) palmar-dorsal |y|, (proximal, distal) radial-ulnar |z|).
-AN_1979_INDEX_MCP_PRINTED = {
-    "FDP2": ((0.559, 0.386), (0.004, 0.031)),
-    "FDS2": ((0.589, 0.477), (0.114, 0.074)),
-    "EDC2": ((0.483, 0.421), (0.026, 0.033)),
-    "LU1": ((0.404, 0.148), (0.441, 0.370)),
-    "DI1-I": ((0.262, 0.033), (0.450, 0.443)),
-    "PI1": ((0.279, 0.039), (0.442, 0.461)),
+#: Wu et al. (2008) scales of An et al.'s (1979) normalised index coordinates, m, per joint
+#: (proximal phalanx at the MCP, middle phalanx at the PIP; Wu et al. 2008 J Biomech 41:668).
+WU_2008_INDEX_SCALE = MappingProxyType({"mcp": 0.01974, "pip": 0.02016})
+#: An et al. (1979) index tendon locations as printed (normalised; as used by Wu et al. 2008,
+#: AnyBody AMMR IndexFinger_JohnWu): (joint, tendon) -> ((y proximal, y distal), (z proximal,
+#: z distal)), y dorsal (+) / palmar (-), z radial (+) / ulnar (-). FP = FDP, FS = FDS, LE =
+#: long extensor (EDC, EIP), LU = lumbrical, RI = radial interosseus (first dorsal), UI =
+#: ulnar interosseus (first palmar), ES = extensor slip, RB = radial band.
+AN_1979_INDEX_PRINTED = {
+    ("mcp", "FP"): ((-0.559, -0.386), (0.004, 0.031)),
+    ("mcp", "FS"): ((-0.589, -0.477), (-0.114, -0.074)),
+    ("mcp", "LE"): ((0.483, 0.421), (-0.026, -0.033)),
+    ("mcp", "LU"): ((-0.404, -0.148), (0.441, 0.370)),
+    ("mcp", "RI"): ((-0.262, -0.033), (0.450, 0.443)),
+    ("mcp", "UI"): ((-0.279, -0.039), (-0.442, -0.461)),
+    ("pip", "FP"): ((-0.409, -0.308), (0.027, 0.009)),
+    ("pip", "FS"): ((-0.311, -0.249), (0.028, 0.015)),
+    ("pip", "RB"): ((0.181, 0.186), (0.268, 0.223)),
+    ("pip", "ES"): ((0.266, 0.278), (-0.026, -0.027)),
 }
-#: Near-neutral index MCP moment-arm magnitudes from the mean of the two points, m:
-#: tendon -> (flexion |y|, abduction |z|).
-AN_1979_INDEX_MCP = MappingProxyType({
-    name: (0.5 * sum(y) * WU_2008_INDEX_SCALE, 0.5 * sum(z) * WU_2008_INDEX_SCALE)
-    for name, (y, z) in AN_1979_INDEX_MCP_PRINTED.items()
+#: The same as signed near-neutral moment arms, m, from the mean of the two points (the
+#: tendon parallel to the bones): (joint, tendon) -> (flexion, abduction). Flexion moment arm
+#: = -y L (palmar tendons flex); abduction (radial, the positive index_mcp_abd) = +z L.
+AN_1979_INDEX = MappingProxyType({
+    key: (-0.5 * sum(y) * WU_2008_INDEX_SCALE[key[0]], 0.5 * sum(z) * WU_2008_INDEX_SCALE[key[0]])
+    for key, (y, z) in AN_1979_INDEX_PRINTED.items()
 })  # fmt: skip

@@ -110,9 +110,11 @@ def _muscle_outputs(hand, out, log):
     """Models 3-5: moment-arm figures, Hill curves, the Fig 3.30 scenario and Fig 3.28."""
     names = hand.joint_names
     log(f"musculotendon kinematics: {hand.n_paths} paths, exact moment arms by AD")
-    rows = [r for r in validation.reference_comparison(hand) if r[0].startswith("Ketchum")]
-    ratios = np.array([r[5] for r in rows])
-    log(f"  FDP/FDS moment arms near neutral vs Ketchum et al. (1978): ratio {ratios.min():.2f}-{ratios.max():.2f} over {len(rows)} values")
+    rows = validation.reference_comparison(hand)
+    summary = validation.comparison_summary(rows)
+    ratios = np.array([r["ratio"] for r in rows if r["role"] == "check"])
+    log(f"  moment arms near neutral vs {summary['n']} independent reference values (Ketchum et al. 1978, An et al. 1979): "
+        f"sign right {100 * summary['sign_ok']:.0f} %, within ±30 % {100 * summary['magnitude_ok']:.0f} %, ratio {ratios.min():+.2f} to {ratios.max():+.2f}")
     files = plots.moment_arm_figures(hand, scenarios.sweep(hand), out)
     files.append(plots.save(plots.hill_curves(), out / "fig3_26_hill_curves.png"))
     scenario = scenarios.thesis_activation_scenario(hand)

@@ -297,7 +297,8 @@ MOMENT_ARM_FIGURES = {
 def moment_arm_figures(hand, result, out_dir):
     """Figures like Figs 3.23-3.25: moment arm of every crossing path against the joint angle.
 
-    ``result`` is :func:`hand_ocp.reports.validation.sweep`'s; returns the written paths.
+    ``result`` is :func:`hand_ocp.reports.scenarios.sweep`'s (one DoF at a time); returns
+    the written paths.
     """
     plt = _plt()
     files = []
@@ -309,17 +310,16 @@ def moment_arm_figures(hand, result, out_dir):
         fig, axes = plt.subplots(1, len(dofs), figsize=(6 * len(dofs), 4.5), squeeze=False)
         for ax, dof in zip(axes[0], dofs):
             j = hand.joint_names.index(dof)
-            angle = np.degrees(result["q"][:, j])
-            order = np.argsort(angle)
+            angle = np.degrees(result[dof]["q"][:, j])
             for i, path in enumerate(hand.muscle_paths):
                 if dof in crossed[i]:
-                    ax.plot(angle[order], result["J"][order, i, j] * 1e3, label=path.name)
+                    ax.plot(angle, result[dof]["J"][:, i, j] * 1e3, label=path.name)
             ax.set_xlabel(f"{dof} [°]")
             ax.set_ylabel("moment arm [mm]")
             ax.axhline(0, color="k", lw=0.5)
             ax.grid(alpha=0.3)
             ax.legend(fontsize=6, ncol=2)
-        fig.suptitle(f"Moment arms over the Eq 3.17 motion (cf. thesis {stem.split('_')[0].replace('fig', 'Fig ')})")
+        fig.suptitle(f"Moment arms, one DoF at a time over its range of motion (cf. thesis {stem.split('_')[0].replace('fig', 'Fig ')})")
         fig.tight_layout()
         files.append(save(fig, Path(out_dir) / f"{stem}.png"))
     return files

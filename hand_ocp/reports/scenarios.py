@@ -51,14 +51,17 @@ def skeletal_dynamics_report(hand, t=None):
     return out
 
 
-def thesis_activation_scenario(hand, duration=2 * np.pi, rate=50.0):
-    """The thesis' activation scenario: Eq 3.17's q8 = 45° sin 2t + 45° at the index MCP, the
-    index muscles, torque balance at the index MCP F/E only; with hand_ocp's passive-torque
-    sign and with the thesis' literal sign (Eq 2.29b as printed).
+def thesis_activation_scenario(hand, duration=np.pi, rate=50.0):
+    """The thesis' activation scenario (§3.3.2, Fig 3.30): the index MCP alone through the MCP
+    motion of Eq 2.34, ``q8 = 55° sin(2t + 5.5) + 45°`` (it flexes from 6° to 100°, extends to
+    -10° and returns, one period in pi s; 100° is past the 90° range of motion, as in the
+    thesis), the index muscles, torque balance at the index MCP F/E only; with hand_ocp's
+    passive-torque sign and with the thesis' literal sign (Eq 2.29b as printed).
     """
     t = eq_2_34_time(duration, rate)
-    amplitudes = {"index_mcp_flex": (45.0 * DEG, 45.0 * DEG)}
-    q, v, a = motions.sinusoid(hand.joint_names, t, amplitudes, 2.0)
+    amp, offset = motions.EQ_2_34["mcp_flex"]
+    amplitudes = {"index_mcp_flex": (amp * DEG, offset * DEG)}
+    q, v, a = motions.sinusoid(hand.joint_names, t, amplitudes, motions.EQ_2_34_OMEGA, motions.EQ_2_34_PHASE)
     results = {}
     for label, convention in (("passive sign of hand_ocp", "physical"), ("thesis' literal sign (Eq 2.29b)", "thesis")):
         results[label] = hand.estimate_activations(t, q, v, a, dofs=["index_mcp_flex"], convention=convention)
@@ -76,9 +79,23 @@ def eq_3_17(hand, n=181):
 
 
 def sweep(hand, n=181):
-    """Moment arms over Eq 3.17: dict with t, q (T, nq), J (T, n_paths, nq)."""
-    t, q, _, _ = eq_3_17(hand, n)
-    return {"t": t, "q": q, "J": hand.moment_arms(q)}
+    """Moment arms with one DoF of Eq 3.17 at a time swept over its range of motion, the
+    others at 0 (Eq 3.17 itself moves q7 and q8 together, to 90° flexion with 50° abduction,
+    outside the range of motion).
+
+    Returns
+    -------
+    dict of str -> dict
+        Per swept DoF: ``q`` (n, nq) rad and ``J`` (n, n_paths, nq) m.
+    """
+    lo, hi = hand.pinocchio_model.lowerPositionLimit, hand.pinocchio_model.upperPositionLimit
+    out = {}
+    for dof in (d for d in EQ_3_17 if d in hand.joint_names):
+        j = hand.joint_names.index(dof)
+        q = np.zeros((n, hand.nq))
+        q[:, j] = np.linspace(lo[j], hi[j], n)
+        out[dof] = {"q": q, "J": hand.moment_arms(q)}
+    return out
 
 
 def dof_table(hand):

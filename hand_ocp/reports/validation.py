@@ -13,7 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from hand_ocp.model.tables import AN_1979_INDEX_MCP, KETCHUM_1978
+from hand_ocp.model.muscle_design import KETCHUM_INDEX_FDP
+from hand_ocp.model.tables import AN_1979_INDEX, KETCHUM_1978
 from hand_ocp.musculotendon_paths import crossed_joints
 from hand_ocp.names import DIGIT_NUMBER
 
@@ -33,25 +34,57 @@ def sign_table(hand):
     return rows
 
 
+#: Paths of the default hand that follow each of An et al.'s (1979) index tendons.
+AN_TENDON_PATHS = {"FP": ("FDP2",), "FS": ("FDS2",), "LE": ("EDC2", "EIP"), "ES": ("EDC2", "EIP"), "LU": ("LU1",), "RB": ("LU1",), "RI": ("DI1-I",), "UI": ("PI1",)}
+#: Magnitudes within this ratio band count as matching (the issue's acceptance: +-30 %).
+MAGNITUDE_BAND = (1 / 1.3, 1.3)
+
+
+def _fitted_by_ketchum(muscle, digit, joint):
+    """Whether the default geometry was fitted to this Ketchum row (the index FDP sets the
+    per-level scale of hand_ocp/model/muscle_design.py), so it cannot check it."""
+    return muscle == "FDP" and digit == "index" and joint.upper() in KETCHUM_INDEX_FDP
+
+
 def reference_comparison(hand):
-    """Near-neutral comparisons: list of (source, path, DoF, model m, reference m, ratio)."""
+    """Signed near-neutral comparisons with every reference value available.
+
+    Returns
+    -------
+    list of dict
+        ``source, path, dof, model, reference`` (m, signed: flexion and radial abduction
+        positive), ``ratio`` (model / reference), ``sign_ok``, ``magnitude_ok`` (ratio within
+        :data:`MAGNITUDE_BAND`) and ``role``: ``"fit"`` where the reference set the geometry,
+        ``"check"`` where it is independent of it.
+    """
     J = hand.moment_arms(np.zeros(hand.nq))
     names, joints = hand.path_names, hand.joint_names
     rows = []
+
+    def add(source, name, dof, ref, role):
+        if name in names and dof in joints:
+            value = float(J[names.index(name), joints.index(dof)])
+            ratio = value / ref
+            rows.append({"source": source, "path": name, "dof": dof, "model": value, "reference": ref, "ratio": ratio,
+                         "sign_ok": value * ref > 0, "magnitude_ok": MAGNITUDE_BAND[0] <= ratio <= MAGNITUDE_BAND[1], "role": role})  # fmt: skip
+
     for (muscle, digit, joint), ref in KETCHUM_1978.items():
-        name, dof = f"{muscle}{DIGIT_NUMBER[digit]}", f"{digit}_{joint}_flex"
-        if name not in names or dof not in joints:
-            continue
-        value = J[names.index(name), joints.index(dof)]
-        rows.append(("Ketchum et al. 1978", name, dof, float(value), ref, float(value / ref)))
-    for name, (flex, abd) in AN_1979_INDEX_MCP.items():
-        if name not in names or "index_mcp_flex" not in joints:
-            continue
-        i = names.index(name)
-        for dof, ref in (("index_mcp_flex", flex), ("index_mcp_abd", abd)):
-            value = abs(J[i, joints.index(dof)])
-            rows.append(("An et al. 1979 (index)", name, dof, float(value), ref, float(value / ref)))
+        role = "fit" if _fitted_by_ketchum(muscle, digit, joint) else "check"
+        add("Ketchum et al. 1978", f"{muscle}{DIGIT_NUMBER[digit]}", f"{digit}_{joint}_flex", ref, role)
+    for (joint, tendon), (flex, abd) in AN_1979_INDEX.items():
+        for name in AN_TENDON_PATHS[tendon]:
+            add("An et al. 1979 (index, Wu et al. 2008)", name, f"index_{joint}_flex", flex, "check")
+            if joint == "mcp":
+                add("An et al. 1979 (index, Wu et al. 2008)", name, "index_mcp_abd", abd, "check")
     return rows
+
+
+def comparison_summary(rows):
+    """Counts over the ``check`` rows: ``n``, ``sign_ok``, ``magnitude_ok`` (fractions 0-1)."""
+    checks = [r for r in rows if r["role"] == "check"]
+    n = len(checks)
+    return {"n": n, "sign_ok": sum(r["sign_ok"] for r in checks) / n if n else float("nan"),
+            "magnitude_ok": sum(r["magnitude_ok"] for r in checks) / n if n else float("nan")}  # fmt: skip
 
 
 def operating_range(hand, n_random=2000, seed=0):

@@ -1,0 +1,73 @@
+"""Honest validation: signed comparisons with every reference, roles fit/check, and checks that
+fail when the geometry moves by a millimetre."""
+
+import tomllib
+
+import numpy as np
+import pytest
+
+from hand_ocp import Hand
+from hand_ocp.model import muscle_design, muscle_file, tables
+from hand_ocp.reports import scenarios, validation
+
+
+@pytest.fixture(scope="module")
+def rows(hand):
+    return validation.reference_comparison(hand)
+
+
+def test_comparisons_are_signed(rows):
+    """FDS2 runs radially at the index MCP in the default geometry (An's middle-finger table)
+    while An et al.'s index table puts it ulnarly: a wrong sign, reported as such."""
+    fds = [r for r in rows if r["path"] == "FDS2" and r["dof"] == "index_mcp_abd"]
+    assert len(fds) == 1 and fds[0]["reference"] < 0 < fds[0]["model"] and not fds[0]["sign_ok"]
+    # extensors have negative flexion moment arms in both model and reference
+    edc = [r for r in rows if r["path"] == "EDC2" and r["dof"] == "index_mcp_flex"][0]
+    assert edc["model"] < 0 and edc["reference"] < 0 and edc["sign_ok"]
+
+
+def test_the_fitting_reference_is_not_counted_as_a_check(rows):
+    fitted = {(r["path"], r["dof"]) for r in rows if r["role"] == "fit"}
+    assert fitted == {("FDP2", "index_mcp_flex"), ("FDP2", "index_pip_flex"), ("FDP2", "index_dip_flex")}
+    summary = validation.comparison_summary(rows)
+    assert summary["n"] == len(rows) - 3
+
+
+def test_an_index_reference_values_follow_the_printed_table():
+    # FS at the MCP: y = -0.589, -0.477 and z = -0.114, -0.074 x 19.74 mm
+    flex, abd = tables.AN_1979_INDEX[("mcp", "FS")]
+    assert flex == pytest.approx(0.5 * (0.589 + 0.477) * 0.01974, rel=1e-14)
+    assert abd == pytest.approx(-0.5 * (0.114 + 0.074) * 0.01974, rel=1e-14)
+
+
+def _hand_with_fdp2_pulley_moved(tmp_path, millimetres):
+    """The default hand with FDP2's metacarpal pulley point moved palmar by ``millimetres``."""
+    data = tomllib.loads(muscle_design.DEFAULT_FILE.read_text())
+    path = next(p for p in data["paths"] if p["name"] == "FDP2")
+    point = next(pt for pt in path["points"] if pt["body"] == "index_metacarpal")
+    lengths = muscle_design.reference_lengths(Hand.default().geometry)
+    point["scaled"][2] -= millimetres * 1e-3 / lengths["index_metacarpal"]  # -z of the metacarpal frame is palmar
+    text = muscle_file.dumps(data["paths"], max_stress=data["max_stress"], optional_bodies=data["optional_bodies"], reference_lengths=lengths)
+    muscles = tmp_path / "moved.toml"
+    muscles.write_text(text)
+    return Hand.from_urdf(Hand.default().urdf_path, muscles=muscles)
+
+
+def test_a_via_point_moved_1_mm_fails_the_fitted_moment_arm(tmp_path, hand):
+    """The FDP2 MCP moment arm was fitted to Ketchum's 10.1 mm; moving one via point 1 mm
+    palmar changes it by ~0.5 mm, and the fit check (0.05 mm) fails."""
+    ketchum = tables.KETCHUM_1978[("FDP", "index", "mcp")]
+    j, i = hand.joint_names.index("index_mcp_flex"), hand.path_names.index("FDP2")
+    assert abs(hand.moment_arms(np.zeros(hand.nq))[i, j] - ketchum) < 5e-5  # m
+    moved = _hand_with_fdp2_pulley_moved(tmp_path, 1.0)
+    assert abs(moved.moment_arms(np.zeros(moved.nq))[i, j] - ketchum) > 2e-4
+
+
+def test_sweeps_move_one_dof_within_its_range(hand):
+    result = scenarios.sweep(hand, n=11)
+    lo, hi = hand.pinocchio_model.lowerPositionLimit, hand.pinocchio_model.upperPositionLimit
+    for dof, s in result.items():
+        j = hand.joint_names.index(dof)
+        moving = np.nonzero(np.ptp(s["q"], axis=0))[0]
+        assert moving.tolist() == [j]
+        assert s["q"][0, j] == lo[j] and s["q"][-1, j] == hi[j]
