@@ -124,6 +124,21 @@ def cmd_validate(args):
     print(f"wrote {out / 'moment_arm_validation.md'}, " + ", ".join(str(f) for f in files))
 
 
+def cmd_postures(args):
+    from hand_ocp import io
+    from hand_ocp.reports import markdown, postures, validation
+
+    hand = _muscle_hand(args)
+    rows = postures.hold(hand)
+    joint = validation.joint_operating_range(hand, [r["q"] for r in rows])
+    table = postures.hold_markdown(rows)
+    text = f"# Functional postures held statically: {hand.description}\n\n{table}\n\n## Eq 3.29 over the joint sample and these postures\n\n"
+    io.write_text(Path(args.out) / "postures.md", text + markdown.joint_range_markdown(joint) + "\n")
+    print(table)
+    print(f"Eq 3.29 over the joint sample and the postures: {sum(r['ok'] for r in joint)}/{len(joint)} paths inside [0.5, 1.7]")
+    print(f"wrote {Path(args.out) / 'postures.md'}")
+
+
 def cmd_activations(args):
     import warnings
 
@@ -313,6 +328,8 @@ COMMANDS = {
         _arg("--dofs", help="comma-separated DoFs to balance (default: all)"),
         _arg("--convention", choices=("physical", "thesis"), default="physical"),
     ]),
+    "postures": (cmd_postures, "hold ten functional postures statically: reserves, peak activations, Eq 3.29 jointly", (_muscle_model_options,),
+                 [_arg("--out", default="postures_output", help=_OUT_DIR)]),
     "validate": (cmd_validate, "moment-arm validation report and plots like Figs 3.23-3.25", (_muscle_model_options,),
                  [_arg("--out", default="validation_output", help=_OUT_DIR)]),
 }  # fmt: skip

@@ -9,7 +9,6 @@ objects: :meth:`Hand.with_passive`, :meth:`Hand.with_gravity`.
 from __future__ import annotations
 
 import functools
-import hashlib
 from dataclasses import replace
 from pathlib import Path
 
@@ -54,10 +53,12 @@ class Hand:
     geometry : urdf.HandGeometry or None
         The generating geometry (None for a user URDF).
     gravity_vector : numpy.ndarray, shape (3,)
-        m/s² in the base frame, read-only.
+        m/s² in the base frame, read-only (:meth:`with_gravity` for another).
     passive_parameters : skeletal_dynamics.PassiveParameters
-        Read-only; :meth:`with_passive` gives a hand with other ones.
+        Read-only (:meth:`with_passive` for others).
     muscle_paths : tuple of musculotendon_paths.MusclePath
+    tendon_slack : {"rest", "operating_range"}
+        How :attr:`hill_parameters` chooses ``l_t,o`` (:meth:`with_tendon_slack`).
 
     Examples
     --------
@@ -72,7 +73,7 @@ class Hand:
     """
 
     def __init__(self, urdf_text, *, urdf_path=None, dofs=None, gravity=DEFAULT_GRAVITY, side="right", description="", muscles=None,
-                 reference_lengths=None, geometry=None, passive="thesis"):  # fmt: skip
+                 reference_lengths=None, geometry=None, passive="thesis", tendon_slack="rest"):  # fmt: skip
         d = self.__dict__
         d["side"] = checks.side(side)
         d["description"] = description
@@ -95,12 +96,15 @@ class Hand:
             raise ValueError("the DoF table does not match the joint order Pinocchio read from the URDF")
         d["dofs"] = None if dofs is None else tuple(dofs)
         d["geometry"] = geometry
-        d["urdf_path"] = Path(urdf_path) if urdf_path is not None else self._cached_urdf_path(model.name)
+        d["urdf_path"] = Path(urdf_path) if urdf_path is not None else bridge.cached_urdf(urdf_text, model.name)
         d["passive_parameters"] = skeletal_dynamics.PassiveParameters.of(passive, self._joint_names)
+        if tendon_slack not in ("rest", "operating_range"):
+            raise ValueError(f"tendon_slack must be 'rest' (Eq 3.28) or 'operating_range' (Eq 3.29 over the joint sample), got {tendon_slack!r}")
+        d["tendon_slack"] = tendon_slack
         d["_function_cache"], d["_derived"] = {}, {}
         d["muscle_file"] = None if muscles is None else Path(muscles)
         d["_init"] = dict(urdf_text=urdf_text, urdf_path=urdf_path, dofs=dofs, gravity=gravity, side=side, description=description,
-                          muscles=muscles, reference_lengths=reference_lengths, geometry=geometry, passive=self.passive_parameters)  # fmt: skip
+                          muscles=muscles, reference_lengths=reference_lengths, geometry=geometry, passive=self.passive_parameters, tendon_slack=tendon_slack)  # fmt: skip
         paths = ()
         if muscles is not None:
             links = [f.name for f in model.frames if f.type == pin.FrameType.BODY]
@@ -111,13 +115,6 @@ class Hand:
 
     def __setattr__(self, name, value):
         raise AttributeError(f"Hand is immutable ({name!r} cannot be set); use Hand.with_passive(...) or Hand.with_gravity(...) for variants")
-
-    def _cached_urdf_path(self, name):
-        digest = hashlib.sha256(self.urdf_text.encode()).hexdigest()[:16]
-        path = bridge.cache_root() / "urdf" / f"{name or 'model'}-{digest}.urdf"
-        if not path.exists():
-            urdf.write_urdf(self.urdf_text, path)
-        return path
 
     # -- construction ------------------------------------------------------------------
     @classmethod
@@ -199,6 +196,10 @@ class Hand:
         """A copy of this hand with another gravity vector (m/s², base frame)."""
         return type(self)(**{**self._init, "gravity": gravity})
 
+    def with_tendon_slack(self, tendon_slack):
+        """A copy with tendon slack lengths by ``"rest"`` (Eq 3.28) or ``"operating_range"`` (Eq 3.29 kept over the joint sample)."""
+        return type(self)(**{**self._init, "tendon_slack": tendon_slack})
+
     def __repr__(self):
         return f"Hand({self.description or self.urdf_path.name}, nq={self.nq}, backend={symbolic.backend_name()!r})"
 
@@ -224,9 +225,7 @@ class Hand:
         """The 27 muscles, in order of first appearance in :attr:`path_names`."""
         return list(dict.fromkeys(p.muscle for p in self.muscle_paths))
 
-    @property
-    def n_paths(self):
-        return len(self.muscle_paths)
+    n_paths = property(lambda self: len(self.muscle_paths), doc="Number of musculotendon paths.")
 
     @property
     def body_names(self):
@@ -542,11 +541,14 @@ class Hand:
 
     @property
     def hill_parameters(self):
-        """:class:`~hand_ocp.musculotendon_dynamics.HillParameters` of every path (l_t,o by Eq 3.28)."""
+        """:class:`~hand_ocp.musculotendon_dynamics.HillParameters` of every path; ``l_t,o`` by
+        Eq 3.28 (``tendon_slack="rest"``) or over the joint sample (``"operating_range"``)."""
         if "hill" not in self._derived:
             self._require_muscles()
-            l_mt_rest = self.musculotendon_length(self.rest_posture)
-            self._derived["hill"] = musculotendon_dynamics.HillParameters.from_paths(self.muscle_paths, l_mt_rest)
+            model, span = self.pinocchio_model, None
+            if self.tendon_slack == "operating_range":
+                span = musculotendon_dynamics.length_span(self.musculotendon_length_fun(compiled=True), model.lowerPositionLimit, model.upperPositionLimit)
+            self._derived["hill"] = musculotendon_dynamics.HillParameters.from_paths(self.muscle_paths, self.musculotendon_length(self.rest_posture), span)
         return self._derived["hill"]
 
     @cached_function

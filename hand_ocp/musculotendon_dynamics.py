@@ -91,15 +91,21 @@ class HillParameters:
             object.__setattr__(self, name, readonly(getattr(self, name)))
 
     @classmethod
-    def from_paths(cls, paths, l_mt_rest):
-        """From the muscle file's per-path ``hill`` tables, with ``l_t,o`` by Eq 3.28 from
-        the lengths at the rest posture ``l_mt_rest`` (n_paths,), m."""
+    def from_paths(cls, paths, l_mt_rest, l_mt_range=None):
+        """From the muscle file's per-path ``hill`` tables.
+
+        ``l_t,o`` by Eq 3.28 from the lengths at the rest posture ``l_mt_rest`` (n_paths,) m;
+        with ``l_mt_range = (l_min, l_max)`` over a posture sample, by
+        :func:`operating_range_slack_lengths` instead.
+        """
         missing = [p.name for p in paths if not p.hill]
         if missing:
             raise ValueError(f"paths without Hill parameters in the muscle file: {', '.join(missing[:6])}")
         F = np.array([p.hill["max_isometric_force"] for p in paths])
         l_mo = np.array([p.hill["optimal_fiber_length"] for p in paths])
-        return cls(F, l_mo, tendon_slack_lengths(l_mt_rest, l_mo))
+        if l_mt_range is None:
+            return cls(F, l_mo, tendon_slack_lengths(l_mt_rest, l_mo))
+        return cls(F, l_mo, operating_range_slack_lengths(*l_mt_range, l_mt_rest, l_mo)[0])
 
     def subset(self, index):
         """The parameters of the paths ``index`` (a list of path indices)."""
@@ -114,6 +120,57 @@ def check_activations(u, n_paths):
     if u.min() < 0.0 or u.max() > 1.0:
         raise ValueError(f"activations must lie in [0, 1], got {u.min():.3g} to {u.max():.3g}")
     return u
+
+
+#: Eq 3.29: the physiological range of normalised fibre length.
+OPERATING_RANGE = (0.5, 1.7)
+#: Postures of the joint sample used to calibrate tendon slack lengths and to check Eq 3.29.
+JOINT_SAMPLE_SIZE = 10_000
+JOINT_SAMPLE_SEED = 0
+
+
+def joint_sample(lower, upper, n=JOINT_SAMPLE_SIZE, seed=JOINT_SAMPLE_SEED, sweep=25):
+    """Postures over the whole range of motion, jointly: every DoF swept alone (``sweep``
+    angles), all DoFs at their lower and at their upper limits together, and ``n`` seeded
+    uniform postures within the limits. Shape (nq * sweep + 2 + n, nq), rad."""
+    lower, upper = np.asarray(lower, float), np.asarray(upper, float)
+    nq = lower.size
+    sweeps = np.zeros((nq * sweep, nq))
+    for j in range(nq):
+        sweeps[j * sweep : (j + 1) * sweep, j] = np.linspace(lower[j], upper[j], sweep)
+    return np.concatenate([sweeps, lower[None, :], upper[None, :], np.random.default_rng(seed).uniform(lower, upper, size=(n, nq))])
+
+
+def length_span(length_fun, lower, upper):
+    """``(l_min, l_max)`` (n_paths,) m of a length Function over :func:`joint_sample`."""
+    q = joint_sample(lower, upper)
+    lengths = np.asarray(length_fun.map(q.shape[0]).call([q.T])[0].full())
+    return lengths.min(axis=1), lengths.max(axis=1)
+
+
+def operating_range_slack_lengths(l_mt_min, l_mt_max, l_mt_rest, optimal_fiber_length, band=OPERATING_RANGE):
+    """Tendon slack lengths that keep Eq 3.29 over a posture sample, closest to Eq 3.28.
+
+    For a rigid tendon ``l_m = l_mt - l_t,o``, so ``low <= l_m / l_m,o <= high`` over the
+    sample holds iff ``l_max - high l_m,o <= l_t,o <= l_min - low l_m,o``. Within that interval
+    the value nearest the thesis' rest calibration (Eq 3.28, ``l_m = l_m,o`` at rest, no
+    passive fibre force at rest) is taken -- the alternative the thesis names (Murray et al.
+    2000; Holzbaur et al. 2005: use the physiological range). Where the interval is empty (the
+    path's excursion over the sample exceeds ``(high - low) l_m,o``) no slack length can do
+    it; the midpoint, which exceeds both bounds equally, is taken and ``feasible`` is False.
+
+    Returns
+    -------
+    l_to : numpy.ndarray, shape (n,)
+        m.
+    feasible : numpy.ndarray of bool, shape (n,)
+    """
+    low, high = band
+    l_mo = np.asarray(optimal_fiber_length, float)
+    lo_bound, hi_bound = np.asarray(l_mt_max, float) - high * l_mo, np.asarray(l_mt_min, float) - low * l_mo
+    feasible = lo_bound <= hi_bound
+    rest = tendon_slack_lengths(l_mt_rest, l_mo)
+    return np.where(feasible, np.clip(rest, lo_bound, np.maximum(lo_bound, hi_bound)), 0.5 * (lo_bound + hi_bound)), feasible
 
 
 def tendon_slack_lengths(l_mt_rest, optimal_fiber_length):

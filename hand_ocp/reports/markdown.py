@@ -10,7 +10,7 @@ import numpy as np
 from hand_ocp.hand import Hand
 from hand_ocp.io.atomic import write_text
 from hand_ocp.musculotendon_paths import crossed_joints
-from hand_ocp.reports import reference, scenarios, validation
+from hand_ocp.reports import postures, reference, scenarios, validation
 from hand_ocp.reports.scenarios import dof_table
 
 def format_dof_table(hand):
@@ -172,7 +172,8 @@ def muscle_dynamics_markdown(hand):
         "`hand_ocp/model/muscle_design.py`), `k_pe = 5`, `eps_m,o = 0.6` (Thelen 2003). Tendon slack lengths from the",
         "rest posture q = 0 (Task S1, all joints extended; Eq 3.28).",
     ]
-    lines += _slack_section(hand) + _operating_range_section(hand) + _scenario_section(hand) + _sources_section(hand)
+    lines += _slack_section(hand) + _operating_range_section(hand) + _joint_range_section(hand) + _postures_section(hand)
+    lines += _scenario_section(hand) + _sources_section(hand)
     return "\n".join(lines) + "\n"
 
 
@@ -208,6 +209,44 @@ def _operating_range_section(hand):
         f"{len(above)} above 1.7 ({', '.join(above) or 'none'}): Eq 3.29 holds one DoF at a time only.",
         "",
         operating_range_markdown(hand, r),
+    ]
+
+
+def joint_range_markdown(rows):
+    """Eq 3.29 over the joint sample and the functional postures (:func:`validation.joint_operating_range`)."""
+    lines = ["| path | min l_m/l_m,o | max l_m/l_m,o | excursion [mm] | (1.7 - 0.5) l_m,o [mm] | Eq 3.29 | reason |", "|---|---:|---:|---:|---:|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['name']} | {r['min']:.2f} | {r['max']:.2f} | {r['excursion'] * 1e3:.1f} | {r['fibre_range'] * 1e3:.1f} | "
+                     f"{'yes' if r['ok'] else 'NO'} | {r['reason']} |")  # fmt: skip
+    return "\n".join(lines)
+
+
+def _joint_range_section(hand):
+    rows = validation.joint_operating_range(hand, list(postures.posture_angles(hand).values()))
+    bad = [r["name"] for r in rows if not r["ok"]]
+    return [
+        "",
+        "## Eq 3.29 checked jointly (joint sample and functional postures)",
+        "",
+        "Every DoF alone, all DoFs at their limits together, 10,000 seeded postures within the ranges of",
+        "motion (`hand_ocp.musculotendon_dynamics.joint_sample`) and the ten functional postures below.",
+        f"{len(rows) - len(bad)} of {len(rows)} paths stay inside [0.5, 1.7]; the {len(bad)} others, with the reason computed",
+        "for each (whether any tendon slack length could keep the path inside, and what it would cost at",
+        "rest):",
+        "",
+        joint_range_markdown(rows),
+    ]
+
+
+def _postures_section(hand):
+    return [
+        "",
+        "## Functional postures held statically (`hand-ocp postures`)",
+        "",
+        "v = a = 0, palm down, no contact force, torque balance at every actuated DoF (all but the",
+        "thumb IP P/S); joint angles in `hand_ocp/reports/postures.py`.",
+        "",
+        postures.hold_markdown(postures.hold(hand)),
     ]
 
 

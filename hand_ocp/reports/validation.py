@@ -11,8 +11,10 @@ against; the report says so rather than print a number.
 
 from __future__ import annotations
 
+import casadi as ca
 import numpy as np
 
+from hand_ocp import musculotendon_dynamics
 from hand_ocp.model.muscle_design import KETCHUM_INDEX_FDP
 from hand_ocp.model.tables import AN_1979_INDEX, KETCHUM_1978
 from hand_ocp.musculotendon_paths import crossed_joints
@@ -85,6 +87,54 @@ def comparison_summary(rows):
     n = len(checks)
     return {"n": n, "sign_ok": sum(r["sign_ok"] for r in checks) / n if n else float("nan"),
             "magnitude_ok": sum(r["magnitude_ok"] for r in checks) / n if n else float("nan")}  # fmt: skip
+
+
+def joint_operating_range(hand, postures=()):
+    """Eq 3.29 checked jointly: ``l_m / l_m,o`` of every path over the joint sample
+    (:func:`hand_ocp.musculotendon_dynamics.joint_sample`: every DoF alone, all at their limits
+    together, 10,000 seeded postures) and the given functional postures, with the reason of
+    every exception.
+
+    Parameters
+    ----------
+    postures : sequence of numpy.ndarray (nq,), optional
+        Extra postures (e.g. :func:`hand_ocp.reports.postures.posture_angles`), rad.
+
+    Returns
+    -------
+    list of dict
+        Per path: ``name``, ``min``, ``max`` (of l_m / l_m,o), ``excursion`` m (max - min of
+        l_mt), ``fibre_range`` m ((1.7 - 0.5) l_m,o), ``slack`` m (the l_t,o in use),
+        ``slack_interval`` (m, m) that would keep Eq 3.29 (empty: lower > upper), ``ok`` and
+        ``reason`` ("" when ok).
+    """
+    model, hp = hand.pinocchio_model, hand.hill_parameters
+    q = musculotendon_dynamics.joint_sample(model.lowerPositionLimit, model.upperPositionLimit)
+    q = np.concatenate([q, np.reshape(postures, (-1, hand.nq))]) if len(postures) else q
+    lengths = np.asarray(hand.musculotendon_length_fun(compiled=True).map(q.shape[0])(q.T).full()).T
+    l_norm = (lengths - hp.tendon_slack_length) / hp.optimal_fiber_length
+    low, high = musculotendon_dynamics.OPERATING_RANGE
+    rest = hand.musculotendon_length(hand.rest_posture)
+    rows = []
+    for k, name in enumerate(hand.path_names):
+        l_mo, excursion = hp.optimal_fiber_length[k], float(np.ptp(lengths[:, k]))
+        interval = (float(lengths[:, k].max() - high * l_mo), float(lengths[:, k].min() - low * l_mo))
+        ok = bool(l_norm[:, k].min() >= low - 1e-9 and l_norm[:, k].max() <= high + 1e-9)
+        if ok:
+            reason = ""
+        elif interval[0] > interval[1]:
+            reason = (f"excursion {excursion * 1e3:.1f} mm over the joint range exceeds the fibre range {(high - low) * l_mo * 1e3:.1f} mm: "
+                      "no tendon slack length keeps Eq 3.29 -- the path geometry (or l_m,o) is at fault")  # fmt: skip
+        else:
+            nearest = min(max(hp.tendon_slack_length[k], interval[0]), interval[1])
+            at_rest = (rest[k] - nearest) / l_mo
+            f_pe = float(ca.evalf(musculotendon_dynamics.passive_force_length(ca.DM(at_rest))))
+            reason = (f"l_t,o {hp.tendon_slack_length[k] * 1e3:.1f} mm; any l_t,o in [{interval[0] * 1e3:.1f}, {interval[1] * 1e3:.1f}] mm keeps "
+                      f"Eq 3.29, the nearest puts the rest posture at {at_rest:.2f} l_m,o (passive force {f_pe:.2f} F_max)")  # fmt: skip
+        rows.append({"name": name, "min": float(l_norm[:, k].min()), "max": float(l_norm[:, k].max()), "excursion": excursion,
+                     "fibre_range": float((high - low) * l_mo), "slack": float(hp.tendon_slack_length[k]), "slack_interval": interval,
+                     "ok": ok, "reason": reason})  # fmt: skip
+    return rows
 
 
 def operating_range(hand, n_random=2000, seed=0):

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import casadi as ca
 
-from hand_ocp.io.atomic import atomic_directory, atomic_path
+from hand_ocp.io.atomic import atomic_directory, atomic_path, write_text
 
 SOURCE = Path(__file__).with_name("bridge.cpp")
 
@@ -224,6 +224,16 @@ def executable(progress=None):
                 raise BackendError(f"compiling the symbolic bridge failed (command: {' '.join(cmd)}):\n{tail}")
         _say(progress, f"bridge compiled in {time.monotonic() - start:.0f} s -> {target}")
     return target
+
+
+def cached_urdf(urdf_text, name="model"):
+    """Path of a copy of ``urdf_text`` in the cache (written once, atomically), for models
+    built from text."""
+    digest = hashlib.sha256(urdf_text.encode()).hexdigest()[:16]
+    path = cache_root() / "urdf" / f"{name or 'model'}-{digest}.urdf"
+    if not path.exists():
+        write_text(path, urdf_text)
+    return path
 
 
 def functions_key(exe, urdf_text, gravity):

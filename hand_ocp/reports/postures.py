@@ -1,0 +1,101 @@
+"""Functional postures held statically: can the muscles hold them without reserves?
+
+Ten postures of the grasp literature (the thesis' tasks S1, S2, D2 and D3 among them), each held
+with v = a = 0, palm down (gravity along -z of {BH}) and no contact force: the muscles must
+balance gravity and the passive joint torques at every actuated DoF. A posture is *held* when
+every reserve is at most :data:`RESERVE_LIMIT` and no activation exceeds :data:`U_LIMIT`.
+
+The joint angles are hand_ocp's choices of typical values (no subject data are available to
+hand_ocp), inside the ranges of motion; joints not named are at 0.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+
+from hand_ocp.names import DEG, FINGERS
+from hand_ocp.reports.motions import OPPOSITION_DEG
+
+RESERVE_LIMIT = 1e-3  # N·m
+U_LIMIT = 0.95
+
+
+def _fingers(mcp, pip, dip, fingers=FINGERS):
+    return {**{f"{f}_mcp_flex": mcp for f in fingers}, **{f"{f}_pip_flex": pip for f in fingers}, **{f"{f}_dip_flex": dip for f in fingers}}
+
+
+_THUMB_WRAP = {"thumb_cmc_abd": 40.0, "thumb_cmc_flex": 10.0, "thumb_mcp_flex": 20.0, "thumb_ip_flex": 20.0}
+
+#: Posture name -> joint angles in degrees.
+POSTURES_DEG = {
+    "flat hand (S1)": {},
+    "spread": {"index_mcp_abd": 15.0, "middle_mcp_abd": 0.0, "ring_mcp_abd": 15.0, "little_mcp_abd": 15.0, "thumb_cmc_abd": 45.0},
+    "fist": {**_fingers(85.0, 100.0, 70.0), "thumb_cmc_abd": 30.0, "thumb_cmc_flex": 20.0, "thumb_mcp_flex": 50.0, "thumb_ip_flex": 60.0},
+    "hook": _fingers(0.0, 90.0, 60.0),
+    "cylinder 80 mm (D2)": {**_fingers(40.0, 50.0, 30.0), **_THUMB_WRAP},
+    "cylinder 40 mm (D3)": {**_fingers(60.0, 75.0, 50.0), **_THUMB_WRAP, "thumb_mcp_flex": 30.0, "thumb_ip_flex": 35.0},
+    "tip pinch": {**_fingers(45.0, 50.0, 30.0, ("index",)), **_fingers(30.0, 40.0, 20.0, ("middle", "ring", "little")),
+                  "thumb_cmc_abd": 40.0, "thumb_cmc_flex": 20.0, "thumb_mcp_flex": 20.0, "thumb_ip_flex": 30.0},
+    "key pinch": {**_fingers(60.0, 80.0, 40.0), "thumb_cmc_abd": 10.0, "thumb_mcp_flex": 10.0, "thumb_ip_flex": 20.0},
+    "tripod pinch": {**_fingers(45.0, 45.0, 20.0, ("index", "middle")), **_fingers(40.0, 60.0, 30.0, ("ring", "little")),
+                     "thumb_cmc_abd": 45.0, "thumb_cmc_flex": 20.0, "thumb_mcp_flex": 20.0, "thumb_ip_flex": 25.0},
+    "thumb-little opposition (S2)": dict(OPPOSITION_DEG),
+}  # fmt: skip
+
+
+def posture_angles(hand, postures=None):
+    """``{name: q (nq,)}``, rad, of the postures (default :data:`POSTURES_DEG`)."""
+    postures = POSTURES_DEG if postures is None else postures
+    out = {}
+    for name, angles in postures.items():
+        unknown = sorted(set(angles) - set(hand.joint_names))
+        if unknown:
+            raise ValueError(f"posture {name!r} names unknown joint(s) {unknown}")
+        q = np.zeros(hand.nq)
+        for joint, degrees in angles.items():
+            q[hand.joint_names.index(joint)] = degrees * DEG
+        out[name] = q
+    return out
+
+
+def hold(hand, postures=None, **options):
+    """Static optimisation of every posture held still (``options`` go to
+    :meth:`Hand.estimate_activations`, e.g. ``model="ideal"``).
+
+    Returns
+    -------
+    list of dict
+        Per posture: ``name``, ``q`` (rad), ``held`` (bool), ``max_reserve`` N·m and the DoF
+        it is at, ``max_u`` and the path it is at, ``out_of_range`` joints, the
+        :class:`~hand_ocp.activation_estimation.ActivationResult` as ``result``.
+    """
+    rows = []
+    for name, q in posture_angles(hand, postures).items():
+        Q = np.tile(q, (2, 1))
+        z = np.zeros_like(Q)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # the reserves are the answer here
+            res = hand.estimate_activations(np.array([0.0, 0.01]), Q, z, z, **options)
+        r, u = np.abs(res.reserve[0]), res.u[0]
+        rows.append({
+            "name": name, "q": q, "result": res, "out_of_range": hand.out_of_range(q),
+            "max_reserve": float(r.max()), "reserve_dof": res.dof_names[int(r.argmax())],
+            "max_u": float(u.max()), "u_path": res.path_names[int(u.argmax())],
+            "held": bool(res.success.all() and r.max() <= RESERVE_LIMIT and u.max() <= U_LIMIT),
+        })  # fmt: skip
+    return rows
+
+
+def hold_markdown(rows):
+    """The posture table (``hand-ocp postures``)."""
+    lines = [
+        f"| posture | held (reserves <= {RESERVE_LIMIT:g} N·m, u <= {U_LIMIT}) | max reserve [N·m] | at | max u | path |",
+        "|---|---|---:|---|---:|---|",
+    ]
+    for r in rows:
+        lines.append(f"| {r['name']} | {'yes' if r['held'] else 'NO'} | {r['max_reserve']:.2e} | `{r['reserve_dof']}` | {r['max_u']:.2f} | {r['u_path']} |")
+    held = sum(r["held"] for r in rows)
+    lines += ["", f"{held} of {len(rows)} postures held by the muscles alone."]
+    return "\n".join(lines)

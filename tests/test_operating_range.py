@@ -1,0 +1,79 @@
+"""Eq 3.29 jointly, tendon slack calibrations and the functional postures (geometry-fidelity issue, items 2-4)."""
+
+import numpy as np
+import pytest
+
+from hand_ocp import musculotendon_dynamics as md
+from hand_ocp.cli import main
+from hand_ocp.reports import postures, validation
+
+
+def test_operating_range_slack_closed_form():
+    """l_m = l_mt - l_t,o: the interval [l_max - 1.7 l_mo, l_min - 0.5 l_mo] keeps Eq 3.29."""
+    l_mo = np.array([0.05, 0.05, 0.05])
+    l_min, l_max, rest = np.array([0.10, 0.10, 0.10]), np.array([0.13, 0.13, 0.20]), np.array([0.12, 0.10, 0.10])
+    l_to, feasible = md.operating_range_slack_lengths(l_min, l_max, rest, l_mo)
+    # path 0: Eq 3.28 gives 0.07 (inside [0.045, 0.075]); path 1: 0.05, inside too
+    assert feasible.tolist() == [True, True, False]
+    assert l_to[0] == pytest.approx(0.07) and l_to[1] == pytest.approx(0.05)
+    # path 2: excursion 100 mm > 1.2 l_mo = 60 mm: the midpoint of [0.115, 0.075]
+    assert l_to[2] == pytest.approx(0.5 * (0.20 - 1.7 * 0.05 + 0.10 - 0.5 * 0.05))
+    x = (np.array([l_min, l_max]) - l_to) / l_mo
+    assert np.all(x[:, :2] >= 0.5 - 1e-12) and np.all(x[:, :2] <= 1.7 + 1e-12)
+
+
+def test_joint_sample_spans_the_range_jointly(hand):
+    lo, hi = hand.pinocchio_model.lowerPositionLimit, hand.pinocchio_model.upperPositionLimit
+    q = md.joint_sample(lo, hi)
+    assert q.shape == (hand.nq * 25 + 2 + md.JOINT_SAMPLE_SIZE, hand.nq)
+    assert np.all(q >= lo - 1e-12) and np.all(q <= hi + 1e-12)
+    assert any(np.all(row == hi) for row in q) and any(np.all(row == lo) for row in q)
+    assert np.array_equal(q, md.joint_sample(lo, hi))  # seeded
+
+
+def test_operating_range_calibration_keeps_every_path_it_can(hand):
+    """With tendon_slack="operating_range" a path leaves Eq 3.29 over the joint sample exactly
+    when its excursion exceeds (1.7 - 0.5) l_m,o; the rest calibration (the default) leaves 19."""
+    calibrated = hand.with_tendon_slack("operating_range")
+    rows = validation.joint_operating_range(calibrated)
+    for r in rows:
+        assert r["ok"] == (r["excursion"] <= r["fibre_range"] + 1e-12), r["name"]
+        if not r["ok"]:
+            assert "exceeds the fibre range" in r["reason"]
+    assert [r["name"] for r in rows if not r["ok"]] == ["AdPt"]
+    default = validation.joint_operating_range(hand)
+    assert sum(not r["ok"] for r in default) == 19
+    assert all("keeps Eq 3.29" in r["reason"] or "exceeds" in r["reason"] for r in default if not r["ok"])
+
+
+def test_functional_postures_are_inside_the_range_of_motion(hand):
+    q = postures.posture_angles(hand)
+    assert len(q) >= 10
+    assert all(hand.out_of_range(x) == [] for x in q.values())
+
+
+def test_a_posture_without_load_is_held(hand):
+    """No gravity, no passive joint torques and ideal force generators (no passive fibre
+    force): holding any posture needs no torque at all. With the Hill model the fist still
+    needs reserves: its stretched extensors pull passively and its flexors are too short."""
+    free = hand.with_gravity([0.0, 0.0, 0.0]).with_passive("none")
+    rows = postures.hold(free, {"flat hand": {}, "fist": postures.POSTURES_DEG["fist"]}, model="ideal")
+    assert [r["held"] for r in rows] == [True, True]
+    # IPOPT leaves paths at a weakly active bound at u <= 7.1e-5 (test_activation_estimation's
+    # MODES_AGREE) and F_max |J| of a path is <= 260 N x 0.015 m ~ 4 N·m per unit u
+    assert max(r["max_reserve"] for r in rows) < 7.1e-5 * 4.0
+    hill = postures.hold(free, {"fist": postures.POSTURES_DEG["fist"]})[0]
+    assert not hill["held"] and hill["max_reserve"] > 0.01  # N·m
+
+
+@pytest.mark.xfail(strict=True, reason="geometry-fidelity issue: the default hand holds none of the ten postures yet (reserves 0.01-0.38 N·m)")
+def test_the_default_hand_holds_every_functional_posture(hand):
+    assert all(r["held"] for r in postures.hold(hand))
+
+
+def test_postures_command(tmp_path, capsys):
+    assert main(["postures", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "postures held by the muscles alone" in out and "paths inside [0.5, 1.7]" in out
+    text = (tmp_path / "postures.md").read_text()
+    assert "| fist |" in text and "| FDP2 |" in text
