@@ -127,6 +127,28 @@ def derivatives_from_spline(t, q, spline_lambda=None):
     return v, a
 
 
+def _check_options(mode, dofs, model, exponent, weights, reserve_weight, tau_act, tau_deact, smoothness, tol, max_iter, n_paths):
+    """One clear error for any option that would make the problem meaningless."""
+    if mode not in ("frame", "trajectory"):
+        raise ValueError(f"mode must be 'frame' or 'trajectory', got {mode!r}")
+    if isinstance(dofs, str):
+        raise ValueError(f"dofs must be a list of DoF names, got the string {dofs!r} (write [{dofs!r}])")
+    if model not in ("hill", "ideal"):
+        raise ValueError(f"model must be 'hill' or 'ideal', got {model!r}")
+    if weights is not None:
+        w = np.asarray(weights, float)
+        if w.shape != (n_paths,) or not np.all(np.isfinite(w)) or np.any(w < 0):
+            raise ValueError(f"weights must be {n_paths} finite non-negative numbers (one per path), got shape {w.shape}")
+    positive = {"exponent": exponent, "reserve_weight": reserve_weight, "tau_act": tau_act, "tau_deact": tau_deact, "tol": tol}
+    for name, value in positive.items():
+        if not (np.isfinite(value) and value > 0):
+            raise ValueError(f"{name} must be a positive number, got {value!r}")
+    if not (np.isfinite(smoothness) and smoothness >= 0):
+        raise ValueError(f"smoothness must be >= 0, got {smoothness!r}")
+    if int(max_iter) != max_iter or max_iter < 1:
+        raise ValueError(f"max_iter must be a positive integer, got {max_iter!r}")
+
+
 def _check_inputs(hand, t, q, v, a):
     t = np.asarray(t, dtype=float).ravel()
     q = np.atleast_2d(checks.states(q, hand.joint_names, "q"))
@@ -263,8 +285,7 @@ def estimate(
     -------
     ActivationResult
     """
-    if mode not in ("frame", "trajectory"):
-        raise ValueError(f"mode must be 'frame' or 'trajectory', got {mode!r}")
+    _check_options(mode, dofs, model, exponent, weights, reserve_weight, tau_act, tau_deact, smoothness, tol, max_iter, hand.n_paths)
     if moment_arm_method not in ("ad", "fd"):
         raise ValueError(f"moment_arm_method must be 'ad' or 'fd', got {moment_arm_method!r}")
     if mode == "frame" and (activation_dynamics or smoothness):
@@ -298,6 +319,9 @@ def estimate(
         e_full[:, prob.paths] = E
     tau = tau_all[:, prob.dof_index]
     tau_mt = np.einsum("tij,ti->tj", J[:, prob.paths][:, :, prob.dof_index], F)
+    for arr in (u_full, F_full, e_full, tau_mt, R):  # a frame IPOPT did not solve has no answer, never a plausible one
+        if arr is not None:
+            arr[~success] = np.nan
     result = ActivationResult(
         t=t, u=u_full, e=e_full, path_names=hand.path_names, dof_names=prob.dofs, F_mt=F_full,
         tau_mt=tau_mt, tau=tau, reserve=R, status=status, success=success, iterations=iters, timing=timing, mode=mode,
@@ -354,7 +378,7 @@ def _warn(result, threshold):
     if bad.size:
         frames = sorted(set(bad[:, 0].tolist()))
         dofs = sorted({result.dof_names[j] for j in bad[:, 1]})
-        peak = np.abs(result.reserve).max()
+        peak = np.abs(result.reserve)[np.isfinite(result.reserve)].max()
         msg = (
             f"reserve actuators above {threshold:g} N·m in {len(frames)} frame(s) "
             f"(first: {frames[:5]}) at {', '.join(dofs[:6])}; peak {peak:.3g} N·m: the demand exceeds what the muscles can supply"

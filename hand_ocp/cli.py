@@ -7,6 +7,8 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np  # fast; the heavy imports (pinocchio, casadi) stay lazy
+
 
 class UserError(Exception):
     """An error in the user's input: printed as one line, exit code 2."""
@@ -72,6 +74,8 @@ def _muscle_hand(args):
         if not args.muscles:
             raise UserError("--urdf needs --muscles FILE")
         return Hand.from_files(args.urdf, args.muscles, side=args.side)
+    if getattr(args, "muscles", None):
+        raise UserError("--muscles goes with --urdf (the generated hands have their own muscle file)")
     return _hand(args)
 
 
@@ -151,7 +155,7 @@ def cmd_activations(args):
     if len(t) < 5:
         raise UserError(f"{args.motion}: at least 5 frames are needed (velocities and accelerations come from a smoothing spline)")
     dofs = args.dofs.split(",") if args.dofs else None
-    options = {"mode": args.mode, "dofs": dofs, "convention": args.convention}
+    options = {"mode": args.mode, "dofs": dofs, "convention": args.convention, "max_iter": args.max_iter}
     if args.mode == "trajectory":
         options.update(activation_dynamics=args.activation_dynamics, smoothness=args.smoothness)
     bar = None
@@ -171,13 +175,12 @@ def cmd_activations(args):
     print(f"wrote {act}, {force}, {reserve}")
     ok = int(res.success.sum())
     print(f"{ok}/{len(t)} frames converged ({res.mode} mode, {res.timing['solve']:.2f} s solve); {len(res.paths)} paths over {len(res.dof_names)} DoFs")
-    peak = np.abs(res.reserve).max(axis=0)
+    peak = np.where(np.isfinite(res.reserve), np.abs(res.reserve), -np.inf).max(axis=0)
     worst = np.argsort(-peak)[:5]
     print("largest reserves [N·m]: " + ", ".join(f"{res.dof_names[j]} {peak[j]:.2e}" for j in worst))
     for w in caught:
         print(f"warning: {w.message}")
-    if ok < len(t):
-        raise UserError(f"IPOPT failed in {len(t) - ok} frame(s); statuses: {sorted(set(res.status))}")
+    _refuse_failed_frames(res)
 
 
 def cmd_kinematics(args):
@@ -187,11 +190,11 @@ def cmd_kinematics(args):
     from hand_ocp.kinematics import MarkerData, singular_message
 
     hand = _hand(args)
-    names, X, rate = io.read_markers(args.markers, units=args.units)
+    names, X, rate, start = io.read_markers(args.markers, units=args.units)
     thickness = io.read_thickness(args.thickness) if args.thickness else None
     if thickness and args.method != "thesis":
         raise UserError("--thickness is an input of the thesis method (--method thesis)")
-    res = hand.markers_to_angles(MarkerData(names, X, rate), method=args.method, mode=args.mode, thickness=thickness)
+    res = hand.markers_to_angles(MarkerData(names, X, rate, start), method=args.method, mode=args.mode, thickness=thickness)
     paths = io.write_kinematics(Path(args.out), res, hand.joint_names)
     how = f"{res.method} ({args.mode})" if res.method == "optimal" else "thesis (Algorithm 2.2)"
     print(f"wrote {', '.join(str(p) for p in paths)}: {len(res.t)} frames, {hand.nq} DoFs, method {how}; {int(res.converged.sum())}/{len(res.t)} frames solved, in {res.timing['solve']:.2f} s")
@@ -225,9 +228,9 @@ def cmd_pipeline(args):
         from hand_ocp import io
         from hand_ocp.kinematics import MarkerData
 
-        names, X, rate = io.read_markers(args.markers, units=args.units)
+        names, X, rate, start = io.read_markers(args.markers, units=args.units)
         print(f"-> skeletal kinematics: {args.ik_method} method over {X.shape[0]} frames", file=sys.stderr)
-        kin = hand.markers_to_angles(MarkerData(names, X, rate), method=args.ik_method)
+        kin = hand.markers_to_angles(MarkerData(names, X, rate, start), method=args.ik_method)
         if np.isnan(kin.q).any():
             frames = np.nonzero(np.isnan(kin.q).any(axis=1))[0]
             raise UserError(f"the thesis method has no angles in {frames.size} frame(s) (first {frames[:5].tolist()}; missing markers {sorted(kin.gaps)}); "
@@ -249,7 +252,7 @@ def cmd_pipeline(args):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # reported below from res.warnings
         rows, res = pipeline.run(
-            hand, t, q, args.out, mode=args.mode, dofs=dofs, convention=args.convention,
+            hand, t, q, args.out, mode=args.mode, dofs=dofs, convention=args.convention, max_iter=args.max_iter,
             progress=(lambda k, n: bar.update(1)) if bar else None, stage=lambda name: print(f"-> {name}", file=sys.stderr),
         )  # fmt: skip
     if bar is not None:
@@ -258,6 +261,15 @@ def cmd_pipeline(args):
     print(f"outputs in {args.out}: " + ", ".join(Path(p).name for r in rows for p in r["outputs"]))
     for w in res.warnings:
         print(f"warning: {w}")
+    _refuse_failed_frames(res)
+
+
+def _refuse_failed_frames(res):
+    """Exit 2 when IPOPT failed in any frame (its rows are NaN in every output)."""
+    failed = np.nonzero(~res.success)[0]
+    if failed.size:
+        raise UserError(f"IPOPT failed in {failed.size} of {len(res.t)} frame(s) (first {failed[:5].tolist()}, statuses {sorted(set(res.status))}); "
+                        "those rows are NaN in every output")  # fmt: skip
 
 
 def _model_options(p):
@@ -287,6 +299,7 @@ def _arg(*flags, **options):
 
 
 _OUT_DIR = "output directory"
+_MAX_ITER = _arg("--max-iter", type=int, default=500, help="IPOPT iterations per problem (a frame that needs more fails, exit 2)")
 _UNITS = _arg("--units", choices=("m", "mm"), help="marker units of a CSV file when it does not say")
 #: Subcommands: name -> (function, help, option groups, own arguments).
 COMMANDS = {
@@ -308,6 +321,7 @@ COMMANDS = {
         _arg("--convention", choices=("physical", "thesis"), default="physical", help="sign of the passive torques"),
         _arg("--activation-dynamics", action="store_true", help="trajectory mode: first-order activation dynamics"),
         _arg("--smoothness", type=float, default=0.0, help="trajectory mode: weight of the activation-rate penalty"),
+        _MAX_ITER,
     ]),
     "kinematics": (cmd_kinematics, "joint angles from markers (thesis method or optimal marker IK), written as an OpenSim .mot", (_model_options,), [
         _arg("--markers", required=True, help=".c3d (ezc3d), .trc or .csv (time + <marker>_x/_y/_z)"),
@@ -327,6 +341,7 @@ COMMANDS = {
         _arg("--mode", choices=("frame", "trajectory"), default="frame"),
         _arg("--dofs", help="comma-separated DoFs to balance (default: all)"),
         _arg("--convention", choices=("physical", "thesis"), default="physical"),
+        _MAX_ITER,
     ]),
     "postures": (cmd_postures, "hold ten functional postures statically: reserves, peak activations, Eq 3.29 jointly", (_muscle_model_options,),
                  [_arg("--out", default="postures_output", help=_OUT_DIR)]),

@@ -177,9 +177,9 @@ class Hand:
         """
         path = Path(path)
         try:
-            text = path.read_text()
-        except OSError as exc:
-            raise ValueError(f"cannot read URDF {path}: {exc.strerror}") from exc
+            text = path.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            raise ValueError(f"cannot read URDF {path}: {getattr(exc, 'strerror', None) or 'not a UTF-8 text file'}") from exc
         urdf.validate_urdf(text)
         return cls(text, urdf_path=path, gravity=gravity, side=side, description=f"URDF {path.name}", muscles=muscles, passive=passive)
 

@@ -67,8 +67,8 @@ for label, res in (("thesis", hand.markers_to_angles(noisy, method="thesis")),
 # %%
 occluded = hand.synthesize_markers(q, rate=100.0, occlusions={"Tip2": (40, 60)})
 path = io.write_c3d("occluded.c3d", occluded.names, occluded.positions, occluded.rate)
-names, X, rate = io.read_markers(path)
-trial = sk.MarkerData(names, X, rate)
+names, X, rate, start = io.read_markers(path)
+trial = sk.MarkerData(names, X, rate, start)
 gap = hand.markers_to_angles(trial, method="thesis")
 print("thesis gaps:", gap.gaps, "| frames without index angles:", int(np.isnan(gap.q).any(axis=1).sum()))
 bridged = hand.markers_to_angles(trial)

@@ -297,8 +297,8 @@ def test_marker_file_round_trips(hand, grasp, tmp_path, suffix):
     markers = hand.synthesize_markers(q[:10], occlusions={"Tip3": (2, 4)})
     writer = {".c3d": io.write_c3d, ".trc": io.write_trc, ".csv": io.write_markers_csv}[suffix]
     path = writer(tmp_path / f"m{suffix}", markers.names, markers.positions, markers.rate)
-    names, X, rate = io.read_markers(path)
-    assert names == markers.names and rate == pytest.approx(100.0)
+    names, X, rate, start = io.read_markers(path)
+    assert names == markers.names and rate == pytest.approx(100.0) and start == 0.0
     assert np.array_equal(np.isnan(X), np.isnan(markers.positions))
     assert np.nanmax(np.abs(X - markers.positions)) < 1e-7  # m (mm files keep 6 decimals)
 

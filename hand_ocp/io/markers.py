@@ -6,13 +6,14 @@ ambiguous) and leave it in metres, shape (T, n_markers, 3), NaN where a marker i
 
 from __future__ import annotations
 
+import struct
 from pathlib import Path
 
 import ezc3d
 import numpy as np
 
 from hand_ocp.io.atomic import atomic_path, atomic_write
-from hand_ocp.io.motion import MotionFileError, read_csv_table, write_csv, write_storage
+from hand_ocp.io.motion import MotionFileError, check_labels, read_csv_table, read_text_lines, write_csv, write_storage
 
 _UNIT = {"m": 1.0, "mm": 1e-3}
 
@@ -64,17 +65,18 @@ def write_trc(path, names, positions, rate, units="mm"):
 def read_trc(path):
     """Read a TRC file: ``(names, positions (T, n, 3) m, rate)``; empty cells are NaN."""
     path = Path(path)
-    lines = path.read_text().splitlines()
+    lines = read_text_lines(path)
     if len(lines) < 6 or not lines[0].startswith("PathFileType"):
         raise MotionFileError(f"{path}: not a TRC file (no PathFileType header)")
     keys, values = lines[1].split("\t"), lines[2].split("\t")
     header = dict(zip(keys, values))
     try:
-        rate, n = float(header["DataRate"]), int(header["NumMarkers"])
+        rate, n, frames = float(header["DataRate"]), int(header["NumMarkers"]), int(header["NumFrames"])
         units = header["Units"].strip()
     except (KeyError, ValueError) as exc:
         raise MotionFileError(f"{path}: malformed TRC header ({exc})") from None
-    names = [x for x in lines[3].split("\t")[2:] if x.strip()]
+    _check_rate(rate, path)
+    names = check_labels([x.strip() for x in lines[3].split("\t")[2:] if x.strip()], path, "marker")
     if len(names) != n:
         raise MotionFileError(f"{path}: header says {n} markers, the label row has {len(names)}")
     rows = []
@@ -84,8 +86,29 @@ def read_trc(path):
         cells = line.split("\t")[2 : 2 + 3 * n]
         cells += [""] * (3 * n - len(cells))
         rows.append([float(c) if c.strip() else np.nan for c in cells])
+    if len(rows) != frames:
+        raise MotionFileError(f"{path}: the header says NumFrames={frames} but the file has {len(rows)} data rows (truncated?)")
     X = np.array(rows, float).reshape(len(rows), n, 3)
-    return names, _check_units(X, units, path), rate
+    start = float(lines[5].split("\t")[1]) if len(lines[5].split("\t")) > 1 and lines[5].split("\t")[1].strip() else 0.0
+    return names, _check_units(X, units, path), rate, start
+
+
+def _check_rate(rate, source):
+    if not (np.isfinite(rate) and rate > 0):
+        raise MotionFileError(f"{source}: the sampling rate must be a positive number of Hz, got {rate!r}")
+    return rate
+
+
+def _c3d_header_frames(path):
+    """Frames announced by a C3D file's own header (first and last frame words), or None
+    where the header defers to the parameters (65535 frames and more)."""
+    head = Path(path).read_bytes()[:512]
+    if len(head) < 512 or head[1] != 0x50:
+        raise MotionFileError(f"{path}: not a C3D file (no C3D key in its header)")
+    block = Path(path).read_bytes()[(head[0] - 1) * 512 : (head[0] - 1) * 512 + 4]
+    order = ">" if len(block) == 4 and block[3] == 86 else "<"  # 84 Intel, 85 DEC, 86 MIPS (big-endian)
+    first, last = struct.unpack(order + "HH", head[6:10])
+    return None if last == 65535 else last - first + 1
 
 
 def write_c3d(path, names, positions, rate, units="mm"):
@@ -111,13 +134,16 @@ def read_c3d(path):
     except Exception as exc:  # ezc3d raises RuntimeError/IOError variants
         raise MotionFileError(f"{path}: cannot read C3D ({exc})") from None
     point = c3d["parameters"]["POINT"]
-    names = [str(n).strip() for n in point["LABELS"]["value"]]
-    rate = float(point["RATE"]["value"][0])
+    names = check_labels([str(n).strip() for n in point["LABELS"]["value"]], path, "marker")
+    rate = _check_rate(float(point["RATE"]["value"][0]), path)
+    announced, read = _c3d_header_frames(path), np.asarray(c3d["data"]["points"]).shape[2]
+    if announced is not None and announced != read:
+        raise MotionFileError(f"{path}: the header announces {announced} frames but {read} could be read (truncated?)")
     units = str(point["UNITS"]["value"][0]).strip() if point.get("UNITS", {}).get("value") else ""
     X = np.asarray(c3d["data"]["points"][:3]).transpose(2, 1, 0).astype(float)
     if not units:
         units = _guess_units(X, path)
-    return names, _check_units(X, units, path), rate
+    return names, _check_units(X, units, path), rate, float(c3d["header"]["points"]["first_frame"]) / rate
 
 
 def read_markers(path, units=None):
@@ -131,6 +157,8 @@ def read_markers(path, units=None):
         m; NaN where missing.
     rate : float
         Hz.
+    start : float
+        Time of the first frame, s (the CSV's or TRC's own time column; C3D: first frame / rate).
     """
     path = Path(path)
     if not path.exists():
@@ -142,7 +170,7 @@ def read_markers(path, units=None):
         return read_trc(path)
     if suffix != ".csv":
         raise MotionFileError(f"{path}: unknown marker format '{suffix}' (use .c3d, .trc or .csv)")
-    comments = [line for line in path.read_text().splitlines() if line.startswith("#")]
+    comments = [line for line in read_text_lines(path) if line.startswith("#")]
     for line in comments:
         if "units:" in line and units is None:
             units = line.split("units:")[1].split()[0].strip()
@@ -160,9 +188,16 @@ def read_markers(path, units=None):
         X = np.stack([np.stack([data[:, labels.index(f"{n}_{c}")] for c in "xyz"], axis=1) for n in names], axis=1)
     except ValueError:
         raise MotionFileError(f"{path}: every marker needs _x, _y and _z columns") from None
-    rate = 1.0 / np.median(np.diff(t)) if t.size > 1 else 100.0
+    if t.size < 2:
+        raise MotionFileError(f"{path}: needs at least 2 frames to know the sampling rate")
+    dt = np.diff(t)
+    if not np.all(dt > 0):
+        raise MotionFileError(f"{path}: the time column must be strictly increasing (row {int(np.argmax(dt <= 0)) + 2} is not)")
+    if np.ptp(dt) > 1e-6 * np.median(dt) + 1e-9:
+        raise MotionFileError(f"{path}: the time column is not uniformly sampled (steps {dt.min():.6g} to {dt.max():.6g} s); resample it")
+    rate = 1.0 / float(np.median(dt))
     units = _guess_units(X, path) if units is None else units
-    return names, _check_units(X, units, path), float(rate)
+    return names, _check_units(X, units, path), rate, float(t[0])
 
 
 def write_markers_csv(path, names, positions, rate, units="m"):

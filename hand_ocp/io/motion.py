@@ -20,11 +20,35 @@ class MotionFileError(ValueError):
     """A motion file that cannot be used; the message says why."""
 
 
+_BOOLEAN = {"yes": True, "true": True, "1": True, "no": False, "false": False, "0": False}
+
+
+def read_text_lines(path):
+    """The lines of a text file, or a one-line error naming the file (binary, unreadable)."""
+    try:
+        return Path(path).read_text(encoding="utf-8").splitlines()
+    except UnicodeDecodeError as exc:
+        raise MotionFileError(f"{path}: not a text file (byte {exc.start} is not UTF-8)") from None
+    except OSError as exc:
+        raise MotionFileError(f"{path}: cannot read it ({exc.strerror})") from None
+
+
+def check_labels(labels, path, what="column"):
+    """Refuse duplicate labels, naming them."""
+    seen, duplicates = set(), []
+    for label in labels:
+        if label in seen and label not in duplicates:
+            duplicates.append(label)
+        seen.add(label)
+    if duplicates:
+        raise MotionFileError(f"{path}: duplicate {what} label(s) {duplicates[:5]}")
+    return labels
+
+
 def read_storage(path):
     """``(labels, data (rows, columns), in_degrees)`` of an OpenSim Storage file (.mot/.sto)."""
     header, in_degrees = [], None
-    with open(path) as handle:
-        lines = handle.read().splitlines()
+    lines = read_text_lines(path)
     for k, line in enumerate(lines):
         if line.strip().lower() == "endheader":
             body = lines[k + 1 :]
@@ -32,13 +56,16 @@ def read_storage(path):
         header.append(line)
         key, _, value = line.partition("=")
         if key.strip() == "inDegrees":
-            in_degrees = value.strip().lower() == "yes"
+            word = value.strip().lower()
+            if word not in _BOOLEAN:
+                raise MotionFileError(f"{path}: inDegrees={value.strip()!r} is neither yes/no nor true/false")
+            in_degrees = _BOOLEAN[word]
     else:
         raise MotionFileError(f"{path}: no 'endheader' line; not an OpenSim Storage (.mot/.sto) file")
     body = [b for b in body if b.strip()]
     if not body:
         raise MotionFileError(f"{path}: no column labels after 'endheader'")
-    labels = body[0].split()
+    labels = check_labels(body[0].split(), path)
     try:
         data = np.array([[float(x) for x in row.split()] for row in body[1:]], dtype=float)
     except ValueError as exc:
@@ -52,11 +79,10 @@ def read_storage(path):
 
 def read_csv_table(path, degrees=False):
     """``(labels, data (rows, columns), degrees)`` of a CSV file with a header row; ``#`` lines are comments."""
-    with open(path, newline="") as handle:
-        rows = [r for r in csv.reader(handle) if r and not r[0].startswith("#")]
+    rows = [r for r in csv.reader(read_text_lines(path)) if r and not r[0].startswith("#")]
     if len(rows) < 2:
         raise MotionFileError(f"{path}: needs a header row and at least one data row")
-    labels = [x.strip() for x in rows[0]]
+    labels = check_labels([x.strip() for x in rows[0]], path)
     try:
         data = np.array([[float(x) for x in r] for r in rows[1:]], dtype=float)
     except ValueError as exc:

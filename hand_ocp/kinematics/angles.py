@@ -17,7 +17,7 @@ import time
 
 import numpy as np
 
-from hand_ocp.kinematics.markers import KinematicsResult, base_pose_from_cluster
+from hand_ocp.kinematics.markers import CONVERGED, KinematicsResult, base_pose_from_cluster
 from hand_ocp.kinematics.optimal import solve_optimal
 from hand_ocp.kinematics.thesis import thesis_inverse
 
@@ -79,6 +79,8 @@ def markers_to_angles(hand, markers, method="optimal", marker_set=None, mode="tr
     """
     if method not in ("optimal", "thesis"):
         raise ValueError(f"method must be 'thesis' or 'optimal', got {method!r}")
+    if mode not in ("trajectory", "frame"):
+        raise ValueError(f"mode must be 'trajectory' or 'frame', got {mode!r}")
     marker_set = hand.marker_set if marker_set is None else marker_set
     names, X, known = _checked_markers(hand, markers, marker_map, marker_set)
     tic = time.perf_counter()
@@ -88,7 +90,11 @@ def markers_to_angles(hand, markers, method="optimal", marker_set=None, mode="tr
     base = base_pose_from_cluster(X[:, idx["BH0"]], X[:, idx["BHx"]], X[:, idx["BHy"]], bh0)
     X_bh = np.einsum("tij,tnj->tni", base[:, :3, :3].transpose(0, 2, 1), X - base[:, None, :3, 3])
     mask = ~np.isnan(X_bh).any(axis=2)
-    t = np.arange(X.shape[0]) / markers.rate
+    never = [n for i, n in enumerate(names) if not mask[:, i].any()]
+    if never and method == "optimal":
+        raise ValueError(f"marker(s) {never[:8]} are missing in every frame: the optimal method would invent the angles of their bones; "
+                         "remove them from the file, or use method='thesis', which leaves the angles that need them NaN")  # fmt: skip
+    t = markers.t
     thesis = None
     if method == "thesis" or set(BT_CLUSTER) <= set(known):
         try:
@@ -106,7 +112,9 @@ def markers_to_angles(hand, markers, method="optimal", marker_set=None, mode="tr
         tic2 = time.perf_counter()
         q, status, B = solve_optimal(hand, used, X_bh, mask, t, weights=weights, smoothness=smoothness if mode == "trajectory" else 0.0, mode=mode, q0=q0, estimate_base=estimate_base, locked=locked)
         timing["optimal"] = time.perf_counter() - tic2
-        X_hat = hand.marker_positions(q, used)
+        q[~np.isin(status, list(CONVERGED))] = np.nan  # a failed frame has no angles, never plausible ones
+        X_hat = hand.marker_positions(np.nan_to_num(q), used)
+        X_hat[np.isnan(q).any(axis=1)] = np.nan
         # measured markers in the estimated {BH}
         X_bh = np.einsum("tji,tnj->tni", B[:, :3, :3], X_bh - B[:, None, :3, 3])
         base = base @ B

@@ -55,16 +55,29 @@ class MarkerData:
     positions : numpy.ndarray, shape (T, n_markers, 3)
         m, in the world (laboratory) frame; NaN where a marker is missing.
     rate : float
-        Hz.
+        Hz, positive.
+    start : float
+        Time of the first frame, s.
     """
 
     names: list
     positions: np.ndarray
     rate: float
+    start: float = 0.0
+
+    def __post_init__(self):
+        if not (np.isfinite(self.rate) and self.rate > 0):
+            raise ValueError(f"the marker sampling rate must be a positive number of Hz, got {self.rate!r}")
+        if not np.isfinite(self.start):
+            raise ValueError(f"the start time must be finite, got {self.start!r}")
+        duplicates = sorted({n for n in self.names if list(self.names).count(n) > 1})
+        if duplicates:
+            raise ValueError(f"duplicate marker label(s) {duplicates[:5]}")
 
     @property
     def t(self):
-        return np.arange(self.positions.shape[0]) / self.rate
+        """Frame times, s: ``start + k / rate``."""
+        return self.start + np.arange(self.positions.shape[0]) / self.rate
 
 
 @dataclass

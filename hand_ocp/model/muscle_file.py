@@ -52,6 +52,8 @@ FORMAT = "hand_ocp.muscles"
 VERSION = 1
 ROLES = ("flexor", "extensor", "intrinsic")
 MIRROR = np.diag([1.0, -1.0, 1.0])
+#: m: a bounding point farther than this from its link's origin is an error (a humerus is ~0.3 m).
+MAX_POINT_DISTANCE = 1.0
 
 
 class MuscleFileError(ValueError):
@@ -180,6 +182,9 @@ def _parse_points(ctx, raw_points, where):
             pos = _vector(rp["position"], f"{pw}, field 'position'")
         else:
             pos = _vector(rp["scaled"], f"{pw}, field 'scaled'") * _length_of(body, ctx.lengths, pw)
+        if np.linalg.norm(pos) > MAX_POINT_DISTANCE:
+            raise MuscleFileError(f"{pw}: the point is {np.linalg.norm(pos):.3g} m from the origin of '{body}'; "
+                                  f"no bounding point of a hand or arm lies more than {MAX_POINT_DISTANCE:g} m from its link (units?)")  # fmt: skip
         index_map[i] = len(points)
         points.append(Point(body, ctx.flip @ pos))
     if len(points) < 2:

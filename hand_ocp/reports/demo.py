@@ -34,9 +34,9 @@ def full_pipeline(hand, out_dir, log=print, duration=2.0, rate=50.0, noise=0.000
     base[:, :3, 3] = np.array([0.35, 0.10, 0.80]) + 0.01 * np.sin(np.pi * t)[:, None]  # the forearm drifts 1 cm
     synthetic = hand.synthesize_markers(q, rate=rate, noise=noise, seed=0, base_pose=base)
     c3d = io.write_c3d(out / "grasp_markers.c3d", synthetic.names, synthetic.positions, rate)
-    names, X, rate = io.read_markers(c3d)
-    thesis = hand.markers_to_angles(MarkerData(names, X, rate), method="thesis")
-    kin = hand.markers_to_angles(MarkerData(names, X, rate), smoothness=1e-4)
+    names, X, rate, start = io.read_markers(c3d)
+    thesis = hand.markers_to_angles(MarkerData(names, X, rate, start), method="thesis")
+    kin = hand.markers_to_angles(MarkerData(names, X, rate, start), smoothness=1e-4)
     for label, res in (("thesis method (Algorithm 2.2)", thesis), ("optimal IK, whole trajectory", kin)):
         rms = np.degrees(np.sqrt(np.mean((res.q - q) ** 2)))
         log(f"full pipeline: {len(names)} synthetic markers ({noise * 1e3:.1f} mm noise) of a {duration:.0f} s grasp -> "

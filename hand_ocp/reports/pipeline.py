@@ -28,7 +28,7 @@ from hand_ocp.musculotendon_paths import length_rate
 from hand_ocp.reports import figures as plots
 
 
-def run(hand, t, q, out_dir, mode="frame", dofs=None, convention="physical", progress=None, stage=None):
+def run(hand, t, q, out_dir, mode="frame", dofs=None, convention="physical", progress=None, stage=None, max_iter=500):
     """Run every stage on a motion and write its outputs into ``out_dir``.
 
     Parameters
@@ -40,7 +40,7 @@ def run(hand, t, q, out_dir, mode="frame", dofs=None, convention="physical", pro
     q : numpy.ndarray, shape (T, nq)
         rad.
     out_dir : str or Path
-    mode, dofs, convention : passed to :meth:`Hand.estimate_activations`.
+    mode, dofs, convention, max_iter : passed to :meth:`Hand.estimate_activations`.
     progress : callable, optional
         Per-frame callback of the estimation (frame mode).
     stage : callable, optional
@@ -95,7 +95,7 @@ def run(hand, t, q, out_dir, mode="frame", dofs=None, convention="physical", pro
 
     say(f"activation estimation ({mode} mode)")
     tic = time.perf_counter()
-    res = hand.estimate_activations(t, q, v, a, mode=mode, dofs=dofs, convention=convention, progress=progress)
+    res = hand.estimate_activations(t, q, v, a, mode=mode, dofs=dofs, convention=convention, progress=progress, max_iter=max_iter)
     files = list(io.write_activations(out / "activations", res))
     record(
         "activations, forces (Eq 3.31)",
