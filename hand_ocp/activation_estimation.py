@@ -350,24 +350,26 @@ def _frames(prob, P, opts, reserves, progress, start):
     warm = dict(opts)
     warm["ipopt"] = {**opts["ipopt"], "warm_start_init_point": "yes", "warm_start_bound_push": 1e-9, "warm_start_mult_bound_push": 1e-9, "mu_init": 1e-4}
     warm_solver = None
-    for k in range(T):
-        s = solver if k == 0 else warm_solver
-        kwargs = {"x0": x0, "p": P[:, k], "lbx": lbx, "ubx": ubx, "lbg": 0, "ubg": 0}
-        if lam_x is not None:
-            kwargs.update(lam_x0=lam_x, lam_g0=lam_g)
-        tic = time.perf_counter()
-        sol = s(**kwargs)
-        per_frame[k] = time.perf_counter() - tic
-        stats = s.stats()
-        status.append(stats["return_status"])
-        iters[k] = stats["iter_count"]
-        X[:, k] = np.asarray(sol["x"]).ravel()
-        if stats["success"]:
-            x0, lam_x, lam_g = X[:, k], np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel()
-        if k == 0:
-            warm_solver = ca.nlpsol("static_optimisation_warm", "ipopt", nlp, warm)
-        if progress is not None:
-            progress(k + 1, T)
+    with checks.interrupt_guard() as interrupted:
+        for k in range(T):
+            s = solver if k == 0 else warm_solver
+            kwargs = {"x0": x0, "p": P[:, k], "lbx": lbx, "ubx": ubx, "lbg": 0, "ubg": 0}
+            if lam_x is not None:
+                kwargs.update(lam_x0=lam_x, lam_g0=lam_g)
+            tic = time.perf_counter()
+            sol = s(**kwargs)
+            per_frame[k] = time.perf_counter() - tic
+            interrupted()  # Ctrl-C inside IPOPT: stop here, do not record a failed frame
+            stats = s.stats()
+            status.append(stats["return_status"])
+            iters[k] = stats["iter_count"]
+            X[:, k] = np.asarray(sol["x"]).ravel()
+            if stats["success"]:
+                x0, lam_x, lam_g = X[:, k], np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel()
+            if k == 0:
+                warm_solver = ca.nlpsol("static_optimisation_warm", "ipopt", nlp, warm)
+            if progress is not None:
+                progress(k + 1, T)
     timing["solve"] = float(per_frame.sum())
     timing["per_frame"] = per_frame
     return X[:n].T, X[n:].T * prob.reserve_unit, status, iters, timing
@@ -435,7 +437,9 @@ def _trajectory(prob, t, P, opts, activation_dynamics, tau_act, tau_deact, smoot
         U0, R0, *_ = _trajectory(prob, t, P, opts, False, tau_act, tau_deact, 0.0, time.perf_counter(), reserves)
         x0 = [U0.ravel(), R0.ravel()] + ([U0.ravel()] if activation_dynamics else [])
     tic = time.perf_counter()
-    sol = solver(x0=np.concatenate(x0), p=P.T.ravel(), lbx=np.concatenate(lbx), ubx=np.concatenate(ubx), lbg=np.concatenate(lbg), ubg=np.concatenate(ubg))
+    with checks.interrupt_guard() as interrupted:
+        sol = solver(x0=np.concatenate(x0), p=P.T.ravel(), lbx=np.concatenate(lbx), ubx=np.concatenate(ubx), lbg=np.concatenate(lbg), ubg=np.concatenate(ubg))
+        interrupted()
     solve = time.perf_counter() - tic
     stats = solver.stats()
     x = np.asarray(sol["x"]).ravel()

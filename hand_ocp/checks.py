@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import contextlib
+import signal
+import threading
 import warnings
 
 import numpy as np
@@ -64,3 +67,37 @@ def states(x, joint_names, name="q"):
         names = ", ".join(joint_names[c] for c in cols[:5])
         raise ValueError(f"{name} has non-finite values (NaN or inf) for joint(s) {names}")
     return arr
+
+
+@contextlib.contextmanager
+def interrupt_guard():
+    """Make Ctrl-C stop a loop of solver calls instead of failing one call silently.
+
+    CasADi turns a SIGINT during IPOPT into a failed solve ("NonIpopt_Exception_Thrown") and
+    returns; inside this guard the signal is remembered, and the caller's ``check()`` (after
+    each solve) raises KeyboardInterrupt. Outside the main thread (no signal handlers there)
+    ``check`` is a no-op.
+
+    Yields
+    ------
+    check : callable
+        Raises KeyboardInterrupt if SIGINT arrived since the guard was entered.
+    """
+    hit = []
+
+    def handler(signum, frame):
+        hit.append(signum)
+        raise KeyboardInterrupt
+
+    def check():
+        if hit:
+            raise KeyboardInterrupt
+
+    if threading.current_thread() is not threading.main_thread():
+        yield lambda: None
+        return
+    previous = signal.signal(signal.SIGINT, handler)
+    try:
+        yield check
+    finally:
+        signal.signal(signal.SIGINT, previous)

@@ -95,10 +95,14 @@ def _read_motion(args, hand):
 def cmd_moment_arms(args):
     from hand_ocp.reports import export
 
+    from hand_ocp.reports import runs
+
     hand = _muscle_hand(args)
     t, q = _read_motion(args, hand)
-    csv_path, npz_path = export.write_moment_arms(hand, t, q, Path(args.out).with_suffix(""), args.method)
-    print(f"wrote {csv_path} and {npz_path}: {len(t)} frames, {hand.n_paths} paths x {hand.nq} DoFs ({args.method})")
+    stem = runs.output_stem(args.out, (".csv", ".npz"))
+    files = export.write_moment_arms(hand, t, q, stem, args.method)
+    _finish(args, "moment-arms", stem, files, (".csv", ".npz"), {"motion": args.motion}, {"method": args.method})
+    print(f"wrote {files[0]} and {files[1]}: {len(t)} frames, {hand.n_paths} paths x {hand.nq} DoFs ({args.method})")
 
 
 def cmd_export_functions(args):
@@ -158,21 +162,22 @@ def cmd_activations(args):
     options = {"mode": args.mode, "dofs": dofs, "convention": args.convention, "max_iter": args.max_iter}
     if args.mode == "trajectory":
         options.update(activation_dynamics=args.activation_dynamics, smoothness=args.smoothness)
-    bar = None
-    if args.mode == "frame":
-        from tqdm import tqdm
-
-        bar = tqdm(total=len(t), unit="frame", desc="static optimisation", file=sys.stderr, disable=None)
-        options["progress"] = lambda k, n: bar.update(1)
-    else:
-        print(f"solving one NLP over {len(t)} frames ...", file=sys.stderr)
+    _stage(f"static optimisation ({args.mode} mode) over {len(t)} frames, v and a by smoothing spline first")
+    progress = _Progress(len(t), "static optimisation") if args.mode == "frame" else None
+    if progress is not None:
+        options["progress"] = progress
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         res = hand.estimate_activations(t, q, **options)
-    if bar is not None:
-        bar.close()
-    act, force, reserve = io.write_activations(Path(args.out).with_suffix(""), res)
-    print(f"wrote {act}, {force}, {reserve}")
+    if progress is not None:
+        progress.close()
+    from hand_ocp.reports import runs
+
+    stem = runs.output_stem(args.out, (".sto",))
+    files = io.write_activations(stem, res)
+    kept = {k: v for k, v in options.items() if k != "progress"}
+    _finish(args, "activations", stem, files, ("_activation.sto", "_force.sto", "_reserve.sto"), {"motion": args.motion}, kept, res.status)
+    print(f"wrote {', '.join(str(f) for f in files)}")
     ok = int(res.success.sum())
     print(f"{ok}/{len(t)} frames converged ({res.mode} mode, {res.timing['solve']:.2f} s solve); {len(res.paths)} paths over {len(res.dof_names)} DoFs")
     peak = np.where(np.isfinite(res.reserve), np.abs(res.reserve), -np.inf).max(axis=0)
@@ -180,7 +185,7 @@ def cmd_activations(args):
     print("largest reserves [N·m]: " + ", ".join(f"{res.dof_names[j]} {peak[j]:.2e}" for j in worst))
     for w in caught:
         print(f"warning: {w.message}")
-    _refuse_failed_frames(res)
+    _refuse_failed_frames(res, args)
 
 
 def cmd_kinematics(args):
@@ -194,8 +199,12 @@ def cmd_kinematics(args):
     thickness = io.read_thickness(args.thickness) if args.thickness else None
     if thickness and args.method != "thesis":
         raise UserError("--thickness is an input of the thesis method (--method thesis)")
+    _stage(f"marker IK: {args.method} method ({args.mode}) over {X.shape[0]} frames")
     res = hand.markers_to_angles(MarkerData(names, X, rate, start), method=args.method, mode=args.mode, thickness=thickness)
-    paths = io.write_kinematics(Path(args.out), res, hand.joint_names)
+    mot = Path(args.out) if Path(args.out).suffix.lower() == ".mot" else Path(f"{args.out}.mot")
+    paths = io.write_kinematics(mot, res, hand.joint_names)
+    _finish(args, "kinematics", mot.with_suffix(""), paths, (".mot", "_marker_error.sto", "_surface_angles.mot", "_centres.csv"),
+            {"markers": args.markers, "thickness": args.thickness}, {}, res.status)  # fmt: skip
     how = f"{res.method} ({args.mode})" if res.method == "optimal" else "thesis (Algorithm 2.2)"
     print(f"wrote {', '.join(str(p) for p in paths)}: {len(res.t)} frames, {hand.nq} DoFs, method {how}; {int(res.converged.sum())}/{len(res.t)} frames solved, in {res.timing['solve']:.2f} s")
     print(f"{'marker':<6} {'RMS E_i [mm]':>12} {'max E_i [mm]':>12} {'missing frames':>15}")
@@ -211,19 +220,30 @@ def cmd_kinematics(args):
         print(f"note: {singular_message(code)}: {len(frames)} frame(s), first {frames[:5].tolist()}")
     for joint, frames in res.out_of_range.items():
         print(f"warning: {joint} is outside its range of motion in {len(frames)} frame(s), first {frames[:5].tolist()}")
-    if res.method == "optimal" and not res.converged.all():
-        raise UserError(f"IPOPT did not converge in {int((~res.converged).sum())} frame(s); statuses: {sorted(set(res.status))}")
+    if res.method == "optimal" and not res.converged.all() and not args.allow_failures:
+        raise UserError(f"IPOPT did not converge in {int((~res.converged).sum())} frame(s) (NaN in the outputs); statuses: {sorted(set(res.status))}")
 
 
 def cmd_pipeline(args):
-    import numpy as np
-    from tqdm import tqdm
-
-    from hand_ocp.reports import pipeline
+    from hand_ocp import io
+    from hand_ocp.reports import runs
 
     hand = _muscle_hand(args)
     if (args.motion is None) == (args.markers is None):
         raise UserError("give exactly one of --motion (joint angles) or --markers (marker trajectories)")
+    with io.atomic_directory(args.out) as out:  # the whole set replaces the old one, or nothing does
+        res = _pipeline_into(args, hand, out)
+        files = sorted(p for p in out.iterdir() if p.is_file())
+        runs.write_manifest(out / "manifest.json", "pipeline", {"motion": args.motion, "markers": args.markers},
+                            _options(args), files, frame_status=res.status, allowed_failures=args.allow_failures)  # fmt: skip
+    print(f"outputs in {args.out}: " + ", ".join(p.name for p in files) + ", manifest.json")
+    _refuse_failed_frames(res, args)
+
+
+def _pipeline_into(args, hand, out):
+    """The pipeline's stages, written into ``out``; returns the ActivationResult."""
+    from hand_ocp.reports import pipeline
+
     if args.markers:
         from hand_ocp import io
         from hand_ocp.kinematics import MarkerData
@@ -238,7 +258,7 @@ def cmd_pipeline(args):
         if not kin.converged.all():
             raise UserError(f"marker IK did not converge in {int((~kin.converged).sum())} frame(s); statuses: {sorted(set(kin.status))}")
         t, q = kin.t, kin.q
-        io.write_kinematics(Path(args.out) / "marker_kinematics.mot", kin, hand.joint_names)
+        io.write_kinematics(out / "marker_kinematics.mot", kin, hand.joint_names)
         print(f"markers -> joint angles ({args.ik_method}): RMS E_i {np.sqrt(np.nanmean(kin.marker_error ** 2)) * 1e3:.2f} mm")
     else:
         t, q = _read_motion(args, hand)
@@ -246,28 +266,70 @@ def cmd_pipeline(args):
     if len(t) < 5:
         raise UserError(f"{source}: at least 5 frames are needed (velocities and accelerations come from a smoothing spline)")
     dofs = args.dofs.split(",") if args.dofs else None
-    bar = tqdm(total=len(t), unit="frame", desc="activations", file=sys.stderr, disable=None) if args.mode == "frame" else None
+    bar = _Progress(len(t), "activations") if args.mode == "frame" else None
     import warnings
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # reported below from res.warnings
         rows, res = pipeline.run(
-            hand, t, q, args.out, mode=args.mode, dofs=dofs, convention=args.convention, max_iter=args.max_iter,
-            progress=(lambda k, n: bar.update(1)) if bar else None, stage=lambda name: print(f"-> {name}", file=sys.stderr),
+            hand, t, q, out, mode=args.mode, dofs=dofs, convention=args.convention, max_iter=args.max_iter,
+            progress=bar, stage=_stage,
         )  # fmt: skip
     if bar is not None:
         bar.close()
     print(pipeline.format_summary(rows))
-    print(f"outputs in {args.out}: " + ", ".join(Path(p).name for r in rows for p in r["outputs"]))
     for w in res.warnings:
         print(f"warning: {w}")
-    _refuse_failed_frames(res)
+    return res
 
 
-def _refuse_failed_frames(res):
-    """Exit 2 when IPOPT failed in any frame (its rows are NaN in every output)."""
+def _stage(name):
+    """One line on stderr when a stage starts (also without a terminal)."""
+    print(f"-> {name}", file=sys.stderr, flush=True)
+
+
+class _Progress:
+    """Per-frame progress on stderr: a tqdm bar on a terminal, else a line every 10 %."""
+
+    def __init__(self, total, what):
+        from tqdm import tqdm
+
+        self.total, self.what, self.next = total, what, 0.1
+        self.bar = tqdm(total=total, unit="frame", desc=what, file=sys.stderr) if sys.stderr.isatty() else None
+
+    def __call__(self, k, n):
+        if self.bar is not None:
+            self.bar.update(1)
+        elif k / n >= self.next - 1e-12:
+            print(f"{self.what}: {k}/{n} frames", file=sys.stderr, flush=True)
+            self.next += 0.1
+
+    def close(self):
+        if self.bar is not None:
+            self.bar.close()
+
+
+def _options(args):
+    """The parsed options of a run, for its manifest."""
+    return {k: v for k, v in vars(args).items() if k not in ("func",) and not callable(v)}
+
+
+def _finish(args, command, stem, files, members, inputs, options, frame_status=None):
+    """Remove stale members of a stem's output set and write its manifest last."""
+    from hand_ocp.reports import runs
+
+    manifest = Path(f"{stem}_manifest.json")
+    runs.remove_stale(stem, members, files)
+    runs.write_manifest(manifest, command, inputs, {**_options(args), **options}, files, frame_status=frame_status,
+                        allowed_failures=getattr(args, "allow_failures", False))  # fmt: skip
+    return manifest
+
+
+def _refuse_failed_frames(res, args):
+    """Exit 2 when IPOPT failed in any frame (its rows are NaN in every output), unless
+    ``--allow-failures`` (stated in the manifest)."""
     failed = np.nonzero(~res.success)[0]
-    if failed.size:
+    if failed.size and not getattr(args, "allow_failures", False):
         raise UserError(f"IPOPT failed in {failed.size} of {len(res.t)} frame(s) (first {failed[:5].tolist()}, statuses {sorted(set(res.status))}); "
                         "those rows are NaN in every output")  # fmt: skip
 
@@ -299,6 +361,7 @@ def _arg(*flags, **options):
 
 
 _OUT_DIR = "output directory"
+_ALLOW_FAILURES = _arg("--allow-failures", action="store_true", help="exit 0 even if some frames failed (they are NaN; the manifest says so)")
 _MAX_ITER = _arg("--max-iter", type=int, default=500, help="IPOPT iterations per problem (a frame that needs more fails, exit 2)")
 _UNITS = _arg("--units", choices=("m", "mm"), help="marker units of a CSV file when it does not say")
 #: Subcommands: name -> (function, help, option groups, own arguments).
@@ -321,7 +384,7 @@ COMMANDS = {
         _arg("--convention", choices=("physical", "thesis"), default="physical", help="sign of the passive torques"),
         _arg("--activation-dynamics", action="store_true", help="trajectory mode: first-order activation dynamics"),
         _arg("--smoothness", type=float, default=0.0, help="trajectory mode: weight of the activation-rate penalty"),
-        _MAX_ITER,
+        _MAX_ITER, _ALLOW_FAILURES,
     ]),
     "kinematics": (cmd_kinematics, "joint angles from markers (thesis method or optimal marker IK), written as an OpenSim .mot", (_model_options,), [
         _arg("--markers", required=True, help=".c3d (ezc3d), .trc or .csv (time + <marker>_x/_y/_z)"),
@@ -331,6 +394,7 @@ COMMANDS = {
         _arg("--thickness", metavar="FILE", help="thesis method: CSV 'marker,h_mm' of joint-centre-to-marker distances (default: the model's)"),
         _UNITS,
         _arg("--out", required=True, help="output .mot file"),
+        _ALLOW_FAILURES,
     ]),
     "pipeline": (cmd_pipeline, "markers or joint angles -> torques -> moment arms -> activations, every stage written and plotted",
                  (_muscle_model_options, _optional_motion_options), [
@@ -341,7 +405,7 @@ COMMANDS = {
         _arg("--mode", choices=("frame", "trajectory"), default="frame"),
         _arg("--dofs", help="comma-separated DoFs to balance (default: all)"),
         _arg("--convention", choices=("physical", "thesis"), default="physical"),
-        _MAX_ITER,
+        _MAX_ITER, _ALLOW_FAILURES,
     ]),
     "postures": (cmd_postures, "hold ten functional postures statically: reserves, peak activations, Eq 3.29 jointly", (_muscle_model_options,),
                  [_arg("--out", default="postures_output", help=_OUT_DIR)]),
@@ -368,7 +432,14 @@ def main(argv=None):
     args = parser.parse_args(argv)
     try:
         args.func(args)
-    except (UserError, ValueError, OSError) as exc:
+    except KeyboardInterrupt:
+        print("hand-ocp: interrupted; no output set was completed (the previous one, if any, is untouched)", file=sys.stderr)
+        return 130
+    except OSError as exc:
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"hand-ocp: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        return 2
+    except (UserError, ValueError) as exc:
         print(f"hand-ocp: error: {exc}", file=sys.stderr)
         return 2
     return 0

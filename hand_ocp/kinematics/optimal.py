@@ -14,6 +14,8 @@ import casadi as ca
 import numpy as np
 import scipy.sparse
 
+from hand_ocp import checks
+
 #: Bounds of the {BH} correction: Cayley vector (about ±53°) and translation, m.
 CAYLEY_BOUND = 0.5
 SHIFT_BOUND = 0.05
@@ -73,11 +75,13 @@ def _solve_frames(prob, X, Wv, z_init, opts, warm):
     solver = ca.nlpsol("marker_ik", "ipopt", nlp, opts)
     T = X.shape[0]
     Z, status = np.zeros((T, prob.nz)), []
-    for k in range(T):
-        x0 = z_init[k] if warm or k == 0 else Z[k - 1]
-        sol = solver(x0=x0, p=np.concatenate([X[k].ravel(order="F"), Wv[k]]), lbx=prob.lower, ubx=prob.upper)
-        status.append(solver.stats()["return_status"])
-        Z[k] = np.asarray(sol["x"]).ravel()
+    with checks.interrupt_guard() as interrupted:
+        for k in range(T):
+            x0 = z_init[k] if warm or k == 0 else Z[k - 1]
+            sol = solver(x0=x0, p=np.concatenate([X[k].ravel(order="F"), Wv[k]]), lbx=prob.lower, ubx=prob.upper)
+            interrupted()  # Ctrl-C inside IPOPT stops the loop instead of failing one frame
+            status.append(solver.stats()["return_status"])
+            Z[k] = np.asarray(sol["x"]).ravel()
     return Z, status
 
 
@@ -116,7 +120,9 @@ def _solve_trajectory(prob, X, Wv, t, z_init, opts, smoothness):
     hess = ca.Function("nlp_hess_l", [ca.vec(Zm), P, lam_f, lam_g], [lam_f * ca.triu(H)], ["x", "p", "lam_f", "lam_g"], ["hess_gamma_x_x"])
     solver = ca.nlpsol("marker_ik_trajectory", "ipopt", {"x": ca.vec(Zm), "p": P, "f": cost}, {**opts, "hess_lag": hess})
     p = np.concatenate([np.concatenate([X[k] for k in range(T)], axis=1).ravel(order="F"), Wv.ravel()])
-    sol = solver(x0=z_init.ravel(), p=p, lbx=np.tile(prob.lower, T), ubx=np.tile(prob.upper, T))
+    with checks.interrupt_guard() as interrupted:
+        sol = solver(x0=z_init.ravel(), p=p, lbx=np.tile(prob.lower, T), ubx=np.tile(prob.upper, T))
+        interrupted()
     return np.asarray(sol["x"]).reshape(T, nz), [solver.stats()["return_status"]] * T
 
 

@@ -22,7 +22,8 @@ from pathlib import Path
 
 import casadi as ca
 
-from hand_ocp.io.atomic import atomic_directory, atomic_path, write_text
+from hand_ocp.io.atomic import write_text
+from hand_ocp.symbolic import store
 
 SOURCE = Path(__file__).with_name("bridge.cpp")
 
@@ -207,23 +208,19 @@ def _run_with_heartbeat(cmd, progress, what, every=15.0):
 def executable(progress=None):
     """Path of the compiled bridge, building it first if needed."""
     tc = toolchain()
-    key = bridge_key(tc)
-    target = cache_root() / f"bridge-{key}" / "bridge"
-    if target.exists():
-        return target
-    with _locked(target.parent / ".lock"):
-        if target.exists():
-            return target
+    directory = cache_root() / f"bridge-{bridge_key(tc)}"
+
+    def build(tmp):
         _say(progress, f"compiling Pinocchio's RNEA/CRBA/kinematics on casadi::SX (one time, about 1-2 min) with {tc['cxx']} ...")
         start = time.monotonic()
-        with atomic_path(target) as tmp:
-            cmd = compile_command(tc, tmp)
-            result = _run_with_heartbeat(cmd, progress, "compiling the symbolic bridge")
-            if result.returncode != 0:
-                tail = "\n".join(result.stderr.strip().splitlines()[-25:])
-                raise BackendError(f"compiling the symbolic bridge failed (command: {' '.join(cmd)}):\n{tail}")
-        _say(progress, f"bridge compiled in {time.monotonic() - start:.0f} s -> {target}")
-    return target
+        cmd = compile_command(tc, tmp / "bridge")
+        result = _run_with_heartbeat(cmd, progress, "compiling the symbolic bridge")
+        if result.returncode != 0:
+            tail = "\n".join(result.stderr.strip().splitlines()[-25:])
+            raise BackendError(f"compiling the symbolic bridge failed (command: {' '.join(cmd)}):\n{tail}")
+        _say(progress, f"bridge compiled in {time.monotonic() - start:.0f} s -> {directory / 'bridge'}")
+
+    return store.cached_directory(directory, build, lambda m: _say(progress, m), "the symbolic bridge", _locked) / "bridge"
 
 
 def cached_urdf(urdf_text, name="model"):
@@ -254,16 +251,25 @@ def load_functions(urdf_text, gravity, progress=None):
     """
     exe = executable(progress)
     out = cache_root() / f"functions-{functions_key(exe, urdf_text, gravity)}"
-    if not (out / "complete").exists():
-        with _locked(out.with_name(out.name + ".lock")):
-            if not (out / "complete").exists():
-                with atomic_directory(out) as tmp:
-                    (tmp / "model.urdf").write_text(urdf_text)
-                    cmd = [str(exe), str(tmp / "model.urdf"), str(tmp), *(repr(float(g)) for g in gravity)]
-                    result = subprocess.run(cmd, capture_output=True, text=True)
-                    if result.returncode != 0:
-                        raise BackendError(f"the symbolic bridge failed on this URDF: {result.stderr.strip()}")
-                    (tmp / "complete").write_text(result.stdout)
-    functions = {name: ca.Function.load(str(out / filename)) for name, filename in FUNCTION_FILES.items()}
-    body_names = (out / "body_frames.txt").read_text().split()
-    return functions, body_names
+
+    def build(tmp):
+        (tmp / "model.urdf").write_text(urdf_text)
+        cmd = [str(exe), str(tmp / "model.urdf"), str(tmp), *(repr(float(g)) for g in gravity)]
+        result = subprocess.run(cmd, capture_output=True, text=True)
+        if result.returncode != 0:
+            raise BackendError(f"the symbolic bridge failed on this URDF: {result.stderr.strip()}")
+        (tmp / "complete").write_text(result.stdout)
+
+    for attempt in (1, 2):
+        store.cached_directory(out, build, lambda m: _say(progress, m), "the symbolic Functions of this model", _locked)
+        try:
+            functions = {name: ca.Function.load(str(out / filename)) for name, filename in FUNCTION_FILES.items()}
+            body_names = (out / "body_frames.txt").read_text().split()
+            if not body_names:
+                raise ValueError("body_frames.txt lists no link")
+            return functions, body_names
+        except Exception as exc:  # CasADi raises RuntimeError on a file it cannot parse
+            if attempt == 2:
+                raise BackendError(f"the cached symbolic Functions in {out} cannot be loaded even after a rebuild: {exc}") from None
+            _say(progress, f"the cached symbolic Functions in {out} cannot be loaded ({str(exc).splitlines()[0][:120]}); rebuilding them once")
+            store.discard(out)

@@ -10,8 +10,8 @@ from pathlib import Path
 
 import casadi as ca
 
-from hand_ocp.io.atomic import atomic_directory
-from hand_ocp.symbolic.bridge import BackendError, _locked, cache_root
+from hand_ocp.symbolic import store
+from hand_ocp.symbolic.bridge import BackendError, _locked, _say, cache_root
 
 
 def c_compiler():
@@ -49,9 +49,10 @@ def compiled(fun):
     key = hashlib.sha256(fun.serialize().encode()).hexdigest()[:16]
     directory = cache_root() / f"codegen-{fun.name()}-{key}"
     library = directory / f"{fun.name()}.so"
-    if not library.exists():
-        with _locked(directory.with_name(directory.name + ".lock")):
-            if not library.exists():
-                with atomic_directory(directory) as tmp:
-                    compile_shared(generate_c(fun, tmp), tmp / library.name)
+
+    def build(tmp):
+        compile_shared(generate_c(fun, tmp), tmp / library.name)
+
+    # the seal is checked before the library is mapped: a truncated .so would be a bus error
+    store.cached_directory(directory, build, lambda m: _say(None, m), f"compiled {fun.name()}", _locked)
     return ca.external(fun.name(), str(library))

@@ -1,0 +1,187 @@
+"""Fault injection: damaged cache artefacts, Ctrl-C at three stages, read-only and colliding
+outputs. Each case runs the real command line in its own process, as a user would."""
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hand_ocp import io
+from hand_ocp.reports import motions
+from hand_ocp.symbolic import bridge
+from conftest import HINGE_URDF
+
+HAND_OCP = str(Path(sys.executable).with_name("hand-ocp"))
+
+
+def _run(args, env=None, timeout=600):
+    return subprocess.run([HAND_OCP, *args], capture_output=True, text=True, timeout=timeout, env={**os.environ, **(env or {})})
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory, hand):
+    """A private cache holding a copy of the (sealed) compiled bridge, so that damaging it
+    cannot touch the suite's own cache."""
+    hand.inverse_dynamics_fun()  # the suite's bridge exists and is sealed
+    root = tmp_path_factory.mktemp("cache")
+    exe = bridge.executable()
+    shutil.copytree(exe.parent, root / exe.parent.name)
+    return root
+
+
+# -- damaged cache artefacts --------------------------------------------------------------
+HINGE_SCRIPT = """
+import sys
+import numpy as np
+from hand_ocp import Hand
+hand = Hand.from_urdf(sys.argv[1], passive="none")
+f = hand.gravity_fun(compiled=True)
+print(float(f(np.array([0.3]))), hand.inverse_dynamics([0.3], [0.0], [1.0])[0])
+"""
+
+
+def _hinge_run(tmp_path, cache):
+    urdf = tmp_path / "hinge.urdf"
+    urdf.write_text(HINGE_URDF)
+    return subprocess.run([sys.executable, "-c", HINGE_SCRIPT, str(urdf)], capture_output=True, text=True, timeout=600,
+                          env={**os.environ, "HAND_OCP_CACHE": str(cache)})  # fmt: skip
+
+
+def _truncate(path, keep=0.5):
+    data = path.read_bytes()
+    path.write_bytes(data[: int(len(data) * keep)])
+
+
+@pytest.mark.parametrize("artefact", ["rnea.casadi", "body_frames.txt", "compiled .so"])
+def test_a_damaged_cache_artefact_is_rebuilt_once(tmp_path, cache, artefact):
+    first = _hinge_run(tmp_path, cache)
+    assert first.returncode == 0, first.stderr[-2000:]
+    if artefact == "compiled .so":
+        target = next(cache.glob("codegen-gravity-*/gravity.so"))
+    else:
+        target = next(p for p in cache.glob("functions-*") if p.is_dir() and (p / "body_frames.txt").read_text().split() == ["base", "arm"]) / artefact
+    if artefact == "body_frames.txt":
+        target.write_text("")
+    else:
+        _truncate(target)
+    second = _hinge_run(tmp_path, cache)
+    assert second.returncode == 0, second.stderr[-2000:]  # not a traceback, not a bus error (exit 135)
+    assert "damaged or unsealed (checksum mismatch); rebuilding it once" in second.stderr
+    assert second.stdout == first.stdout  # the same numbers after the rebuild
+    third = _hinge_run(tmp_path, cache)
+    assert "rebuilding" not in third.stderr  # rebuilt once, then trusted
+
+
+def test_a_truncated_bridge_is_rebuilt(tmp_path, cache):
+    """The compiled bridge itself (a 2-minute rebuild): truncated, it is recompiled, not run."""
+    exe = next(cache.glob("bridge-*/bridge"))
+    _truncate(exe, 0.3)
+    result = _run(["info"], env={"HAND_OCP_CACHE": str(cache)}, timeout=900)
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert "the symbolic bridge: the cached copy" in result.stderr and "rebuilding it once" in result.stderr
+
+
+# -- Ctrl-C --------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def long_inputs(tmp_path_factory, hand):
+    """A 4000-frame motion and 400 frames of markers: long enough to interrupt each stage."""
+    root = tmp_path_factory.mktemp("long")
+    t = np.arange(4000) / 100.0
+    motion = io.write_storage(root / "long.mot", t, {"index_mcp_flex": 40 * np.sin(2 * t) + 40, "middle_pip_flex": 30 * np.sin(3 * t) + 40}, in_degrees=True)
+    q, _, _ = motions.grasp_release(hand.joint_names, hand.pinocchio_model.lowerPositionLimit, hand.pinocchio_model.upperPositionLimit, np.arange(400) / 100.0)
+    markers = hand.synthesize_markers(q, rate=100.0, noise=0.0005)
+    trc = io.write_trc(root / "long.trc", markers.names, markers.positions, 100.0)
+    return {"motion": motion, "markers": trc}
+
+
+def _interrupt(args, started):
+    """Start the command, send SIGINT once ``started(stderr so far)`` holds, return the result."""
+    process = subprocess.Popen([HAND_OCP, *args], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    lines = []
+    reader = threading.Thread(target=lambda: lines.extend(iter(process.stderr.readline, "")), daemon=True)
+    reader.start()
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline and process.poll() is None:
+        if started("".join(lines)):
+            time.sleep(1.0)  # well inside the stage
+            process.send_signal(signal.SIGINT)
+            break
+        time.sleep(0.05)
+    process.wait(timeout=120)
+    reader.join(timeout=10)
+    process.stderr.close()
+    return process.returncode, "".join(lines)
+
+
+@pytest.mark.parametrize("stage", ["kinematics", "activations", "pipeline"])
+def test_ctrl_c_stops_the_run_and_leaves_no_partial_set(tmp_path, long_inputs, stage):
+    out = tmp_path / "run"
+    if stage == "kinematics":
+        args, started = ["kinematics", "--markers", str(long_inputs["markers"]), "--mode", "frame", "--out", str(out) + ".mot"], lambda e: "marker IK" in e
+    elif stage == "activations":
+        args, started = ["activations", "--motion", str(long_inputs["motion"]), "--out", str(out)], lambda e: "static optimisation" in e
+    else:
+        args, started = ["pipeline", "--motion", str(long_inputs["motion"]), "--out", str(out)], lambda e: "-> activation estimation" in e
+    code, err = _interrupt(args, started)
+    assert code == 130, err[-2000:]
+    assert "hand-ocp: interrupted" in err
+    leftovers = [p.name for p in tmp_path.rglob("*")]
+    assert not [n for n in leftovers if "tmp" in n or n.endswith("manifest.json")], leftovers
+    assert not out.exists() and not Path(str(out) + ".mot").exists()
+
+
+# -- read-only and colliding outputs -------------------------------------------------------
+def _short_motion(tmp_path):
+    t = np.linspace(0, 0.5, 12)
+    return io.write_storage(tmp_path / "mcp.mot", t, {"index_mcp_flex": 40 * np.sin(4 * t) + 40}, in_degrees=True)
+
+
+@pytest.mark.skipif(os.geteuid() == 0 and not os.environ.get("HAND_OCP_TEST_READONLY"), reason="root writes through read-only permissions; test_an_unwritable_output_is_one_line covers root")
+def test_a_read_only_output_folder_is_one_line(tmp_path):
+    readonly = tmp_path / "ro"
+    readonly.mkdir()
+    readonly.chmod(0o500)
+    result = _run(["activations", "--motion", str(_short_motion(tmp_path)), "--dofs", "index_mcp_flex", "--out", str(readonly / "so")])
+    assert result.returncode == 2 and "hand-ocp: error:" in result.stderr and "Traceback" not in result.stderr
+
+
+def test_an_unwritable_output_is_one_line(tmp_path):
+    """Writing into a path whose parent is a file fails for root too."""
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    result = _run(["activations", "--motion", str(_short_motion(tmp_path)), "--dofs", "index_mcp_flex", "--out", str(blocker / "so")])
+    last = result.stderr.strip().splitlines()[-1]
+    assert result.returncode == 2 and last.startswith(f"hand-ocp: error: {blocker}") and "Traceback" not in result.stderr
+
+
+def test_outputs_named_from_the_full_out_never_collide(tmp_path):
+    motion = _short_motion(tmp_path)
+    for trial in ("S01.trial1", "S01.trial2"):
+        result = _run(["activations", "--motion", str(motion), "--dofs", "index_mcp_flex", "--out", str(tmp_path / trial)])
+        assert result.returncode == 0, result.stderr
+    names = sorted(p.name for p in tmp_path.iterdir() if p.name.startswith("S01"))
+    assert names == sorted(f"S01.trial{k}_{s}" for k in (1, 2) for s in ("activation.sto", "force.sto", "reserve.sto", "manifest.json"))
+    manifest = json.loads((tmp_path / "S01.trial2_manifest.json").read_text())
+    assert manifest["complete"] and manifest["frames"]["failed"] == [] and manifest["inputs"]["motion"]["sha256"]
+
+
+def test_a_rerun_replaces_the_whole_set(tmp_path, hand):
+    """Thesis-method extras of an earlier run do not survive an optimal rerun into the same stem."""
+    q, _, _ = motions.grasp_release(hand.joint_names, hand.pinocchio_model.lowerPositionLimit, hand.pinocchio_model.upperPositionLimit, np.linspace(0, 1, 12))
+    markers = hand.synthesize_markers(q, rate=100.0)
+    trc = io.write_trc(tmp_path / "m.trc", markers.names, markers.positions, 100.0)
+    out = tmp_path / "k.mot"
+    assert _run(["kinematics", "--markers", str(trc), "--method", "thesis", "--out", str(out)]).returncode == 0
+    assert (tmp_path / "k_surface_angles.mot").exists() and (tmp_path / "k_centres.csv").exists()
+    assert _run(["kinematics", "--markers", str(trc), "--out", str(out)]).returncode == 0
+    assert not (tmp_path / "k_surface_angles.mot").exists() and not (tmp_path / "k_centres.csv").exists()
+    manifest = json.loads((tmp_path / "k_manifest.json").read_text())
+    assert set(manifest["outputs"]) == {"k.mot", "k_marker_error.sto"}
