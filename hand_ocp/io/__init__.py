@@ -1,7 +1,7 @@
 """Files in and out: motions and results (:mod:`.motion`), markers (:mod:`.markers`), and
 the atomic writes every output goes through (:mod:`.atomic`). No CasADi, no model here."""
 
-from hand_ocp.io.atomic import atomic_directory, atomic_path, atomic_write, write_text
+from hand_ocp.io.atomic import atomic_directory, atomic_path, atomic_write, file_sha256, write_text
 from hand_ocp.io.markers import (
     read_c3d,
     read_markers,
@@ -29,6 +29,7 @@ __all__ = [
     "atomic_directory",
     "atomic_path",
     "atomic_write",
+    "file_sha256",
     "read_c3d",
     "read_csv_table",
     "read_markers",

@@ -16,7 +16,6 @@ and a manifest last.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import platform
 import time
@@ -25,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hand_ocp.io.atomic import write_text
+from hand_ocp.io.atomic import file_sha256, write_text
 from hand_ocp.kinematics.markers import CONVERGED
 
 
@@ -42,14 +41,6 @@ def remove_stale(stem, members, written):
         path = Path(f"{stem}{suffix}")
         if path.exists() and path.resolve() not in written:
             path.unlink()
-
-
-def _sha256(path):
-    h = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
 
 
 def _versions():
@@ -89,12 +80,12 @@ def write_manifest(path, command, inputs, options, outputs, stages=(), frame_sta
         "command": command,
         "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         "versions": _versions(),
-        "inputs": {name: {"path": str(p), "sha256": _sha256(p)} for name, p in inputs.items() if p is not None},
+        "inputs": {name: {"path": str(p), "sha256": file_sha256(p)} for name, p in inputs.items() if p is not None},
         "options": {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in options.items()},
         "stages": list(stages),
         "frames": frames,
         "allowed_failures": allowed_failures,
-        "outputs": {Path(p).name: _sha256(p) for p in outputs},
+        "outputs": {Path(p).name: file_sha256(p) for p in outputs},
         "complete": True,
     }
     return write_text(path, json.dumps(manifest, indent=1, default=str) + "\n")

@@ -10,26 +10,17 @@ one-line notice, and a rebuild that still fails is a clear error, never a crash 
 
 from __future__ import annotations
 
-import hashlib
 import json
 import shutil
 
-from hand_ocp.io.atomic import atomic_directory, write_text
+from hand_ocp.io.atomic import atomic_directory, file_sha256, write_text
 
 SEAL = "sealed.json"
 
 
-def _digest(path):
-    h = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
-
-
 def seal(directory):
     """Write the seal of every file in ``directory`` (a folder being built)."""
-    files = {p.name: _digest(p) for p in sorted(directory.iterdir()) if p.is_file() and p.name != SEAL}
+    files = {p.name: file_sha256(p) for p in sorted(directory.iterdir()) if p.is_file() and p.name != SEAL}
     write_text(directory / SEAL, json.dumps(files, indent=1, sort_keys=True) + "\n")
 
 
@@ -37,7 +28,7 @@ def is_sealed(directory):
     """Whether ``directory`` exists with a seal that every listed file matches."""
     try:
         files = json.loads((directory / SEAL).read_text())
-        return bool(files) and all(_digest(directory / name) == digest for name, digest in files.items())
+        return bool(files) and all(file_sha256(directory / name) == digest for name, digest in files.items())
     except (OSError, ValueError, TypeError, AttributeError):
         return False
 
