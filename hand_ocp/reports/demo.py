@@ -121,15 +121,15 @@ def _muscle_outputs(hand, out, log):
     for label, res in scenario["results"].items():
         idx = [res.path_names.index(n) for n in res.paths]
         peaks = ", ".join(f"{res.path_names[i]} {res.u[:, i].max():.2f}" for i in idx)
-        log(f"  Eq 3.17 index MCP F/E, {label}: peak u {peaks}; {int(res.success.sum())}/{len(res.t)} frames converged")
-    fig = plots.activations(scenario["t"], np.degrees(scenario["q"]), scenario["results"], "Index MCP F/E of Eq 3.17: activations (cf. thesis Fig 3.30)")
+        log(f"  Eq 2.34 index MCP F/E (Fig 3.30), {label}: peak u {peaks}; required torque {res.tau.min():+.3f} to {res.tau.max():+.3f} N·m; {int(res.success.sum())}/{len(res.t)} frames converged")
+    fig = plots.activations(scenario["t"], np.degrees(scenario["q"]), scenario["results"], "Index MCP F/E through the MCP motion of Eq 2.34: activations (cf. thesis Fig 3.30)")
     files.append(plots.save(fig, out / "fig3_30_index_mcp_activations.png"))
     t3 = scenario["t"]
     q3 = np.zeros((t3.size, hand.nq))
     q3[:, names.index("index_mcp_flex")] = scenario["q"]
     groups = {"extrinsic": ["FDS2", "FDP2", "EDC2", "EIP"], "intrinsic": ["DI1-I", "DI1-T", "PI1", "LU1"]}
     fig = plots.normalised_lengths(t3, np.degrees(scenario["q"]), hand.normalised_muscle_length(q3), hand.path_names, groups,
-                                   "Normalised muscle lengths over the Eq 3.17 index MCP motion (cf. thesis Fig 3.28)")  # fmt: skip
+                                   "Normalised muscle lengths over the Eq 2.34 index MCP motion (cf. thesis Fig 3.28)")  # fmt: skip
     files.append(plots.save(fig, out / "fig3_28_normalised_lengths.png"))
     return files + full_pipeline(hand, out / "pipeline", log)
 
