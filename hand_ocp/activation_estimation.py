@@ -104,26 +104,45 @@ class ActivationResult:
         return self.path_names
 
 
+#: Clips shorter than this get a warning: the spline's natural end conditions (zero second
+#: derivative at both ends) then reach the interior frames (measured: 7-19 % error in the
+#: acceleration of a 1 Hz sinusoid on 5 frames at 10-100 Hz, under 4 % from 20 frames on).
+SHORT_CLIP = 20
+
+
 def derivatives_from_spline(t, q, spline_lambda=None):
     """``(v, a)`` from a cubic smoothing spline of each joint angle.
+
+    The spline is fitted in sample units (time divided by the median step), so that the
+    smoothing choice does not depend on the sampling rate: with time in seconds, generalised
+    cross-validation over-smooths clips sampled at 1 kHz and more (a 1 Hz motion at 1 kHz over
+    0.2 s lost all of its acceleration). Derivatives are converted back to rad/s and rad/s².
 
     Parameters
     ----------
     t : numpy.ndarray, shape (T,)
-        s, strictly increasing, T >= 5.
+        s, strictly increasing, T >= 5, steps of at least 1 µs.
     q : numpy.ndarray, shape (T, nq)
         rad.
     spline_lambda : float, optional
-        Smoothing parameter of ``scipy.interpolate.make_smoothing_spline``; default GCV.
+        Smoothing parameter of ``scipy.interpolate.make_smoothing_spline`` in sample units;
+        default GCV.
     """
     if t.size < 5:
         raise ValueError("v and a from a smoothing spline need at least 5 frames; pass v and a")
+    h = float(np.median(np.diff(t)))
+    if not h >= 1e-6:
+        raise ValueError(f"the time step {h:g} s is below 1 µs: v and a cannot be estimated from it (is the time column in seconds?)")
+    if t.size < SHORT_CLIP:
+        warnings.warn(f"v and a from {t.size} frames: the smoothing spline's end conditions reach the interior frames; "
+                      f"pass v and a for clips shorter than {SHORT_CLIP} frames", RuntimeWarning, stacklevel=2)  # fmt: skip
+    x = (t - t[0]) / h
     v, a = np.zeros_like(q), np.zeros_like(q)
     for j in range(q.shape[1]):
         if np.ptp(q[:, j]) == 0:
             continue
-        s = make_smoothing_spline(t, q[:, j], lam=spline_lambda)
-        v[:, j], a[:, j] = s.derivative(1)(t), s.derivative(2)(t)
+        s = make_smoothing_spline(x, q[:, j], lam=spline_lambda)
+        v[:, j], a[:, j] = s.derivative(1)(x) / h, s.derivative(2)(x) / h**2
     return v, a
 
 

@@ -269,8 +269,8 @@ def _pipeline_into(args, hand, out):
     bar = _Progress(len(t), "activations") if args.mode == "frame" else None
     import warnings
 
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)  # reported below from res.warnings
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")  # every warning is printed below, once
         rows, res = pipeline.run(
             hand, t, q, out, mode=args.mode, dofs=dofs, convention=args.convention, max_iter=args.max_iter,
             progress=bar, stage=_stage,
@@ -278,7 +278,7 @@ def _pipeline_into(args, hand, out):
     if bar is not None:
         bar.close()
     print(pipeline.format_summary(rows))
-    for w in res.warnings:
+    for w in dict.fromkeys(str(w.message) for w in caught):
         print(f"warning: {w}")
     return res
 

@@ -38,8 +38,8 @@ def test_markers_missing_in_every_frame_are_refused_by_the_optimal_method(hand, 
 
 # -- item 3: a failed solve is NaN everywhere and a non-zero exit ---------------------------
 def test_failed_frames_are_nan_in_the_result(hand):
-    t = np.linspace(0, 0.5, 8)
-    q = np.zeros((8, hand.nq))
+    t = np.linspace(0, 0.5, 24)
+    q = np.zeros((24, hand.nq))
     q[:, hand.joint_names.index("index_mcp_flex")] = 0.6 + 0.3 * np.sin(4 * t)
     with pytest.warns(RuntimeWarning, match="IPOPT did not converge"):
         res = hand.estimate_activations(t, q, dofs=["index_mcp_flex"], max_iter=1)
@@ -187,3 +187,31 @@ def test_binary_files_are_named(tmp_path, hand):
     trc.write_bytes(b"PathFileType\t4\n" + bytes(range(128, 256)))
     with pytest.raises(io.MotionFileError, match="binary.trc: not a text file"):
         io.read_markers(trc)
+
+
+# -- item 1: derivatives that do not depend on the sampling rate ----------------------------
+@pytest.mark.parametrize("rate, frames", [(100.0, 20), (100.0, 200), (1000.0, 200), (1000.0, 2000), (10000.0, 200)])
+def test_spline_derivatives_hold_at_high_rates(rate, frames):
+    """A 1 Hz sinusoid (0.5 rad): v and a within 5 % of their amplitudes at the interior frames,
+    all but the first and last max(3, 10 %) (the natural end conditions reach about 3 frames
+    in); the 1 kHz x 0.2 s case lost 100 % of its acceleration before."""
+    from hand_ocp.activation_estimation import derivatives_from_spline
+
+    w = 2 * math.pi
+    t = np.arange(frames) / rate
+    q = (0.5 * np.sin(w * t) + 0.3)[:, None]
+    v, a = derivatives_from_spline(t, q)
+    edge = max(3, frames // 10)
+    inner = slice(edge, -edge)
+    assert np.abs(v[inner, 0] - 0.5 * w * np.cos(w * t[inner])).max() < 0.05 * 0.5 * w
+    assert np.abs(a[inner, 0] + 0.5 * w * w * np.sin(w * t[inner])).max() < 0.05 * 0.5 * w * w
+
+
+def test_short_clips_and_tiny_steps_are_reported():
+    from hand_ocp.activation_estimation import derivatives_from_spline
+
+    t = np.arange(8) / 100.0
+    with pytest.warns(RuntimeWarning, match="v and a from 8 frames"):
+        derivatives_from_spline(t, np.sin(t)[:, None])
+    with pytest.raises(ValueError, match="below 1 µs"):
+        derivatives_from_spline(np.arange(30) * 1e-9, np.zeros((30, 1)))
