@@ -319,7 +319,8 @@ def moment_arm_figures(hand, result, out_dir):
             ax.axhline(0, color="k", lw=0.5)
             ax.grid(alpha=0.3)
             ax.legend(fontsize=6, ncol=2)
-        fig.suptitle(f"Moment arms, one DoF at a time over its range of motion (cf. thesis {stem.split('_')[0].replace('fig', 'Fig ')})")
+        number = ".".join(stem.split("_")[:2]).replace("fig", "Fig ")  # fig3_23_... -> Fig 3.23
+        fig.suptitle(f"Moment arms, one DoF at a time over its range of motion (cf. thesis {number})")
         fig.tight_layout()
         files.append(save(fig, Path(out_dir) / f"{stem}.png"))
     return files
