@@ -138,6 +138,7 @@ def cmd_postures(args):
 
     hand = _muscle_hand(args)
     rows = postures.hold(hand)
+    unsolved = [r["name"] for r in rows if not r["result"].success.all()]
     joint = validation.joint_operating_range(hand, [r["q"] for r in rows])
     table = postures.hold_markdown(rows)
     text = f"# Functional postures held statically: {hand.description}\n\n{table}\n\n## Eq 3.29 over the joint sample and these postures\n\n"
@@ -145,6 +146,8 @@ def cmd_postures(args):
     print(table)
     print(f"Eq 3.29 over the joint sample and the postures: {sum(r['ok'] for r in joint)}/{len(joint)} paths inside [0.5, 1.7]")
     print(f"wrote {Path(args.out) / 'postures.md'}")
+    if unsolved:
+        raise UserError(f"IPOPT failed on posture(s) {unsolved}; their rows are NaN")
 
 
 def cmd_activations(args):
@@ -231,7 +234,11 @@ def cmd_pipeline(args):
     hand = _muscle_hand(args)
     if (args.motion is None) == (args.markers is None):
         raise UserError("give exactly one of --motion (joint angles) or --markers (marker trajectories)")
-    with io.atomic_directory(args.out) as out:  # the whole set replaces the old one, or nothing does
+    target = Path(args.out)
+    if target.exists() and (not target.is_dir() or (any(target.iterdir()) and not (target / "manifest.json").exists())):
+        raise UserError(f"--out {target} exists and is not a hand-ocp pipeline output folder (no manifest.json): "
+                        "the pipeline replaces its output folder whole, so give a new or a previous pipeline folder")  # fmt: skip
+    with io.atomic_directory(target) as out:  # the whole set replaces the old one, or nothing does
         res = _pipeline_into(args, hand, out)
         files = sorted(p for p in out.iterdir() if p.is_file())
         runs.write_manifest(out / "manifest.json", "pipeline", {"motion": args.motion, "markers": args.markers},

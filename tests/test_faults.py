@@ -140,17 +140,22 @@ def test_ctrl_c_stops_the_run_and_leaves_no_partial_set(tmp_path, long_inputs, s
 
 # -- read-only and colliding outputs -------------------------------------------------------
 def _short_motion(tmp_path):
-    t = np.linspace(0, 0.5, 12)
+    t = np.linspace(0, 0.5, 24)
     return io.write_storage(tmp_path / "mcp.mot", t, {"index_mcp_flex": 40 * np.sin(4 * t) + 40}, in_degrees=True)
 
 
-@pytest.mark.skipif(os.geteuid() == 0 and not os.environ.get("HAND_OCP_TEST_READONLY"), reason="root writes through read-only permissions; test_an_unwritable_output_is_one_line covers root")
 def test_a_read_only_output_folder_is_one_line(tmp_path):
-    readonly = tmp_path / "ro"
-    readonly.mkdir()
-    readonly.chmod(0o500)
+    """A folder without write permission (for root, which writes through permission bits, a
+    folder in the read-only /proc file system)."""
+    if os.geteuid() == 0:
+        readonly = Path("/proc/self/hand_ocp_outputs")
+    else:
+        readonly = tmp_path / "ro"
+        readonly.mkdir()
+        readonly.chmod(0o500)
     result = _run(["activations", "--motion", str(_short_motion(tmp_path)), "--dofs", "index_mcp_flex", "--out", str(readonly / "so")])
-    assert result.returncode == 2 and "hand-ocp: error:" in result.stderr and "Traceback" not in result.stderr
+    last = result.stderr.strip().splitlines()[-1]
+    assert result.returncode == 2 and last.startswith("hand-ocp: error:") and "Traceback" not in result.stderr
 
 
 def test_an_unwritable_output_is_one_line(tmp_path):
@@ -185,3 +190,18 @@ def test_a_rerun_replaces_the_whole_set(tmp_path, hand):
     assert not (tmp_path / "k_surface_angles.mot").exists() and not (tmp_path / "k_centres.csv").exists()
     manifest = json.loads((tmp_path / "k_manifest.json").read_text())
     assert set(manifest["outputs"]) == {"k.mot", "k_marker_error.sto"}
+
+
+def test_the_pipeline_never_replaces_a_foreign_folder(tmp_path):
+    """The pipeline replaces its output folder whole; a folder that is not one of its own is refused, untouched."""
+    mine = tmp_path / "results"
+    mine.mkdir()
+    (mine / "thesis.docx").write_text("do not delete")
+    result = _run(["pipeline", "--motion", str(_short_motion(tmp_path)), "--dofs", "index_mcp_flex", "--out", str(mine)])
+    assert result.returncode == 2 and "is not a hand-ocp pipeline output folder" in result.stderr
+    assert (mine / "thesis.docx").read_text() == "do not delete"
+    out = tmp_path / "run"
+    for _ in range(2):  # a new folder, then a rerun into its own folder
+        result = _run(["pipeline", "--motion", str(_short_motion(tmp_path)), "--dofs", "index_mcp_flex", "--out", str(out)])
+        assert result.returncode == 0, result.stderr[-2000:]
+    assert json.loads((out / "manifest.json").read_text())["complete"]

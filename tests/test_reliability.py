@@ -215,3 +215,26 @@ def test_short_clips_and_tiny_steps_are_reported():
         derivatives_from_spline(t, np.sin(t)[:, None])
     with pytest.raises(ValueError, match="below 1 µs"):
         derivatives_from_spline(np.arange(30) * 1e-9, np.zeros((30, 1)))
+
+
+def test_a_failed_marker_ik_frame_is_nan(hand, markers):
+    """One IPOPT iteration cannot fit the markers: those frames have no angles, no plausible ones."""
+    res = hand.markers_to_angles(markers, mode="frame", max_iter=1)
+    failed = ~res.converged
+    assert failed.any()
+    assert np.isnan(res.q[failed]).all() and np.isnan(res.marker_error[failed]).all()
+    assert np.isfinite(res.q[~failed]).all()
+
+
+def test_progress_and_stages_without_a_terminal(tmp_path):
+    """Piped stderr: one line per stage and a progress line every 10 % of the frames."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    motion = _mcp_motion(tmp_path, frames=40)
+    result = subprocess.run([str(Path(sys.executable).with_name("hand-ocp")), "activations", "--motion", str(motion), "--dofs", "index_mcp_flex",
+                             "--out", str(tmp_path / "so")], capture_output=True, text=True, timeout=300)  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    assert "-> static optimisation (frame mode) over 40 frames" in result.stderr
+    assert [line for line in result.stderr.splitlines() if line.startswith("static optimisation:")][-1] == "static optimisation: 40/40 frames"

@@ -46,6 +46,11 @@ def write_moment_arms(hand, t, q, stem, method="ad"):
                                 velocity_note="ldot uses q' from central differences of the motion.")  # fmt: skip
 
 
+def manifest_files(funs):
+    """The files :func:`export_functions` writes besides ``manifest.json``."""
+    return [f"{f.name()}.casadi" for f in funs] + ["hand_ocp_muscles.c", "hand_ocp_muscles.h", "libhand_ocp_muscles.so"]
+
+
 def export_functions(hand, out):
     """Write ``musculotendon_length``, ``moment_arms`` and ``moment_arm_derivative`` into ``out``.
 
@@ -79,7 +84,9 @@ def export_functions(hand, out):
             },
             "dJ_dq_layout": "row i * nq + k holds d J[i, k] / d q",
         }
-        (tmp / "manifest.json").write_text(json.dumps(manifest, indent=2) + "\n")
         for item in tmp.iterdir():
             shutil.move(str(item), str(out / item.name))
+        # written last: its presence means the set is complete, its hashes say which files belong to it
+        manifest["sha256"] = {name: io.file_sha256(out / name) for name in sorted(manifest_files(funs))}
+        io.write_text(out / "manifest.json", json.dumps(manifest, indent=2) + "\n")
     return funs
