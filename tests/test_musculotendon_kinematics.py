@@ -245,12 +245,13 @@ def test_signs_hold_over_each_range_of_motion(hand):
                 assert J.min() > 0, f"{path.name} about {dof}: {J.min() * 1e3:+.2f} mm"
 
 
-SHARED_KETCHUM = Path(__file__).resolve().parents[2] / "shared" / "reference" / "ketchum1978_flexor_moment_arms.csv"
+# Ketchum 1978 as reprinted in Table 45.3 of "Fundamentals and Assessment Tools for Occupational Ergonomics",
+# kept verbatim (with its source header) so the transcription in tables.py is checked on every clone
+KETCHUM_CSV = Path(__file__).resolve().parent / "data" / "ketchum1978_flexor_moment_arms.csv"
 
 
-@pytest.mark.skipif(not SHARED_KETCHUM.exists(), reason="the shared reference data are not beside this clone")
 def test_ketchum_table_is_transcribed_as_published():
-    rows = [line.split(",") for line in SHARED_KETCHUM.read_text().splitlines() if line and not line.startswith("#")]
+    rows = [line.split(",") for line in KETCHUM_CSV.read_text().splitlines() if line and not line.startswith("#")]
     header, data = rows[0], {r[0]: r for r in rows[1:]}
     columns = ("MA_DIP_FDP_cm", "MA_PIP_FDP_cm", "MA_PIP_FDS_cm", "MA_MCP_FDP_cm", "MA_MCP_FDS_cm")
     for digit, printed in tables.KETCHUM_1978_PRINTED.items():
