@@ -27,6 +27,7 @@ DEFAULT_GRAVITY = (0.0, 0.0, -9.81)
 """Gravity in {BH}, m/s²: along -z of {BH}, i.e. the hand palm-down on a table with the
 fingers horizontal (thesis Fig 2.8 posture)."""
 
+
 def _marker_key(self, markers=None):
     return None if markers is None else tuple(m.key() for m in markers)
 
@@ -512,14 +513,11 @@ class Hand:
 
     @cached_function
     def wrapping_fun(self):
-        """``wrapping(q) -> w`` (n_obstacles,): 1 where a path wraps its cylinder (Eq 3.6)."""
+        """``wrapping(q) -> w`` (n_obstacles,): wrap flags 1, 0, 2 or -1 (see :meth:`wrapping`), Eq 3.6."""
         q = ca.SX.sym("q", self.nq)
         self._require_muscles()
         placements = self._placements(q)
-        flags = []
-        for p in self.muscle_paths:
-            w = musculotendon_paths.wrapping_flags(p, placements)
-            flags += [w[n] for n in sorted(p.obstacles)]
+        flags = [musculotendon_paths.wrapping_flags(p, placements) for p in self.muscle_paths if p.obstacles]
         return ca.Function("wrapping", [q], [ca.vertcat(*flags)], ["q"], ["w"])
 
     def wrapping(self, q):

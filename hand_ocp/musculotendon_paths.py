@@ -248,15 +248,9 @@ def path_length(path, placements):
 
 
 def wrapping_flags(path, placements):
-    """SX vector of the wrap flag of every segment of ``path`` (0 for segments without obstacle)."""
+    """SX vector of the wrap flag of each obstacle of ``path``, in segment order (see the module notes)."""
     X = [point_in_world(pt, placements) for pt in path.points]
-    flags = []
-    for n in range(len(X) - 1):
-        obstacle = path.obstacles.get(n)
-        if obstacle is None:
-            flags.append(ca.SX(0))
-            continue
-        flags.append(wrap_length(*_in_obstacle_frame(obstacle, placements, X[n], X[n + 1]), obstacle.radius)[1])
+    flags = [wrap_length(*_in_obstacle_frame(ob, placements, X[n], X[n + 1]), ob.radius)[1] for n, ob in sorted(path.obstacles.items())]
     return ca.vertcat(*flags)
 
 

@@ -498,20 +498,22 @@ _HOLZBAUR = {  # Holzbaur et al. 2005 (MoBL-ARMS): F_max [N], l_m,o [m]
     "EDC3": (94.4, 0.0724), "EDC4": (109.2, 0.0626), "EDC5": (39.4, 0.065),
     "EDM": (72.4, 0.0675), "FPL": (201.0, 0.0552), "EPL": (88.3, 0.054), "EPB": (46.0, 0.0675), "AbPL": (116.7, 0.0713),
 }  # fmt: skip
+_LIEBER = "PCSA Lieber et al. 1992, l_m,o Holzbaur et al. 2005 (thesis Table 3.4)"
 _INDEX = {  # thesis Table 3.4 choices: PCSA [mm²] (Lieber et al. 1992; Jacobson et al. 1992), l_m,o [mm]
-    "FDS2": (171, 84.0, "PCSA Lieber et al. 1992, l_m,o Holzbaur et al. 2005 (thesis Table 3.4)"),
-    "FDP2": (177, 75.0, "PCSA Lieber et al. 1992, l_m,o Holzbaur et al. 2005 (thesis Table 3.4)"),
-    "EDC2": (52, 70.0, "PCSA Lieber et al. 1992, l_m,o Holzbaur et al. 2005 (thesis Table 3.4)"),
-    "EIP": (56, 59.0, "PCSA Lieber et al. 1992, l_m,o Holzbaur et al. 2005 (thesis Table 3.4)"),
+    "FDS2": (171, 84.0, _LIEBER),
+    "FDP2": (177, 75.0, _LIEBER),
+    "EDC2": (52, 70.0, _LIEBER),
+    "EIP": (56, 59.0, _LIEBER),
     "DI1": (150, 38.9, "Jacobson et al. 1992 (thesis Table 3.4), split equally between the heads"),
     "PI1": (75, 30.7, "Jacobson et al. 1992 (thesis Table 3.4)"),
     "LU1": (11, 68.0, "Jacobson et al. 1992 (thesis Table 3.4)"),
 }
 _CHOICE = "hand_ocp choice of the order of Jacobson et al. 1992 (no value in the references); split equally between the heads"
+_DI1 = "index DI1 values (Jacobson et al. 1992) assumed; split equally between the heads"
 _OTHER = {  # muscle: (PCSA of the whole muscle [mm²], l_m,o [mm], source)
-    "DI2": (150, 38.9, "index DI1 values (Jacobson et al. 1992) assumed; split equally between the heads"),
-    "DI3": (150, 38.9, "index DI1 values (Jacobson et al. 1992) assumed; split equally between the heads"),
-    "DI4": (150, 38.9, "index DI1 values (Jacobson et al. 1992) assumed; split equally between the heads"),
+    "DI2": (150, 38.9, _DI1),
+    "DI3": (150, 38.9, _DI1),
+    "DI4": (150, 38.9, _DI1),
     "PI2": (75, 36.0, "index PI1 PCSA (Jacobson et al. 1992) assumed; l_m,o 36 mm keeps l_m/l_m,o >= 0.5 at 90° MCP flexion (Eq 3.29)"),
     "PI3": (75, 30.7, "index PI1 values (Jacobson et al. 1992) assumed"),
     "LU2": (11, 68.0, "index LU1 values (Jacobson et al. 1992) assumed"),
