@@ -73,11 +73,11 @@ def hold(hand, postures=None, **options):
     """
     rows = []
     for name, q in posture_angles(hand, postures).items():
-        Q = np.tile(q, (2, 1))
+        Q = q[None, :]  # one frame, held still
         z = np.zeros_like(Q)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)  # the reserves are the answer here
-            res = hand.estimate_activations(np.array([0.0, 0.01]), Q, z, z, **options)
+            res = hand.estimate_activations(np.array([0.0]), Q, z, z, **options)
         r, u = np.abs(res.reserve[0]), res.u[0]
         rows.append({
             "name": name, "q": q, "result": res, "out_of_range": hand.out_of_range(q),
