@@ -452,10 +452,10 @@ def main(argv=None):
     return 0
 
 
-if __name__ == "__main__":
-    sys.exit(main())
-
-
 def console():
     """Entry point of the ``hand-ocp`` script."""
     sys.exit(main())
+
+
+if __name__ == "__main__":
+    console()
