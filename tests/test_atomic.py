@@ -51,3 +51,28 @@ def test_a_directory_is_replaced_whole(tmp_path):
             raise ValueError("compile failed")
     assert sorted(p.name for p in target.iterdir()) == ["a"]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["cache"]
+
+
+def test_a_directory_replacement_never_deletes_the_old_set_first(tmp_path, monkeypatch):
+    """The old set is renamed aside, not deleted, until the new one is in; a failed final rename puts it back."""
+    target = tmp_path / "cache"
+    with io.atomic_directory(target) as d:
+        (d / "a").write_text("1")
+    real_replace = type(target).replace
+
+    def failing_replace(self, dest):
+        if self.name.startswith(".cache.") and ".old." not in self.name:
+            raise OSError("rename failed")  # the new set cannot be moved in
+        return real_replace(self, dest)
+
+    monkeypatch.setattr(type(target), "replace", failing_replace)
+    with pytest.raises(OSError, match="rename failed"):
+        with io.atomic_directory(target) as d:
+            (d / "b").write_text("2")
+    monkeypatch.undo()
+    assert sorted(p.name for p in target.iterdir()) == ["a"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cache"]
+    with io.atomic_directory(target) as d:
+        (d / "b").write_text("2")
+    assert sorted(p.name for p in target.iterdir()) == ["b"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cache"]  # the old set is gone once the new one is in

@@ -59,16 +59,27 @@ def atomic_directory(path):
     """Yield a temporary folder beside ``path``; on success it replaces ``path`` whole.
 
     For outputs that are a set of files (a cache entry, compiled code): readers see the old
-    set or the new one, never a mixture. On any error the temporary folder is removed.
+    set or the new one, never a mixture. The old folder is renamed aside before the new one is
+    renamed in, and deleted only then, so no reader sees a half-deleted old set. On any error
+    the temporary folder is removed and the old one is left in place.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", dir=path.parent))
     try:
         yield tmp
+        old = None
         if path.exists():
-            shutil.rmtree(path)
-        tmp.replace(path)
+            old = Path(tempfile.mkdtemp(prefix=f".{path.name}.old.", dir=path.parent))
+            path.replace(old)  # onto the empty folder: a rename, atomic
+        try:
+            tmp.replace(path)
+        except BaseException:
+            if old is not None:
+                old.replace(path)
+            raise
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
