@@ -27,9 +27,9 @@ DoF with a heavy penalty ``W_r`` (N·m⁻²), default exponent ``p = 2`` and wei
 ``dofs`` restricts the torque balance to some DoFs (e.g. ``["index_mcp_flex"]``, the thesis'
 case); by default it covers every actuated DoF (all but the passive thumb IP P/S, which
 contact drives, thesis §2.2.1 A; name it in ``dofs`` to include it). Only the paths with a moment arm about them take part, and every other joint is held
-at the given ``q``. ``v`` and ``a`` default to the first and second derivatives of a cubic
-smoothing spline of ``q`` (``scipy.interpolate.make_smoothing_spline``, smoothing chosen by
-generalised cross-validation; ``spline_lambda`` fixes it).
+at the given ``q``. ``v`` and ``a`` default to the first and second derivatives of a quintic
+smoothing spline of ``q`` with the smoothing chosen by generalised cross-validation
+(:mod:`hand_ocp.smoothing_spline`, the criterion of Woltring's GCVSPL that OpenSim's tools use).
 """
 
 from __future__ import annotations
@@ -40,11 +40,11 @@ from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
-from scipy.interpolate import make_smoothing_spline
 
-from hand_ocp import checks, musculotendon_dynamics
+from hand_ocp import checks, musculotendon_dynamics, smoothing_spline
 from hand_ocp.musculotendon_paths import length_rate
 from hand_ocp.names import IPOPT_SUCCESS
+from hand_ocp.symbolic import iterations
 
 TAU_ACT = 0.015  # s
 TAU_DEACT = 0.060  # s
@@ -104,19 +104,12 @@ class ActivationResult:
         return self.path_names
 
 
-#: Clips shorter than this get a warning: the spline's natural end conditions (zero second
-#: derivative at both ends) then reach the interior frames (measured: 7-19 % error in the
-#: acceleration of a 1 Hz sinusoid on 5 frames at 10-100 Hz, under 4 % from 20 frames on).
-SHORT_CLIP = 20
+def derivatives_from_spline(t, q, spline_lambda=None, names=None):
+    """``(v, a)`` from a quintic smoothing spline of each joint angle, smoothing by GCV.
 
-
-def derivatives_from_spline(t, q, spline_lambda=None):
-    """``(v, a)`` from a cubic smoothing spline of each joint angle.
-
-    The spline is fitted in sample units (time divided by the median step), so that the
-    smoothing choice does not depend on the sampling rate: with time in seconds, generalised
-    cross-validation over-smooths clips sampled at 1 kHz and more (a 1 Hz motion at 1 kHz over
-    0.2 s lost all of its acceleration). Derivatives are converted back to rad/s and rad/s².
+    :func:`hand_ocp.smoothing_spline.derivatives`; its notes (a clip too short for GCV, noise
+    that needs more smoothing than the spline holds at this rate, an acceleration the sampling
+    does not resolve) become one ``RuntimeWarning`` each.
 
     Parameters
     ----------
@@ -125,25 +118,21 @@ def derivatives_from_spline(t, q, spline_lambda=None):
     q : numpy.ndarray, shape (T, nq)
         rad.
     spline_lambda : float, optional
-        Smoothing parameter of ``scipy.interpolate.make_smoothing_spline`` in sample units;
-        default GCV.
+        log10 of the smoothing parameter in sample units; default GCV.
+    names : sequence of str, optional
+        Joint names for the warnings.
+
+    Returns
+    -------
+    v : numpy.ndarray, shape (T, nq)
+        rad/s.
+    a : numpy.ndarray, shape (T, nq)
+        rad/s².
     """
-    if t.size < 5:
-        raise ValueError("v and a from a smoothing spline need at least 5 frames; pass v and a")
-    h = float(np.median(np.diff(t)))
-    if not h >= 1e-6:
-        raise ValueError(f"the time step {h:g} s is below 1 µs: v and a cannot be estimated from it (is the time column in seconds?)")
-    if t.size < SHORT_CLIP:
-        warnings.warn(f"v and a from {t.size} frames: the smoothing spline's end conditions reach the interior frames; "
-                      f"pass v and a for clips shorter than {SHORT_CLIP} frames", RuntimeWarning, stacklevel=2)  # fmt: skip
-    x = (t - t[0]) / h
-    v, a = np.zeros_like(q), np.zeros_like(q)
-    for j in range(q.shape[1]):
-        if np.ptp(q[:, j]) == 0:
-            continue
-        s = make_smoothing_spline(x, q[:, j], lam=spline_lambda)
-        v[:, j], a[:, j] = s.derivative(1)(x) / h, s.derivative(2)(x) / h**2
-    return v, a
+    fit = smoothing_spline.derivatives(t, q, log10_lambda=spline_lambda, names=names)
+    for note in fit.notes:
+        warnings.warn(f"v and a: {note}", RuntimeWarning, stacklevel=2)
+    return fit.v, fit.a
 
 
 def _check_options(mode, dofs, model, exponent, weights, reserve_weight, tau_act, tau_deact, smoothness, tol, max_iter, n_paths):
@@ -178,7 +167,7 @@ def _check_inputs(hand, t, q, v, a):
     if t.size > 1 and np.any(np.diff(t) <= 0):
         raise ValueError("t must be strictly increasing")
     if v is None and a is None:
-        v, a = derivatives_from_spline(t, q)
+        v, a = derivatives_from_spline(t, q, names=hand.joint_names)
     elif v is None or a is None:
         raise ValueError("give both v and a, or neither (they are then taken from a smoothing spline of q)")
     v, a = (np.atleast_2d(checks.states(x, hand.joint_names, n)) for x, n in ((v, "v"), (a, "a")))
@@ -298,7 +287,8 @@ def estimate(
     reserve_warning : float
         N·m; a warning names the frames and DoFs whose reserve exceeds it.
     progress : callable, optional
-        ``progress(k, T)`` after each frame (frame mode).
+        ``progress(k, T)`` after each frame (frame mode); ``progress(i, None)`` after each IPOPT
+        iteration of the trajectory NLP (trajectory mode).
 
     Returns
     -------
@@ -326,7 +316,7 @@ def estimate(
         E = None
         success = np.array([st in IPOPT_SUCCESS for st in status])
     else:
-        U, R, E, status, success, iters, timing = _trajectory(prob, t, P, opts, activation_dynamics, tau_act, tau_deact, smoothness, start, reserves)
+        U, R, E, status, success, iters, timing = _trajectory(prob, t, P, opts, activation_dynamics, tau_act, tau_deact, smoothness, start, reserves, progress)
         R = R * prob.reserve_unit  # N·m
     timing["moment_arms"] = moment_arm_time
     F = np.asarray(prob.force.map(T)(U.T, P).full()).T
@@ -413,7 +403,7 @@ def _warn(result, threshold):
         warnings.warn(msg, RuntimeWarning, stacklevel=3)
 
 
-def _trajectory(prob, t, P, opts, activation_dynamics, tau_act, tau_deact, smoothness, start, reserves=True):
+def _trajectory(prob, t, P, opts, activation_dynamics, tau_act, tau_deact, smoothness, start, reserves=True, progress=None):
     T, n, nd = t.size, prob.n, prob.nd
     U = ca.MX.sym("U", n, T)
     R = ca.MX.sym("R", nd, T)
@@ -448,12 +438,12 @@ def _trajectory(prob, t, P, opts, activation_dynamics, tau_act, tau_deact, smoot
         du = (U[:, 1:] - U[:, :-1]) / ca.repmat(h, n, 1)
         cost = cost + smoothness * ca.sum2(ca.sum1(du**2) * h)
     nlp = {"x": ca.vertcat(*variables), "p": ca.vec(Pm), "f": cost, "g": ca.vertcat(*g)}
-    solver = ca.nlpsol("trajectory_static_optimisation", "ipopt", nlp, opts)
+    solver, _callback = iterations.with_progress("trajectory_static_optimisation", nlp, opts, progress)
     setup = time.perf_counter() - start
     x0 = [np.full(n * T, 0.01), np.zeros(nd * T)] + ([np.full(n * T, 0.01)] if activation_dynamics else [])
     if activation_dynamics or smoothness:
         # start the coupled problem from the uncoupled (per-frame) optimum
-        U0, R0, *_ = _trajectory(prob, t, P, opts, False, tau_act, tau_deact, 0.0, time.perf_counter(), reserves)
+        U0, R0, *_ = _trajectory(prob, t, P, opts, False, tau_act, tau_deact, 0.0, time.perf_counter(), reserves, progress)
         x0 = [U0.ravel(), R0.ravel()] + ([U0.ravel()] if activation_dynamics else [])
     tic = time.perf_counter()
     with checks.interrupt_guard() as interrupted:

@@ -166,20 +166,19 @@ def cmd_activations(args):
     if args.mode == "trajectory":
         options.update(activation_dynamics=args.activation_dynamics, smoothness=args.smoothness)
     _stage(f"static optimisation ({args.mode} mode) over {len(t)} frames, v and a by smoothing spline first")
-    progress = _Progress(len(t), "static optimisation") if args.mode == "frame" else None
-    if progress is not None:
-        options["progress"] = progress
+    progress = _Progress(len(t) if args.mode == "frame" else None, "static optimisation")
+    options["progress"] = progress
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         res = hand.estimate_activations(t, q, **options)
-    if progress is not None:
-        progress.close()
+    progress.close()
     from hand_ocp.reports import runs
 
     stem = runs.output_stem(args.out, (".sto",))
     files = io.write_activations(stem, res)
     kept = {k: v for k, v in options.items() if k != "progress"}
-    _finish(args, "activations", stem, files, ("_activation.sto", "_force.sto", "_reserve.sto"), {"motion": args.motion}, kept, res.status)
+    _finish(args, "activations", stem, files, ("_activation.sto", "_force.sto", "_reserve.sto"), {"motion": args.motion}, kept, res.status,
+            [str(w.message) for w in caught])  # fmt: skip
     print(f"wrote {', '.join(str(f) for f in files)}")
     ok = int(res.success.sum())
     print(f"{ok}/{len(t)} frames converged ({res.mode} mode, {res.timing['solve']:.2f} s solve); {len(res.paths)} paths over {len(res.dof_names)} DoFs")
@@ -203,7 +202,11 @@ def cmd_kinematics(args):
     if thickness and args.method != "thesis":
         raise UserError("--thickness is an input of the thesis method (--method thesis)")
     _stage(f"marker IK: {args.method} method ({args.mode}) over {X.shape[0]} frames")
-    res = hand.markers_to_angles(MarkerData(names, X, rate, start), method=args.method, mode=args.mode, thickness=thickness)
+    bar = _Progress(X.shape[0] if args.mode == "frame" else None, "marker IK") if args.method == "optimal" else None
+    options = {"progress": bar} if bar is not None else {}
+    res = hand.markers_to_angles(MarkerData(names, X, rate, start), method=args.method, mode=args.mode, thickness=thickness, **options)
+    if bar is not None:
+        bar.close()
     mot = Path(args.out) if Path(args.out).suffix.lower() == ".mot" else Path(f"{args.out}.mot")
     paths = io.write_kinematics(mot, res, hand.joint_names)
     _finish(args, "kinematics", mot.with_suffix(""), paths, (".mot", "_marker_error.sto", "_surface_angles.mot", "_centres.csv"),
@@ -239,16 +242,17 @@ def cmd_pipeline(args):
         raise UserError(f"--out {target} exists and is not a hand-ocp pipeline output folder (no manifest.json): "
                         "the pipeline replaces its output folder whole, so give a new or a previous pipeline folder")  # fmt: skip
     with io.atomic_directory(target) as out:  # the whole set replaces the old one, or nothing does
-        res = _pipeline_into(args, hand, out)
+        res, said = _pipeline_into(args, hand, out)
         files = sorted(p for p in out.iterdir() if p.is_file())
         runs.write_manifest(out / "manifest.json", "pipeline", {"motion": args.motion, "markers": args.markers},
-                            _options(args), files, frame_status=res.status, allowed_failures=args.allow_failures)  # fmt: skip
+                            _options(args), files, frame_status=res.status, allowed_failures=args.allow_failures, warnings=said)  # fmt: skip
     print(f"outputs in {args.out}: " + ", ".join(p.name for p in files) + ", manifest.json")
     _refuse_failed_frames(res, args)
 
 
 def _pipeline_into(args, hand, out):
-    """The pipeline's stages, written into ``out``; returns the ActivationResult."""
+    """The pipeline's stages, written into ``out``; returns the ActivationResult and the
+    warnings printed."""
     from hand_ocp.reports import pipeline
 
     if args.markers:
@@ -257,7 +261,10 @@ def _pipeline_into(args, hand, out):
 
         names, X, rate, start = io.read_markers(args.markers, units=args.units)
         print(f"-> skeletal kinematics: {args.ik_method} method over {X.shape[0]} frames", file=sys.stderr)
-        kin = hand.markers_to_angles(MarkerData(names, X, rate, start), method=args.ik_method)
+        bar = _Progress(None, "marker IK") if args.ik_method == "optimal" else None
+        kin = hand.markers_to_angles(MarkerData(names, X, rate, start), method=args.ik_method, **({"progress": bar} if bar else {}))
+        if bar is not None:
+            bar.close()
         if np.isnan(kin.q).any():
             frames = np.nonzero(np.isnan(kin.q).any(axis=1))[0]
             raise UserError(f"the thesis method has no angles in {frames.size} frame(s) (first {frames[:5].tolist()}; missing markers {sorted(kin.gaps)}); "
@@ -273,7 +280,7 @@ def _pipeline_into(args, hand, out):
     if len(t) < 5:
         raise UserError(f"{source}: at least 5 frames are needed (velocities and accelerations come from a smoothing spline)")
     dofs = args.dofs.split(",") if args.dofs else None
-    bar = _Progress(len(t), "activations") if args.mode == "frame" else None
+    bar = _Progress(len(t) if args.mode == "frame" else None, "activations")
     import warnings
 
     with warnings.catch_warnings(record=True) as caught:
@@ -282,12 +289,12 @@ def _pipeline_into(args, hand, out):
             hand, t, q, out, mode=args.mode, dofs=dofs, convention=args.convention, max_iter=args.max_iter,
             progress=bar, stage=_stage,
         )  # fmt: skip
-    if bar is not None:
-        bar.close()
+    bar.close()
     print(pipeline.format_summary(rows))
-    for w in dict.fromkeys(str(w.message) for w in caught):
+    said = list(dict.fromkeys(str(w.message) for w in caught))
+    for w in said:
         print(f"warning: {w}")
-    return res
+    return res, said
 
 
 def _stage(name):
@@ -296,17 +303,27 @@ def _stage(name):
 
 
 class _Progress:
-    """Per-frame progress on stderr: a tqdm bar on a terminal, else a line every 10 %."""
+    """Progress on stderr: a tqdm bar on a terminal, else a line every 10 % of the frames.
+
+    With ``total=None`` it counts the IPOPT iterations of one NLP (trajectory mode), a line
+    every ``EVERY`` iterations off a terminal.
+    """
+
+    EVERY = 10
 
     def __init__(self, total, what):
         from tqdm import tqdm
 
         self.total, self.what, self.next = total, what, 0.1
-        self.bar = tqdm(total=total, unit="frame", desc=what, file=sys.stderr) if sys.stderr.isatty() else None
+        unit = "frame" if total is not None else "iteration"
+        self.bar = tqdm(total=total, unit=unit, desc=what, file=sys.stderr) if sys.stderr.isatty() else None
 
     def __call__(self, k, n):
         if self.bar is not None:
             self.bar.update(1)
+        elif n is None:
+            if k % self.EVERY == 0:
+                print(f"{self.what}: IPOPT iteration {k}", file=sys.stderr, flush=True)
         elif k / n >= self.next - 1e-12:
             print(f"{self.what}: {k}/{n} frames", file=sys.stderr, flush=True)
             self.next += 0.1
@@ -321,14 +338,14 @@ def _options(args):
     return {k: v for k, v in vars(args).items() if k not in ("func",) and not callable(v)}
 
 
-def _finish(args, command, stem, files, members, inputs, options, frame_status=None):
+def _finish(args, command, stem, files, members, inputs, options, frame_status=None, warnings=()):
     """Remove stale members of a stem's output set and write its manifest last."""
     from hand_ocp.reports import runs
 
     manifest = Path(f"{stem}_manifest.json")
     runs.remove_stale(stem, members, files)
     runs.write_manifest(manifest, command, inputs, {**_options(args), **options}, files, frame_status=frame_status,
-                        allowed_failures=getattr(args, "allow_failures", False))  # fmt: skip
+                        allowed_failures=getattr(args, "allow_failures", False), warnings=warnings)  # fmt: skip
     return manifest
 
 

@@ -39,6 +39,20 @@ def test_demo_writes_outputs(tmp_path, capsys):
     assert "peak-to-peak link torque" in capsys.readouterr().out
 
 
+def test_the_demo_exits_non_zero_when_a_solver_fails(tmp_path, capsys, monkeypatch):
+    """Every static optimisation of the demo gets one IPOPT iteration (real failures): the demo
+    still writes its outputs, then exits 2 naming the stages. Before: exit 0."""
+    from hand_ocp import Hand
+
+    estimate = Hand.estimate_activations
+    monkeypatch.setattr(Hand, "estimate_activations", lambda self, *a, **k: estimate(self, *a, **{**k, "max_iter": 1}))
+    with pytest.warns(RuntimeWarning, match="IPOPT did not converge"):
+        assert main(["demo", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "demo: the Fig 3.30 scenario" in err and "static optimisation of the grasp failed in" in err
+    assert (tmp_path / "pipeline" / "activations_activation.sto").stat().st_size > 0
+
+
 def _motion_files(tmp_path):
     from hand_ocp import io
 

@@ -205,3 +205,40 @@ def test_the_pipeline_never_replaces_a_foreign_folder(tmp_path):
         result = _run(["pipeline", "--motion", str(_short_motion(tmp_path)), "--dofs", "index_mcp_flex", "--out", str(out)])
         assert result.returncode == 0, result.stderr[-2000:]
     assert json.loads((out / "manifest.json").read_text())["complete"]
+
+
+def test_an_interrupted_export_never_looks_complete(tmp_path, monkeypatch):
+    """export-functions replaces its files one by one (the folder may hold the user's own
+    files): the old manifest goes first, so a move that fails half-way leaves no manifest, no
+    temporary folder, and the user's file untouched. Before: the old manifest stayed beside a
+    mix of old and new files."""
+    from conftest import hinge_urdf
+
+    from hand_ocp.cli import main
+    from hand_ocp.reports import export
+
+    urdf = hinge_urdf(tmp_path)
+    muscles = tmp_path / "m.toml"
+    muscles.write_text(
+        'format = "hand_ocp.muscles"\nversion = 1\n[reference_lengths]\narm = 0.05\n[[paths]]\nname = "M"\nmuscle = "M"\nrole = "flexor"\n'
+        'points = [ { body = "base", position = [-0.03, 0.01, 0.0] }, { body = "arm", scaled = [0.4, 0.2, 0.0] } ]\n'
+    )
+    out = tmp_path / "ex"
+    args = ["export-functions", "--out", str(out), "--urdf", str(urdf), "--muscles", str(muscles)]
+    assert main(args) == 0
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert all(io.file_sha256(out / name) == digest for name, digest in manifest["sha256"].items())
+    (out / "notes.txt").write_text("mine")
+    moved = []
+
+    def failing_move(src, dst):
+        if moved:
+            raise OSError("disk full")
+        moved.append(dst)
+        return shutil.move(src, dst)
+
+    monkeypatch.setattr(export.shutil, "move", failing_move)
+    assert main(args) == 2
+    assert not (out / "manifest.json").exists()
+    assert (out / "notes.txt").read_text() == "mine"
+    assert sorted(p.name for p in out.iterdir() if p.is_dir()) == []

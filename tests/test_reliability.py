@@ -1,6 +1,7 @@
 """Nothing silent: bad inputs refused in one line, failures visible in the results and the exit
 code (reliability issue: items 2, 3, 5, 8, 9 and 10; each test fails on the code before it)."""
 
+import json
 import math
 
 import numpy as np
@@ -138,6 +139,13 @@ def test_impossible_model_values_are_refused(tmp_path):
         (text.replace("type='revolute'", "type='spherical'"), "joint 'hinge_flex' is of type 'spherical'"),
         (text.replace("<limit lower='-2' upper='2' effort='1' velocity='1'/>", ""), "joint 'hinge_flex' has no <limit"),
         (text.replace("</robot>", ""), "not well-formed XML"),
+        # item 10: the parser's bare "not a valid URDF model" (and urdfdom's stderr) before
+        (text.replace("<child link='arm'/>", "<child link='nope'/>"), "joint 'hinge_flex': its child link 'nope' is not a <link> of the file"),
+        (text.replace("</robot>", "<link name='arm'/></robot>"), r"link name\(s\) \['arm'\] appear more than once"),
+        (text.replace("</robot>", "<link name='loose'/></robot>"), r"URDF has 2 root links \['base', 'loose'\]"),
+        (text.replace("<axis xyz='0 0 1'/>", "<axis xyz='0 0 0'/>"), "joint 'hinge_flex': its axis is the zero vector"),  # loaded silently before
+        (text.replace("<axis xyz='0 0 1'/>", "<axis xyz='0 0 z'/>"), "joint 'hinge_flex': <axis xyz='0 0 z'> must be 3 finite number"),
+        (text.replace("lower='-2'", "lower='nan'"), "joint 'hinge_flex': <limit lower='nan'> must be 1 finite number"),
     ):
         urdf.write_text(bad)
         with pytest.raises(ValueError, match=message):
@@ -207,11 +215,34 @@ def test_spline_derivatives_hold_at_high_rates(rate, frames):
     assert np.abs(a[inner, 0] + 0.5 * w * w * np.sin(w * t[inner])).max() < 0.05 * 0.5 * w * w
 
 
+def test_the_pipeline_keeps_the_acceleration_of_a_1_khz_clip(tmp_path, capsys):
+    """The issue's case: 1 Hz MCP motion sampled at 1 kHz over 0.2 s (`pipeline --motion
+    clip1k.mot`) had a peak acceleration of 6.4e-4 rad/s^2 for a true 19.6; now within 5 % at the
+    interior frames of the written joint_accelerations.sto."""
+    t = np.arange(200) / 1000.0
+    amplitude = math.radians(30)
+    motion = io.write_storage(tmp_path / "clip1k.mot", t, {"index_mcp_flex": np.degrees(amplitude * np.sin(2 * math.pi * t) + 0.6)}, in_degrees=True)
+    assert main(["pipeline", "--motion", str(motion), "--out", str(tmp_path / "run"), "--dofs", "index_mcp_flex"]) == 0
+    labels, data, _ = io.read_storage(tmp_path / "run" / "joint_accelerations.sto")
+    a = data[2:-2, labels.index("index_mcp_flex")]
+    truth = -amplitude * (2 * math.pi) ** 2 * np.sin(2 * math.pi * t[2:-2])
+    assert np.abs(a - truth).max() < 0.05 * amplitude * (2 * math.pi) ** 2
+
+
+def test_derivative_warnings_reach_the_manifest(tmp_path, capsys):
+    """A 5-frame clip is interpolated, not smoothed: the command says so and its manifest too."""
+    motion = _mcp_motion(tmp_path, frames=5)
+    assert main(["activations", "--motion", str(motion), "--out", str(tmp_path / "so"), "--dofs", "index_mcp_flex"]) == 0
+    assert "v and a: 5 frames are too few to choose the smoothing" in capsys.readouterr().out
+    manifest = json.loads((tmp_path / "so_manifest.json").read_text())
+    assert any("5 frames are too few to choose the smoothing" in w for w in manifest["warnings"])
+
+
 def test_short_clips_and_tiny_steps_are_reported():
     from hand_ocp.activation_estimation import derivatives_from_spline
 
-    t = np.arange(8) / 100.0
-    with pytest.warns(RuntimeWarning, match="v and a from 8 frames"):
+    t = np.arange(5) / 100.0
+    with pytest.warns(RuntimeWarning, match="v and a: 5 frames are too few to choose the smoothing"):
         derivatives_from_spline(t, np.sin(t)[:, None])
     with pytest.raises(ValueError, match="below 1 µs"):
         derivatives_from_spline(np.arange(30) * 1e-9, np.zeros((30, 1)))
@@ -238,3 +269,23 @@ def test_progress_and_stages_without_a_terminal(tmp_path):
     assert result.returncode == 0, result.stderr
     assert "-> static optimisation (frame mode) over 40 frames" in result.stderr
     assert [line for line in result.stderr.splitlines() if line.startswith("static optimisation:")][-1] == "static optimisation: 40/40 frames"
+
+
+def test_progress_inside_trajectory_nlps_and_marker_ik(tmp_path, markers):
+    """One NLP over every frame reports its IPOPT iterations (a line every 10 off a terminal);
+    marker IK frame by frame reports its frames. Before: no line between the stage lines."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    exe = str(Path(sys.executable).with_name("hand-ocp"))
+    motion = _mcp_motion(tmp_path, frames=40)
+    result = subprocess.run([exe, "activations", "--motion", str(motion), "--mode", "trajectory", "--out", str(tmp_path / "so")],
+                            capture_output=True, text=True, timeout=300)  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    lines = [line for line in result.stderr.splitlines() if line.startswith("static optimisation: IPOPT iteration")]
+    assert lines and lines[0] == "static optimisation: IPOPT iteration 0"
+    trc = io.write_trc(tmp_path / "m.trc", markers.names, markers.positions, markers.rate)
+    result = subprocess.run([exe, "kinematics", "--markers", str(trc), "--mode", "frame", "--out", str(tmp_path / "ik")], capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    assert [line for line in result.stderr.splitlines() if line.startswith("marker IK:")][-1] == "marker IK: 12/12 frames"

@@ -42,7 +42,7 @@ def _gaps(mask_missing):
     return runs
 
 
-def markers_to_angles(hand, markers, method="optimal", marker_set=None, mode="trajectory", smoothness=1e-10, weights=None, marker_map=None, thickness=None, bt_reference=None, d_fit_degree=2, estimate_base=True, locked=(), max_iter=300):
+def markers_to_angles(hand, markers, method="optimal", marker_set=None, mode="trajectory", smoothness=1e-10, weights=None, marker_map=None, thickness=None, bt_reference=None, d_fit_degree=2, estimate_base=True, locked=(), max_iter=300, progress=None):
     """Joint angles from marker trajectories.
 
     Parameters
@@ -74,6 +74,9 @@ def markers_to_angles(hand, markers, method="optimal", marker_set=None, mode="tr
         Optimal method: joints held at zero (reduced models).
     max_iter : int
         Optimal method: IPOPT iterations per problem; a frame that needs more is NaN.
+    progress : callable, optional
+        Optimal method: ``progress(k, T)`` after each frame (frame mode), ``progress(i, None)``
+        after each IPOPT iteration (trajectory mode).
 
     Returns
     -------
@@ -112,7 +115,7 @@ def markers_to_angles(hand, markers, method="optimal", marker_set=None, mode="tr
     else:
         q0 = None if thesis is None else _warm_start(thesis.q, t, [hand.joint_names.index(j) for j in locked])
         tic2 = time.perf_counter()
-        q, status, B = solve_optimal(hand, used, X_bh, mask, t, weights=weights, smoothness=smoothness if mode == "trajectory" else 0.0, mode=mode, q0=q0, estimate_base=estimate_base, locked=locked, max_iter=max_iter)
+        q, status, B = solve_optimal(hand, used, X_bh, mask, t, weights=weights, smoothness=smoothness if mode == "trajectory" else 0.0, mode=mode, q0=q0, estimate_base=estimate_base, locked=locked, max_iter=max_iter, progress=progress)
         timing["optimal"] = time.perf_counter() - tic2
         q[~np.isin(status, list(CONVERGED))] = np.nan  # a failed frame has no angles, never plausible ones
         X_hat = hand.marker_positions(np.nan_to_num(q), used)

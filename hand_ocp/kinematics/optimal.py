@@ -15,6 +15,7 @@ import numpy as np
 import scipy.sparse
 
 from hand_ocp import checks
+from hand_ocp.symbolic import iterations
 
 #: Bounds of the {BH} correction: Cayley vector (about ±53°) and translation, m.
 CAYLEY_BOUND = 0.5
@@ -67,7 +68,7 @@ def _marker_problem(hand, markers, estimate_base, locked):
     return _MarkerProblem(nq + nb, n, lo, hi, weighted, cost)
 
 
-def _solve_frames(prob, X, Wv, z_init, opts, warm):
+def _solve_frames(prob, X, Wv, z_init, opts, warm, progress=None):
     """One NLP per frame, each started from the previous solution unless ``warm``."""
     n = prob.n_markers
     z, P = ca.SX.sym("z", prob.nz), ca.SX.sym("P", 3 * n + n)
@@ -82,6 +83,8 @@ def _solve_frames(prob, X, Wv, z_init, opts, warm):
             interrupted()  # Ctrl-C inside IPOPT stops the loop instead of failing one frame
             status.append(solver.stats()["return_status"])
             Z[k] = np.asarray(sol["x"]).ravel()
+            if progress is not None:
+                progress(k + 1, T)
     return Z, status
 
 
@@ -97,7 +100,7 @@ def _smoothness_hessian(nz, T, c):
     return ca.MX(_triplet_dm(nz * T, rows, cols, vals))
 
 
-def _solve_trajectory(prob, X, Wv, t, z_init, opts, smoothness):
+def _solve_trajectory(prob, X, Wv, t, z_init, opts, smoothness, progress=None):
     """One NLP over all frames with a Gauss-Newton Hessian of the marker residuals."""
     T, n, nz = X.shape[0], prob.n_markers, prob.nz
     Zm = ca.MX.sym("Z", nz, T)
@@ -118,7 +121,7 @@ def _solve_trajectory(prob, X, Wv, t, z_init, opts, smoothness):
     P = ca.vertcat(ca.vec(Xp), ca.vec(Wp))
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", 0, 1)
     hess = ca.Function("nlp_hess_l", [ca.vec(Zm), P, lam_f, lam_g], [lam_f * ca.triu(H)], ["x", "p", "lam_f", "lam_g"], ["hess_gamma_x_x"])
-    solver = ca.nlpsol("marker_ik_trajectory", "ipopt", {"x": ca.vec(Zm), "p": P, "f": cost}, {**opts, "hess_lag": hess})
+    solver, _callback = iterations.with_progress("marker_ik_trajectory", {"x": ca.vec(Zm), "p": P, "f": cost}, {**opts, "hess_lag": hess}, progress)
     p = np.concatenate([np.concatenate([X[k] for k in range(T)], axis=1).ravel(order="F"), Wv.ravel()])
     with checks.interrupt_guard() as interrupted:
         sol = solver(x0=z_init.ravel(), p=p, lbx=np.tile(prob.lower, T), ubx=np.tile(prob.upper, T))
@@ -137,7 +140,7 @@ def _base_correction(Z, nq):
     return B
 
 
-def solve_optimal(hand, markers, X_bh, mask, t, weights=None, smoothness=1e-10, mode="trajectory", q0=None, tol=1e-10, max_iter=300, estimate_base=True, locked=()):
+def solve_optimal(hand, markers, X_bh, mask, t, weights=None, smoothness=1e-10, mode="trajectory", q0=None, tol=1e-10, max_iter=300, estimate_base=True, locked=(), progress=None):
     """Marker least squares over joint angles and, optionally, a correction of {BH}.
 
     ``min sum_k sum_i w_i m_ki |B_k X_hat_i(q_k) - X_ki|^2 + lambda sum_k |z_{k+1} - z_k|^2 / h_k``
@@ -157,6 +160,9 @@ def solve_optimal(hand, markers, X_bh, mask, t, weights=None, smoothness=1e-10, 
     estimate_base : bool
     locked : sequence of str
         Joints held at 0 (reduced models, :func:`hand_ocp.kinematics.compare_models`).
+    progress : callable, optional
+        ``progress(k, T)`` after each frame (frame mode), ``progress(i, None)`` after each IPOPT
+        iteration (trajectory mode).
 
     Returns
     -------
@@ -179,8 +185,8 @@ def solve_optimal(hand, markers, X_bh, mask, t, weights=None, smoothness=1e-10, 
         z_init[:, : hand.nq] = np.asarray(q0, float)
     z_init = np.clip(z_init, prob.lower, prob.upper)
     if mode == "frame":
-        Z, status = _solve_frames(prob, X, Wv, z_init, opts, warm=q0 is not None)
+        Z, status = _solve_frames(prob, X, Wv, z_init, opts, warm=q0 is not None, progress=progress)
     else:
-        Z, status = _solve_trajectory(prob, X, Wv, t, z_init, opts, smoothness)
+        Z, status = _solve_trajectory(prob, X, Wv, t, z_init, opts, smoothness, progress)
     B = _base_correction(Z, hand.nq) if estimate_base else np.tile(np.eye(4), (T, 1, 1))
     return Z[:, : hand.nq], status, B

@@ -37,13 +37,12 @@ from __future__ import annotations
 
 import io
 import math
-from xml.etree import ElementTree
 from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from hand_ocp.io.atomic import write_text
-from hand_ocp.model import anthropometry, tables
+from hand_ocp.model import anthropometry, tables, urdf_validation
 from hand_ocp.names import DEG, FINGERS, SEGMENT_LINK
 
 
@@ -513,50 +512,9 @@ def upper_limb33_urdf(geometry=None):
     return build(geometry, upper_limb=True)[1]
 
 
-def check_urdf_physics(text):
-    """Refuse, with the element named, what no hand model can be: a malformed XML file, joints
-    other than revolute/prismatic/fixed, a movable joint without ``<limit>`` or with lower >=
-    upper, a non-positive mass or a negative principal inertia."""
-    try:
-        root = ElementTree.fromstring(text)
-    except ElementTree.ParseError as exc:
-        raise ValueError(f"malformed URDF: not well-formed XML ({exc})") from None
-    for joint in root.iter("joint"):
-        name, kind = joint.get("name", "?"), joint.get("type", "?")
-        if kind not in ("revolute", "prismatic", "fixed"):
-            raise ValueError(f"URDF joint '{name}' is of type '{kind}'; hand_ocp models take revolute, prismatic and fixed joints (split multi-DoF joints)")
-        if kind == "fixed":
-            continue
-        limit = joint.find("limit")
-        if limit is None or limit.get("lower") is None or limit.get("upper") is None:
-            raise ValueError(f"URDF joint '{name}' has no <limit lower=... upper=...>: hand_ocp needs its range of motion")
-        if not float(limit.get("lower")) < float(limit.get("upper")):
-            raise ValueError(f"URDF joint '{name}': lower limit {limit.get('lower')} is not below upper limit {limit.get('upper')}")
-    for link in root.iter("link"):
-        inertial = link.find("inertial")
-        if inertial is None:
-            continue
-        mass = inertial.find("mass")
-        if mass is not None and not float(mass.get("value", "nan")) > 0:
-            raise ValueError(f"URDF link '{link.get('name')}' has mass {mass.get('value')}; masses must be positive (kg)")
-        inertia = inertial.find("inertia")
-        if inertia is not None and any(float(inertia.get(k, "0")) < 0 for k in ("ixx", "iyy", "izz")):
-            raise ValueError(f"URDF link '{link.get('name')}' has a negative principal inertia (kg·m²)")
-
-
 def validate_urdf(text):
-    """Parse URDF text with yourdfpy and return the URDF object; raise ValueError if invalid."""
-    import yourdfpy  # lazy: yourdfpy pulls in trimesh (about 1 s), needed only to validate
-
-    check_urdf_physics(text)
-
-    try:
-        robot = yourdfpy.URDF.load(io.StringIO(text), build_scene_graph=False, load_meshes=False)
-    except Exception as exc:  # yourdfpy raises several parser error types
-        raise ValueError(f"malformed URDF: {exc}") from exc
-    if not robot.validate():
-        raise ValueError("URDF failed yourdfpy validation")
-    return robot
+    """See :func:`hand_ocp.model.urdf_validation.validate_urdf`."""
+    return urdf_validation.validate_urdf(text)
 
 
 def write_urdf(text, path):

@@ -19,12 +19,14 @@ from hand_ocp.names import FINGERS
 from hand_ocp.reports import figures as plots
 from hand_ocp.reports import markdown, motions, pipeline, scenarios, validation
 
-def full_pipeline(hand, out_dir, log=print, duration=2.0, rate=50.0, noise=0.0005):
+def full_pipeline(hand, out_dir, log=print, duration=2.0, rate=50.0, noise=0.0005, failures=None):
     """Synthetic markers of a whole-hand grasp -> optimal IK -> the whole pipeline.
 
     The markers (Fig 2.7 set, 0.5 mm noise, a moving hand base) are written to
-    ``out_dir/grasp_markers.c3d`` first, then read back as a user's file would be.
+    ``out_dir/grasp_markers.c3d`` first, then read back as a user's file would be. Frames a
+    solver failed in are appended to ``failures`` (one sentence per stage).
     """
+    failures = [] if failures is None else failures
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     model = hand.pinocchio_model
@@ -45,7 +47,10 @@ def full_pipeline(hand, out_dir, log=print, duration=2.0, rate=50.0, noise=0.000
     thesis_files = io.write_kinematics(out / "grasp_q_thesis.mot", thesis, hand.joint_names)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # reserves are in the summary
-        rows, _ = pipeline.run(hand, kin.t, kin.q, out)
+        rows, res = pipeline.run(hand, kin.t, kin.q, out)
+    for stage, ok in (("marker IK", kin.converged), ("static optimisation", res.success)):
+        if not ok.all():
+            failures.append(f"{stage} of the grasp failed in {int((~ok).sum())} of {ok.size} frames")
     for line in pipeline.format_summary(rows).splitlines():
         log("  " + line)
     return [c3d, *thesis_files] + [Path(p) for r in rows for p in r["outputs"]]
@@ -106,7 +111,7 @@ def _skeletal_dynamics_outputs(hand, out, log):
     return report, files
 
 
-def _muscle_outputs(hand, out, log):
+def _muscle_outputs(hand, out, log, failures):
     """Models 3-5: moment-arm figures, Hill curves, the Fig 3.30 scenario and Fig 3.28."""
     names = hand.joint_names
     log(f"musculotendon kinematics: {hand.n_paths} paths, exact moment arms by AD")
@@ -122,6 +127,8 @@ def _muscle_outputs(hand, out, log):
         idx = [res.path_names.index(n) for n in res.paths]
         peaks = ", ".join(f"{res.path_names[i]} {res.u[:, i].max():.2f}" for i in idx)
         log(f"  Eq 2.34 index MCP F/E (Fig 3.30), {label}: peak u {peaks}; required torque {res.tau.min():+.3f} to {res.tau.max():+.3f} N·m; {int(res.success.sum())}/{len(res.t)} frames converged")
+        if not res.success.all():
+            failures.append(f"the Fig 3.30 scenario ({label}) failed in {int((~res.success).sum())} of {res.success.size} frames")
     fig = plots.activations(scenario["t"], np.degrees(scenario["q"]), scenario["results"], "Index MCP F/E through the MCP motion of Eq 2.34: activations (cf. thesis Fig 3.30)")
     files.append(plots.save(fig, out / "fig3_30_index_mcp_activations.png"))
     t3 = scenario["t"]
@@ -131,11 +138,15 @@ def _muscle_outputs(hand, out, log):
     fig = plots.normalised_lengths(t3, np.degrees(scenario["q"]), hand.normalised_muscle_length(q3), hand.path_names, groups,
                                    "Normalised muscle lengths over the Eq 2.34 index MCP motion (cf. thesis Fig 3.28)")  # fmt: skip
     files.append(plots.save(fig, out / "fig3_28_normalised_lengths.png"))
-    return files + full_pipeline(hand, out / "pipeline", log)
+    return files + full_pipeline(hand, out / "pipeline", log, failures=failures)
 
 
 def run(hand, out_dir, log=print):
-    """Write the demo outputs into ``out_dir`` and return the §2.3.2 report dict."""
+    """Write the demo outputs into ``out_dir`` and return the §2.3.2 report dict.
+
+    Raises ValueError after writing everything if a solver failed in any frame (their rows are
+    NaN in the outputs), so that ``hand-ocp demo`` exits non-zero.
+    """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     log(f"model: {hand.description} ({hand.nq} DoF), symbolic backend: {symbolic.backend_name()}")
@@ -143,7 +154,10 @@ def run(hand, out_dir, log=print):
     files = [urdf.write_urdf(hand.urdf_text, out / f"hand26_{hand.side}.urdf")]
     report, more = _skeletal_dynamics_outputs(hand, out, log)
     files += more + kinematic_models(hand, out, log)
+    failures = []
     if hand.muscle_paths:
-        files += _muscle_outputs(hand, out, log)
+        files += _muscle_outputs(hand, out, log, failures)
     log("wrote: " + ", ".join(str(f) for f in files))
+    if failures:
+        raise ValueError("demo: " + "; ".join(failures) + " (those rows are NaN in the outputs)")
     return report

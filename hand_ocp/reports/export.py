@@ -56,8 +56,10 @@ def export_functions(hand, out):
 
     As ``.casadi`` files, one C source with a header, ``libhand_ocp_muscles.so`` (portable
     ``-O2``, no ``-march=native``: the library is meant to be shipped) and ``manifest.json``
-    (units, names, shapes). Everything is built in a temporary folder first and moved in
-    only when complete. Returns the Functions.
+    (units, names, shapes, the SHA-256 of each file). Everything is built in a temporary folder
+    first; then the old ``manifest.json`` is removed, the files are moved in (the folder may hold
+    the user's other files, so it is not replaced whole), and the new manifest is written last:
+    a folder with a manifest is a complete set whose hashes match. Returns the Functions.
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -84,6 +86,9 @@ def export_functions(hand, out):
             },
             "dJ_dq_layout": "row i * nq + k holds d J[i, k] / d q",
         }
+        # the old manifest goes first: while files are being replaced one by one the folder holds
+        # no manifest, so an interrupted export never looks like a complete set
+        (out / "manifest.json").unlink(missing_ok=True)
         for item in tmp.iterdir():
             shutil.move(str(item), str(out / item.name))
         # written last: its presence means the set is complete, its hashes say which files belong to it

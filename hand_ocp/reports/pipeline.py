@@ -64,7 +64,7 @@ def run(hand, t, q, out_dir, mode="frame", dofs=None, convention="physical", pro
     say("kinematics: joint velocities and accelerations")
     tic = time.perf_counter()
     q = np.atleast_2d(checks.states(q, hand.joint_names, "q"))
-    v, a = derivatives_from_spline(np.asarray(t, float), q)
+    v, a = derivatives_from_spline(np.asarray(t, float), q, names=hand.joint_names)
     names = hand.joint_names
     files = [
         io.write_storage(out / "joint_angles.mot", t, {n: np.degrees(q[:, j]) for j, n in enumerate(names)}, name="joint angles", in_degrees=True),

@@ -53,7 +53,7 @@ def _versions():
     return out
 
 
-def write_manifest(path, command, inputs, options, outputs, stages=(), frame_status=None, allowed_failures=False):
+def write_manifest(path, command, inputs, options, outputs, stages=(), frame_status=None, allowed_failures=False, warnings=()):
     """Write the manifest of a run, last and atomically; returns its path.
 
     Parameters
@@ -71,6 +71,10 @@ def write_manifest(path, command, inputs, options, outputs, stages=(), frame_sta
         Per stage: name, seconds, status.
     frame_status : sequence of str, optional
         Per-frame solver status.
+    allowed_failures : bool
+        ``--allow-failures`` was given.
+    warnings : sequence of str
+        Every warning the run printed (derivatives the data do not support, reserves, ...).
     """
     frames = None
     if frame_status is not None:
@@ -85,6 +89,7 @@ def write_manifest(path, command, inputs, options, outputs, stages=(), frame_sta
         "stages": list(stages),
         "frames": frames,
         "allowed_failures": allowed_failures,
+        "warnings": [str(w) for w in dict.fromkeys(warnings)],
         "outputs": {Path(p).name: file_sha256(p) for p in outputs},
         "complete": True,
     }
