@@ -128,6 +128,13 @@ def cmd_validate(args):
               f"ratio {r['ratio']:+.2f}{'' if r['sign_ok'] else '  WRONG SIGN'}")
     summary = validation.comparison_summary(rows)
     print(f"independent checks: {summary['n']}, sign right {100 * summary['sign_ok']:.0f} %, within ±30 % {100 * summary['magnitude_ok']:.0f} %")
+    excursions = validation.excursion_comparison(hand)
+    for r in excursions:
+        print(f"{r['source']:<38} {r['path']:<6} {r['dof']:<16} {r['role']:<5} {r['model'] * 1e3:+7.2f} mm  ref {r['reference'] * 1e3:+6.2f} mm  "
+              f"ratio {r['ratio']:+.2f}{'' if r['sign_ok'] else '  WRONG SIGN'}  (mean over 0-{np.degrees(r['range']):.0f} deg)")
+    summary = validation.comparison_summary(excursions)
+    if summary["n"]:
+        print(f"excursion checks (An et al. 1983): {summary['n']}, sign right {100 * summary['sign_ok']:.0f} %, within ±25 % {100 * summary['magnitude_ok']:.0f} %")
     print("similarity s (Eq 3.18): n.a. -- no measured moment-arm curves available (see report)")
     print(f"wrote {out / 'moment_arm_validation.md'}, " + ", ".join(str(f) for f in files))
 

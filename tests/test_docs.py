@@ -23,6 +23,8 @@ def test_sign_table_in_docs_is_current(hand):
     assert "| NO |" not in table
     ketchum = text.split("<!-- ketchum table begin -->\n")[1].split("\n<!-- ketchum table end -->")[0]
     assert ketchum == markdown.ketchum_table_markdown(hand), "docs/muscles.md is stale: run `make docs`"
+    excursions = text.split("<!-- excursion table begin -->\n")[1].split("\n<!-- excursion table end -->")[0]
+    assert excursions == markdown.excursion_table_markdown(hand), "docs/muscles.md is stale: run `make docs`"
 
 
 def test_muscle_dynamics_doc_is_current(hand):

@@ -71,3 +71,29 @@ def test_sweeps_move_one_dof_within_its_range(hand):
         moving = np.nonzero(np.ptp(s["q"], axis=0))[0]
         assert moving.tolist() == [j]
         assert s["q"][0, j] == lo[j] and s["q"][-1, j] == hi[j]
+
+
+def test_an_1983_excursions_are_converted_once_from_the_printed_table():
+    """FP at the PIP: 14.06 mm per 100 deg -> 8.055 mm mean moment arm, a flexor; UI at the
+    DIP: 2.39 mm per 100 deg, an extensor there (the extensor mechanism)."""
+    assert len(tables.AN_1983_INDEX) == 18
+    rom, value, sd = tables.AN_1983_INDEX[("pip", "FP")]
+    assert rom == pytest.approx(np.radians(89.5), abs=1e-12)
+    assert value == pytest.approx(14.06e-3 / np.radians(100.0), abs=1e-12) and sd == pytest.approx(2.03e-3 / np.radians(100.0), abs=1e-12)
+    assert tables.AN_1983_INDEX[("dip", "UI")][1] == pytest.approx(-2.39e-3 / np.radians(100.0), abs=1e-12)
+    assert tables.AN_1983_INDEX[("mcp", "UI")][1] > 0
+
+
+def test_an_1983_excursion_equals_the_mean_of_the_ad_moment_arm(hand):
+    """Excursion / range (lengths) == the mean of J = -dl/dq (AD) over the range (200-point
+    Gauss-Legendre): two computations that share nothing but the path. Bound 1e-6 m, far below
+    the 0.3-5 mm differences the check reports; a wrap onset puts a kink in J (LU1 at the PIP:
+    1.2e-6 m off with 20 points, within the bound from 200)."""
+    nodes, weights = np.polynomial.legendre.leggauss(200)
+    for r in validation.excursion_comparison(hand):
+        j, i = hand.joint_names.index(r["dof"]), hand.path_names.index(r["path"])
+        q = np.zeros((nodes.size, hand.nq))
+        q[:, j] = r["range"] * (nodes + 1) / 2
+        mean = float(np.sum(weights * hand.moment_arms(q)[:, i, j]) / 2)
+        assert abs(mean - r["model"]) < 1e-6, (r["path"], r["dof"])
+        assert r["role"] == "check"

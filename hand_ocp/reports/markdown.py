@@ -10,6 +10,7 @@ import numpy as np
 from hand_ocp.hand import Hand
 from hand_ocp.io.atomic import write_text
 from hand_ocp.musculotendon_paths import crossed_joints
+from hand_ocp.names import DEG
 from hand_ocp.reports import postures, reference, scenarios, validation
 from hand_ocp.reports.scenarios import dof_table
 
@@ -93,6 +94,13 @@ def report_markdown(hand, result=None):
         f"Over the {summary['n']} `check` rows: sign right in {100 * summary['sign_ok']:.0f} %, magnitude within ±30 % in",
         f"{100 * summary['magnitude_ok']:.0f} %.",
         "",
+        "## Excursions over the range of motion against An et al. (1983)",
+        "",
+        "Each index joint swept alone from 0 to An et al.'s mean range; excursion / range is the mean",
+        "moment arm over the range. An et al. (1983) set nothing in the geometry: every row is a check.",
+        "",
+        excursion_table_markdown(hand),
+        "",
         "## Similarity coefficient (Eq 3.18)",
         "",
         "`s` needs a measured moment-arm curve over joint angle (An et al. 1983, Smutz et al. 1998);",
@@ -126,6 +134,23 @@ def an_table_markdown(hand):
     return comparison_table_markdown([r for r in validation.reference_comparison(hand) if r["source"].startswith("An")])
 
 
+def excursion_table_markdown(hand, rows=None):
+    """The An et al. (1983) excursion comparison of docs/muscles.md and the validation report."""
+    rows = validation.excursion_comparison(hand) if rows is None else rows
+    lines = [
+        "| path | DoF | range [deg] | hand_ocp mean moment arm [mm] | An et al. 1983 [mm] (SD) | ratio | sign | within ±25 % |",
+        "|---|---|---:|---:|---:|---:|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['path']} | `{r['dof']}` | {r['range'] / DEG:.1f} | {r['model'] * 1e3:+.2f} | {r['reference'] * 1e3:+.2f} ({r['reference_sd'] * 1e3:.2f}) | "
+            f"{r['ratio']:+.2f} | {'ok' if r['sign_ok'] else 'WRONG'} | {'yes' if r['magnitude_ok'] else 'no'} |"
+        )
+    summary = validation.comparison_summary(rows)
+    lines += ["", f"{summary['n']} checks: sign right in {100 * summary['sign_ok']:.0f} %, within ±25 % in {100 * summary['magnitude_ok']:.0f} %."]
+    return "\n".join(lines)
+
+
 def _replace_between(text, name, body):
     begin, end = f"<!-- {name} begin -->\n", f"\n<!-- {name} end -->"
     head, rest = text.split(begin)
@@ -137,7 +162,8 @@ def update_docs(hand, path):
     path = Path(path)
     text = _replace_between(path.read_text(), "sign table", sign_table_markdown(hand))
     text = _replace_between(text, "ketchum table", ketchum_table_markdown(hand))
-    write_text(path, _replace_between(text, "an table", an_table_markdown(hand)))
+    text = _replace_between(text, "an table", an_table_markdown(hand))
+    write_text(path, _replace_between(text, "excursion table", excursion_table_markdown(hand)))
     write_text(path.with_name("muscle_dynamics.md"), muscle_dynamics_markdown(hand))
 
 

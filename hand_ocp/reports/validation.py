@@ -1,12 +1,14 @@
 """Moment-arm and operating-range validation (thesis §3.2.1 C, §3.3.1): numbers, no text.
 
 Reference data available to hand_ocp (:mod:`hand_ocp.model.tables`): Ketchum et al. (1978)
-FDP/FDS moment arms of the four fingers near neutral, and An et al. (1979) normative tendon
+FDP/FDS moment arms of the four fingers near neutral; An et al. (1979) normative tendon
 locations of the index finger (as used by Wu et al. 2008), whose offsets from the joint axis
-give near-neutral moment arms. The cadaver curves the thesis compares with (An et al. 1983,
-Smutz et al. 1998) are not available, so the similarity coefficient ``s`` (Eq 3.18,
-:func:`hand_ocp.musculotendon_paths.similarity`) has no measured curve to be computed
-against; the report says so rather than print a number.
+give near-neutral moment arms; and An et al. (1983) Table 2, index tendon excursions over each
+joint's range of motion (a mean moment arm over the range, measured on another set of hands
+and by another method: tendon displacement, not coordinates). The moment-arm curves the thesis
+compares with (An et al. 1983 figures, Smutz et al. 1998) are not available, so the
+similarity coefficient ``s`` (Eq 3.18, :func:`hand_ocp.musculotendon_paths.similarity`) has no
+measured curve to be computed against; the report says so rather than print a number.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ import numpy as np
 
 from hand_ocp import musculotendon_dynamics
 from hand_ocp.model.muscle_design import KETCHUM_INDEX_FDP
-from hand_ocp.model.tables import AN_1979_INDEX, KETCHUM_1978
+from hand_ocp.model.tables import AN_1979_INDEX, AN_1983_INDEX, KETCHUM_1978
 from hand_ocp.musculotendon_paths import crossed_joints
 from hand_ocp.names import DIGIT_NUMBER
 
@@ -78,6 +80,46 @@ def reference_comparison(hand):
             add("An et al. 1979 (index, Wu et al. 2008)", name, f"index_{joint}_flex", flex, "check")
             if joint == "mcp":
                 add("An et al. 1979 (index, Wu et al. 2008)", name, "index_mcp_abd", abd, "check")
+    return rows
+
+
+#: Paths of the default hand that follow each of An et al.'s (1983) index tendons.
+AN_1983_TENDON_PATHS = {"FP": ("FDP2",), "FS": ("FDS2",), "EI": ("EIP",), "EC": ("EDC2",), "LU": ("LU1",), "RI": ("DI1-I", "DI1-T"), "UI": ("PI1",)}
+#: Excursions within this ratio band count as matching (the issue's acceptance: +-25 %).
+EXCURSION_BAND = (0.75, 1.25)
+
+
+def excursion_comparison(hand):
+    """Signed tendon excursions of the index paths against An et al. (1983) Table 2.
+
+    Each joint is swept alone from 0 to An's mean range of motion (the other joints at 0) and
+    the excursion ``l_mt(0) - l_mt(range)`` divided by the range: the mean moment arm over the
+    range, m (flexion positive), the quantity An's excursion per 100 degrees measures. All rows
+    are checks: An et al. (1983) set nothing in the default geometry.
+
+    Returns
+    -------
+    list of dict
+        ``source, path, dof, range`` (rad), ``model``, ``reference``, ``reference_sd`` (m),
+        ``ratio``, ``sign_ok``, ``magnitude_ok`` (within :data:`EXCURSION_BAND`), ``role``.
+    """
+    names, joints = hand.path_names, hand.joint_names
+    rows = []
+    for (joint, tendon), (rom, ref, sd) in AN_1983_INDEX.items():
+        dof = f"index_{joint}_flex"
+        if dof not in joints:
+            continue
+        q0, q1 = np.zeros(hand.nq), np.zeros(hand.nq)
+        q1[joints.index(dof)] = rom
+        l0, l1 = hand.musculotendon_length(q0), hand.musculotendon_length(q1)
+        for name in AN_1983_TENDON_PATHS[tendon]:
+            if name not in names:
+                continue
+            value = float(l0[names.index(name)] - l1[names.index(name)]) / rom
+            ratio = value / ref
+            rows.append({"source": "An et al. 1983 (index excursions)", "path": name, "dof": dof, "range": rom, "model": value, "reference": ref,
+                         "reference_sd": sd, "ratio": ratio, "sign_ok": value * ref > 0,
+                         "magnitude_ok": EXCURSION_BAND[0] <= ratio <= EXCURSION_BAND[1], "role": "check"})  # fmt: skip
     return rows
 
 
