@@ -25,9 +25,10 @@ DoF with a heavy penalty ``W_r`` (N·m⁻²), default exponent ``p = 2`` and wei
     solution.
 
 ``dofs`` restricts the torque balance to some DoFs (e.g. ``["index_mcp_flex"]``, the thesis'
-case); by default it covers every actuated DoF (all but the passive thumb IP P/S, which
-contact drives, thesis §2.2.1 A; name it in ``dofs`` to include it). Only the paths with a moment arm about them take part, and every other joint is held
-at the given ``q``. ``v`` and ``a`` default to the first and second derivatives of a quintic
+case); by default it covers every DoF but those of ``hand_ocp.model.urdf.LIGAMENT_HELD``: the
+thumb IP P/S, which contact drives (thesis §2.2.1 A), and the palm arc CMC4/CMC5, which the
+ligaments hold; name them in ``dofs`` to include them. Only the paths with a moment arm about
+them take part, and every other joint is held at the given ``q``. ``v`` and ``a`` default to the first and second derivatives of a quintic
 smoothing spline of ``q`` with the smoothing chosen by generalised cross-validation
 (:mod:`hand_ocp.smoothing_spline`, the criterion of Woltring's GCVSPL that OpenSim's tools use).
 """
@@ -180,7 +181,7 @@ class _Problem:
     """The per-frame pieces shared by both modes (built once, on SX)."""
 
     def __init__(self, hand, dofs, model, exponent, weights, reserve_weight):
-        if dofs is None:  # every actuated DoF: the passive thumb IP P/S is driven by contact, not muscles
+        if dofs is None:  # every actuated DoF: not the thumb IP P/S (contact) nor the palm arc (ligaments)
             passive = {d.name for d in (hand.dofs or []) if d.passive}
             dofs = [n for n in hand.joint_names if n not in passive]
         unknown = [d for d in dofs if d not in hand.joint_names]

@@ -3,7 +3,7 @@
 A ``Hand`` is immutable, like a Pinocchio ``Model``: everything its cached
 ``casadi.Function`` graphs are built from (the URDF, gravity, passive parameters, muscle
 paths) is fixed at construction, and assigning a public attribute raises. Variants are new
-objects: :meth:`Hand.with_passive`, :meth:`Hand.with_gravity`.
+objects: :meth:`Hand.with_passive`, :meth:`Hand.with_gravity`, :meth:`Hand.with_tendon_slack`.
 """
 
 from __future__ import annotations
@@ -112,7 +112,7 @@ class Hand:
             chain = functools.partial(musculotendon_paths.on_chain, model)
             rest = musculotendon_paths.numeric_placements(model, np.zeros(model.nq))
             paths = tuple(muscle_file.load(muscles, links, reference_lengths, side=self.side, on_chain=chain, rest_placements=rest))
-        d["muscle_paths"] = paths
+        d["muscle_paths"] = musculotendon_paths.check_coordinates(paths, self._joint_names)
 
     def __setattr__(self, name, value):
         raise AttributeError(f"Hand is immutable ({name!r} cannot be set); use Hand.with_passive(...) or Hand.with_gravity(...) for variants")
@@ -429,10 +429,13 @@ class Hand:
         p, R = self._pinocchio()[0]["body_placements"](q)
         return {name: (p[:, k], R[:, 3 * k : 3 * k + 3]) for k, name in enumerate(self.body_names)}
 
+    def _angle(self, q):  # name -> q[index], for the moving points of the paths
+        return lambda name: q[self.joint_names.index(name)]
+
     def _length_expr(self, q):
         self._require_muscles()
-        placements = self._placements(q)
-        return ca.vertcat(*[musculotendon_paths.path_length(path, placements) for path in self.muscle_paths])
+        placements, angle = self._placements(q), self._angle(q)
+        return ca.vertcat(*[musculotendon_paths.path_length(path, placements, angle) for path in self.muscle_paths])
 
     @cached_function(compilable=True)
     def musculotendon_length_fun(self):
@@ -516,8 +519,8 @@ class Hand:
         """``wrapping(q) -> w`` (n_obstacles,): wrap flags 1, 0, 2 or -1 (see :meth:`wrapping`), Eq 3.6."""
         q = ca.SX.sym("q", self.nq)
         self._require_muscles()
-        placements = self._placements(q)
-        flags = [musculotendon_paths.wrapping_flags(p, placements) for p in self.muscle_paths if p.obstacles]
+        placements, angle = self._placements(q), self._angle(q)
+        flags = [musculotendon_paths.wrapping_flags(p, placements, angle) for p in self.muscle_paths if p.obstacles]
         return ca.Function("wrapping", [q], [ca.vertcat(*flags)], ["q"], ["w"])
 
     def wrapping(self, q):

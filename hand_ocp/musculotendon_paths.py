@@ -88,15 +88,52 @@ class Obstacle:
         object.__setattr__(self, "radius", float(self.radius))
 
 
+#: Highest power of the joint angle a moving point's coordinates may use.
+MAX_MOVING_DEGREE = 6
+
+
 @dataclass(frozen=True)
 class Point:
-    """A bounding point fixed in a link (``position`` in the link frame, m)."""
+    """A bounding point of a path: fixed in a link, or moving with one joint angle.
+
+    Attributes
+    ----------
+    body : str
+        URDF link whose frame the point is expressed in.
+    position : numpy.ndarray, shape (3,)
+        In the link frame, m (at ``theta = 0`` for a moving point).
+    coordinate : str or None
+        A moving point's joint (OpenSim's ``MovingPathPoint``): its position in ``body`` is
+        ``position + sum_k coefficients[k - 1] theta^k``, ``theta`` the joint's angle (rad).
+        Its moment arm about that joint then includes the point's motion (``J = -dl/dq`` by
+        AD through the polynomial).
+    coefficients : numpy.ndarray, shape (K, 3)
+        m / rad^k, k = 1 .. K <= ``MAX_MOVING_DEGREE``; empty for a fixed point.
+    """
 
     body: str
     position: np.ndarray
+    coordinate: str = None
+    coefficients: np.ndarray = ()
 
     def __post_init__(self):
         object.__setattr__(self, "position", readonly(self.position))
+        coefficients = np.asarray(self.coefficients, float).reshape(-1, 3)
+        if (self.coordinate is None) != (coefficients.shape[0] == 0):
+            raise ValueError("a moving point needs both a coordinate and its coefficients (a fixed point neither)")
+        if coefficients.shape[0] > MAX_MOVING_DEGREE:
+            raise ValueError(f"a moving point's polynomial has degree {coefficients.shape[0]} > {MAX_MOVING_DEGREE}")
+        object.__setattr__(self, "coefficients", readonly(coefficients))
+
+    def local(self, theta=0.0):
+        """Position in ``body`` at the joint angle ``theta`` (float or SX), m."""
+        if self.coordinate is None:
+            return self.position
+        out, power = ca.DM(self.position) if isinstance(theta, (ca.SX, ca.MX)) else np.array(self.position, float), 1.0
+        for row in self.coefficients:
+            power = power * theta
+            out = out + power * (ca.DM(row) if isinstance(theta, (ca.SX, ca.MX)) else row)
+        return out
 
 
 @dataclass(frozen=True)
@@ -221,10 +258,17 @@ def tangent_points(P, S, radius):
 
 
 # -- building expressions -----------------------------------------------------------------
-def point_in_world(point, placements):
-    """World position of a bounding point: ``p_body + R_body @ position`` (SX, m)."""
+def point_in_world(point, placements, angle=None):
+    """World position of a bounding point: ``p_body + R_body @ local`` (SX, m).
+
+    ``angle(name)`` gives a joint's angle (SX) for moving points.
+    """
     p, R = placements[point.body]
-    return p + ca.mtimes(R, ca.DM(point.position))
+    if point.coordinate is None:
+        return p + ca.mtimes(R, ca.DM(point.position))
+    if angle is None:
+        raise ValueError(f"point on {point.body} moves with {point.coordinate}: its joint angle is needed")
+    return p + ca.mtimes(R, point.local(angle(point.coordinate)))
 
 
 def _in_obstacle_frame(obstacle, placements, *points):
@@ -241,15 +285,25 @@ def segment_length(A, B, obstacle, placements):
     return wrap_length(*_in_obstacle_frame(obstacle, placements, A, B), obstacle.radius)[0]
 
 
-def path_length(path, placements):
-    """Musculotendon length ``l_mt,i(q)`` of one path (Eq 3.1), SX, m."""
-    X = [point_in_world(pt, placements) for pt in path.points]
+def check_coordinates(paths, joint_names):
+    """``paths``, or a ValueError naming the first moving point whose joint the model lacks."""
+    for path in paths:
+        for pt in path.points:
+            if pt.coordinate is not None and pt.coordinate not in joint_names:
+                raise ValueError(f"path {path.name}: a point moves with '{pt.coordinate}', which is not a joint of this model")
+    return paths
+
+
+def path_length(path, placements, angle=None):
+    """Musculotendon length ``l_mt,i(q)`` of one path (Eq 3.1), SX, m (``angle``: see
+    :func:`point_in_world`)."""
+    X = [point_in_world(pt, placements, angle) for pt in path.points]
     return sum(segment_length(X[n], X[n + 1], path.obstacles.get(n), placements) for n in range(len(X) - 1))
 
 
-def wrapping_flags(path, placements):
+def wrapping_flags(path, placements, angle=None):
     """SX vector of the wrap flag of each obstacle of ``path``, in segment order (see the module notes)."""
-    X = [point_in_world(pt, placements) for pt in path.points]
+    X = [point_in_world(pt, placements, angle) for pt in path.points]
     flags = [wrap_length(*_in_obstacle_frame(ob, placements, X[n], X[n + 1]), ob.radius)[1] for n, ob in sorted(path.obstacles.items())]
     return ca.vertcat(*flags)
 
@@ -318,8 +372,9 @@ def on_chain(model, link, a, b):
 
 
 def crossed_joints(model, path):
-    """Names of the joints a path crosses (between the links of consecutive points)."""
-    out = set()
+    """Names of the joints a path crosses (between the links of consecutive points, and the
+    joints its moving points follow)."""
+    out = {model.getJointId(pt.coordinate) for pt in path.points if pt.coordinate is not None}
     bodies = [pt.body for pt in path.points]
     for a, b in zip(bodies[:-1], bodies[1:]):
         out |= set(joints_between(model, a, b))

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from hand_ocp import activation_estimation, musculotendon_dynamics as md
+from hand_ocp.model import urdf
 from hand_ocp.reports import motions, validation
 
 
@@ -213,7 +214,8 @@ def test_full_hand_grasp_both_modes(hand):
         traj = hand.estimate_activations(t, q, v, a, mode="trajectory")
     for res in (frame, traj):
         assert res.success.all(), set(res.status)
-        assert res.u.shape == (201, 47) and res.reserve.shape == (201, 25)
+        balanced = hand.nq - len(urdf.LIGAMENT_HELD)  # 21: not the thumb IP P/S nor the palm arc
+        assert res.u.shape == (201, 47) and res.reserve.shape == (201, balanced)
         assert "thumb_ip_ps" not in res.dof_names  # passive DoF: driven by contact
         assert _balance_residual(hand, res, q, v, a) < BALANCE_TOL
         assert res.u.min() >= 0 and res.u.max() <= 1

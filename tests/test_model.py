@@ -37,7 +37,7 @@ def test_joint_order_is_the_thesis_order(hand):
     assert hand.nq == 26
     assert hand.joint_names == THESIS_ORDER
     assert hand.joint_names[7] == "index_mcp_flex"  # q_8 of Eq 3.17
-    assert [d.name for d in hand.dofs if d.passive] == ["thumb_ip_ps"]
+    assert [d.name for d in hand.dofs if d.passive] == ["thumb_ip_ps", "ring_cmc_abd", "ring_cmc_flex", "little_cmc_abd", "little_cmc_flex"]
 
 
 def test_upper_limb_has_33_dofs(upper_limb):

@@ -33,7 +33,7 @@ def test_joint_sample_spans_the_range_jointly(hand):
 
 def test_operating_range_calibration_keeps_every_path_it_can(hand):
     """With tendon_slack="operating_range" a path leaves Eq 3.29 over the joint sample exactly
-    when its excursion exceeds (1.7 - 0.5) l_m,o; the rest calibration (the default) leaves 19."""
+    when its excursion exceeds (1.7 - 0.5) l_m,o; the rest calibration (the default) leaves 18."""
     calibrated = hand.with_tendon_slack("operating_range")
     rows = validation.joint_operating_range(calibrated)
     for r in rows:
@@ -42,7 +42,7 @@ def test_operating_range_calibration_keeps_every_path_it_can(hand):
             assert "exceeds the fibre range" in r["reason"]
     assert [r["name"] for r in rows if not r["ok"]] == ["AdPt"]
     default = validation.joint_operating_range(hand)
-    assert sum(not r["ok"] for r in default) == 19
+    assert sum(not r["ok"] for r in default) == 18
     assert all("keeps Eq 3.29" in r["reason"] or "exceeds" in r["reason"] for r in default if not r["ok"])
 
 
@@ -54,8 +54,10 @@ def test_functional_postures_are_inside_the_range_of_motion(hand):
 
 def test_a_posture_without_load_is_held(hand):
     """No gravity, no passive joint torques and ideal force generators (no passive fibre
-    force): holding any posture needs no torque at all. With the Hill model the fist still
-    needs reserves: its stretched extensors pull passively and its flexors are too short."""
+    force): holding any posture needs no torque at all. With the Hill model the fist is held
+    too (reserve 1.3e-5 N·m, u <= 0.58): the moving joint pulleys keep the flexors long enough
+    and the extensor shares keep the extensors' passive pull small. Before them it needed more
+    than 0.01 N·m of reserve."""
     free = hand.with_gravity([0.0, 0.0, 0.0]).with_passive("none")
     rows = postures.hold(free, {"flat hand": {}, "fist": postures.POSTURES_DEG["fist"]}, model="ideal")
     assert [r["held"] for r in rows] == [True, True]
@@ -63,10 +65,20 @@ def test_a_posture_without_load_is_held(hand):
     # MODES_AGREE) and F_max |J| of a path is <= 260 N x 0.015 m ~ 4 N·m per unit u
     assert max(r["max_reserve"] for r in rows) < 7.1e-5 * 4.0
     hill = postures.hold(free, {"fist": postures.POSTURES_DEG["fist"]})[0]
-    assert not hill["held"] and hill["max_reserve"] > 0.01  # N·m
+    assert hill["held"] and hill["max_reserve"] <= postures.RESERVE_LIMIT
 
 
-@pytest.mark.xfail(strict=True, reason="geometry-fidelity issue: the default hand holds none of the ten postures yet (reserves 0.01-0.38 N·m)")
+def test_the_default_hand_holds_the_pinches_and_cylinders(hand):
+    """Against gravity and the passive joint torques: both cylinder grasps (D2, D3) and the
+    tip, key and tripod pinches are held by the muscles alone (reserves <= 1e-3 N·m, u <=
+    0.95). Before the moving joint pulleys, the extensor shares and the ligament-held palm arc
+    none of the ten was."""
+    rows = {r["name"]: r for r in postures.hold(hand)}
+    held = ["cylinder 80 mm (D2)", "cylinder 40 mm (D3)", "tip pinch", "key pinch", "tripod pinch"]
+    assert all(rows[name]["held"] for name in held), {n: (rows[n]["max_reserve"], rows[n]["max_u"]) for n in held}
+
+
+@pytest.mark.xfail(strict=True, reason="geometry-fidelity issue: 5 of the 10 postures are not held yet (flat hand, spread, fist, hook, S2: reserves 0.005-0.023 N·m, mostly at the thumb and the DIPs)")
 def test_the_default_hand_holds_every_functional_posture(hand):
     assert all(r["held"] for r in postures.hold(hand))
 

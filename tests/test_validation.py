@@ -41,12 +41,15 @@ def test_an_index_reference_values_follow_the_printed_table():
 
 
 def _hand_with_fdp2_pulley_moved(tmp_path, millimetres):
-    """The default hand with FDP2's metacarpal pulley point moved palmar by ``millimetres``."""
+    """The default hand with FDP2's moving MCP joint pulley moved palmar by ``millimetres``."""
     data = tomllib.loads(muscle_design.DEFAULT_FILE.read_text())
     path = next(p for p in data["paths"] if p["name"] == "FDP2")
-    point = next(pt for pt in path["points"] if pt["body"] == "index_metacarpal")
-    lengths = muscle_design.reference_lengths(Hand.default().geometry)
-    point["scaled"][2] -= millimetres * 1e-3 / lengths["index_metacarpal"]  # -z of the metacarpal frame is palmar
+    point = next(pt for pt in path["points"] if pt.get("moving", {}).get("joint") == "index_mcp_flex")
+    default = Hand.default()
+    lengths = muscle_design.reference_lengths(default.geometry)
+    R = default.body_placements(np.zeros(default.nq))[point["body"]][:3, :3]
+    palmar = R.T @ np.array([0.0, 0.0, -1.0])  # -z of {BH}, in the link frame
+    point["scaled"] = list(np.asarray(point["scaled"]) + palmar * millimetres * 1e-3 / lengths[point["body"]])
     text = muscle_file.dumps(data["paths"], max_stress=data["max_stress"], optional_bodies=data["optional_bodies"], reference_lengths=lengths)
     muscles = tmp_path / "moved.toml"
     muscles.write_text(text)
@@ -54,8 +57,9 @@ def _hand_with_fdp2_pulley_moved(tmp_path, millimetres):
 
 
 def test_a_via_point_moved_1_mm_fails_the_fitted_moment_arm(tmp_path, hand):
-    """The FDP2 MCP moment arm was fitted to Ketchum's 10.1 mm; moving one via point 1 mm
-    palmar changes it by ~0.5 mm, and the fit check (0.05 mm) fails."""
+    """The FDP2 MCP moment arm was fitted to Ketchum's 10.1 mm; moving its joint pulley 1 mm
+    palmar changes it by about 1 mm (the pulley sets the moment arm), and the fit check
+    (0.05 mm) fails."""
     ketchum = tables.KETCHUM_1978[("FDP", "index", "mcp")]
     j, i = hand.joint_names.index("index_mcp_flex"), hand.path_names.index("FDP2")
     assert abs(hand.moment_arms(np.zeros(hand.nq))[i, j] - ketchum) < 5e-5  # m

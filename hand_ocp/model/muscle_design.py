@@ -18,8 +18,11 @@ Design rules
     6.5 mm); dorsal tendons (extensor mechanism) keep An's values x ``l_MP``, for which no
     measured moment arm is available here. Every other flexor moment arm (index FDS, and FDP/FDS of digits 3-5) then
     follows from An's profile and the bone lengths, and is checked against Ketchum in the
-    tests. Flexors run through via points (the pulleys); extensors (and the lumbricals'
-    dorsal bands) wrap a cylinder at each joint they cross dorsally: centred on the joint,
+    tests. Flexors run through via points (the pulleys) and a moving joint pulley at each
+    finger joint (:func:`joint_pulley_depth`: the moment arm stays at its q = 0 value over the
+    range of motion); extensors (and the lumbricals' dorsal bands) wrap a cylinder at each
+    joint they cross dorsally, their central slip and terminal tendon offsets halved by the
+    extensor mechanism's force shares (:data:`EXTENSOR_SHARE`): centred on the joint,
     along its F/E axis, radius 0.9 x the smaller dorsal offset of the two bounding points,
     wrapping sense chosen so the path passes dorsally (the shorter route) when the joint
     flexes (Fig 3.16). Extrinsic paths enter the hand at a carpal-tunnel point (flexors,
@@ -47,6 +50,7 @@ import numpy as np
 import pinocchio as pin
 
 from hand_ocp.model import muscle_file, urdf
+from hand_ocp.model.muscle_parameters import MAX_STRESS, hill_parameters
 from hand_ocp.model.tables import AN_1979_MIDDLE as AN_1979
 from hand_ocp.model.tables import KETCHUM_1978
 from hand_ocp.musculotendon_paths import wrap_length
@@ -66,8 +70,41 @@ WRAP_FACTOR = 0.9  # cylinder radius / smaller dorsal offset of the bounding poi
 #: over the whole range of motion (2 m c cos(theta) + (c^2 - m^2) sin(theta) > 0 up to 90°,
 #: 110° and 80° flexion at the MCP, PIP and DIP).
 PULLEY_RATIO = {"MCP": 1.5, "PIP": 1.6, "DIP": 1.2}
+#: Degree of the polynomial (in the joint angle) of the moving joint pulley (see
+#: :func:`joint_pulley_depth`).
+PULLEY_DEGREE = 5
+#: The flexion joint at each finger level, and the link it moves (the pulley rides on its parent).
+_FLEX_JOINT = {"MCP": ("mcp_flex", "mcp_abd_link", "proximal"), "PIP": ("pip_flex", "proximal", "medial"), "DIP": ("dip_flex", "medial", "distal")}
+
+
+def joint_pulley_depth(half_angle, c, m):
+    """Distance from the joint axis of the moving pulley on the joint's bisector, m.
+
+    A palmar tendon leaves the proximal pulley at ``c`` proximal of the joint and ``m``
+    palmar of the bone, and enters the distal one symmetrically. Held by two fixed pulleys
+    only, its moment arm grows with flexion (the bowstring: to about 1.9 m at 110° for c =
+    1.6 m). Passing also through a point on the bisector of the joint angle at the distance
+    returned here, each half of the path has length ``c - m phi`` (``phi`` = half the joint
+    angle), so the moment arm is exactly ``m`` at every angle (the annular pulleys and the
+    volar plate keep the flexors' moment arms nearly constant: An et al. 1983's mean moment
+    arms over the range are within 25 % of the near-neutral ones of Ketchum et al. 1978).
+    The root is the one continuous with ``m`` at ``phi = 0`` on both sides.
+    """
+    s, co = np.sin(half_angle), np.cos(half_angle)
+    disc = (c * c - m * m) * s * s + 2 * c * m * (s * co - half_angle) + (m * half_angle) ** 2
+    return c * s + m * co - np.sign(half_angle) * np.sqrt(np.maximum(disc, 0.0))
 
 ARM_BODIES = ("humerus", "ulna", "radius")
+#: Share of a long extensor's force that each slip of the extensor mechanism carries: the
+#: central slip (ES) to the middle phalanx, over the PIP, and through the lateral bands the
+#: terminal tendon (TE) to the distal phalanx, over the DIP (Synek et al. 2019's fractions for
+#: An et al.'s 1979 model: RI, LU, UI and LE to ES 0.5 each, the rest to the bands). A single
+#: path carries the whole force, so by virtual work its moment arm at the PIP (DIP) is the
+#: share times An's central-slip (terminal-tendon) offset: those dorsal offsets, and their
+#: cylinders, are scaled by it. The bands' own, small PIP moment arm is neglected. The
+#: lumbricals' terminal tendon takes the same share; their band over the PIP keeps An's RB
+#: offsets. Fit: An et al. 1979 and Synek et al. 2019; check: An et al. 1983's excursions.
+EXTENSOR_SHARE = {"ES": 0.5, "TE": 0.5}
 
 
 def chord_moment_arm(proximal, distal):
@@ -146,9 +183,13 @@ class Designer:
 
         Palmar tendons (``y < 0`` at both points) become pulley points: both at An's
         neutral moment arm ``m`` (the chord of An's two points), ``PULLEY_RATIO x m`` from the
-        joint along each bone, with An's radial offsets. Dorsal tendons keep An's points.
+        joint along each bone, with An's radial offsets, and a moving joint pulley between
+        them that holds the moment arm at ``m`` over the range of motion
+        (:meth:`joint_pulley`). Dorsal tendons keep An's points.
         """
         (dp, yp, zp), (dd, yd, zd) = AN_1979[level][tendon]
+        if tendon in EXTENSOR_SHARE:
+            yp, yd = EXTENSOR_SHARE[tendon] * yp, EXTENSOR_SHARE[tendon] * yd
         # the per-level Ketchum scale k applies to palmar tendons; dorsal ones keep An x l_MP
         s = self.u[digit] * (self.k[level] if yp < 0 or yd < 0 else 1.0)
         if yp < 0 and yd < 0:
@@ -156,15 +197,40 @@ class Designer:
             dp = dd = PULLEY_RATIO[level] * m
             yp = yd = -m
         prox, dist = _BONES[level]
-        return [
+        ends = [
             self.point(f"{digit}_{prox}", self.finger(digit, level, -dp * s, yp * s, zp * s + radial_shift)),
             self.point(f"{digit}_{dist}", self.finger(digit, level, dd * s, yd * s, zd * s + radial_shift)),
         ]
+        if yp < 0 and yd < 0:
+            ends.insert(1, self.joint_pulley(digit, level, dp * s, m * s, 0.5 * (zp + zd) * s + radial_shift))
+        return ends
+
+    def joint_pulley(self, digit, level, c, m, radial):
+        """The moving point on the bisector of a finger joint (:func:`joint_pulley_depth`), as a
+        file point on the joint's parent link with a degree-``PULLEY_DEGREE`` polynomial fitted
+        over the joint's range of motion."""
+        name, parent, child = (f"{digit}_{x}" for x in _FLEX_JOINT[level])
+        joint = self.model.joints[self.model.getJointId(name)]
+        lo, hi = self.model.lowerPositionLimit[joint.idx_q], self.model.upperPositionLimit[joint.idx_q]
+        data, q = self.model.createData(), np.zeros(self.model.nq)
+        q[joint.idx_q] = 1.0
+        pin.framesForwardKinematics(self.model, data, q)
+        axis = pin.log3(data.oMf[self.model.getFrameId(child)].rotation @ self.T[child][0].T)  # world axis of a +1 rad turn
+        theta = np.linspace(lo, hi, 201)
+        world = [self.finger(digit, level, 0.0, 0.0, radial) + joint_pulley_depth(t / 2, c, m) * (pin.exp3(axis * t / 2) @ np.array([0.0, 0.0, -1.0])) for t in theta]
+        local = np.array([self.local(parent, w) for w in world])
+        powers = np.column_stack([theta**k for k in range(1, PULLEY_DEGREE + 1)])
+        coefficients = np.linalg.lstsq(powers, local - self.local(parent, self.finger(digit, level, 0.0, -m, radial)), rcond=None)[0]
+        point = self.point(parent, self.finger(digit, level, 0.0, -m, radial))
+        point["moving"] = {"joint": name, "scaled": coefficients / self.reference[parent]}
+        return point
 
     def dorsal_cylinder(self, digit, level, tendon, segment):
         """Obstacle dict for a dorsal wrap at a finger joint (sense fixed later)."""
         s = self.u[digit]  # dorsal tendons: An et al. x l_MP (see an_points)
         (_, yp, _), (_, yd, _) = AN_1979[level][tendon]
+        if tendon in EXTENSOR_SHARE:
+            yp, yd = EXTENSOR_SHARE[tendon] * yp, EXTENSOR_SHARE[tendon] * yd
         # at the MCP the cylinder rides on the Ab/Ad link, so its axis is the F/E axis in any abduction
         body = f"{digit}_mcp_abd_link" if level == "MCP" else f"{digit}_{_BONES[level][0]}"
         return self._cylinder(body, self.joint(digit, level), np.array([0.0, 1.0, 0.0]), WRAP_FACTOR * min(abs(yp), abs(yd)) * s, segment)
@@ -313,8 +379,10 @@ def _lumbricals(D):
         s = D.k["MCP"] * D.u[origin]
         tendon = D.joint(origin, "MCP") + np.array([-0.4 * mc, shift * 0.25 * s, -0.55 * s])
         points = [D.point(f"{origin}_metacarpal", tendon)]
-        points += D.an_points(insertion, "MCP", "LU") + D.an_points(insertion, "PIP", "RB") + D.an_points(insertion, "DIP", "TE", 0.1 * D.u[insertion])
-        obstacles = [D.dorsal_cylinder(insertion, "PIP", "RB", 3), D.dorsal_cylinder(insertion, "DIP", "TE", 5)]
+        mcp = D.an_points(insertion, "MCP", "LU")
+        points += mcp + D.an_points(insertion, "PIP", "RB") + D.an_points(insertion, "DIP", "TE", 0.1 * D.u[insertion])
+        first_pip = 1 + len(mcp)  # the segment from the first PIP point on wraps the PIP, and so on
+        obstacles = [D.dorsal_cylinder(insertion, "PIP", "RB", first_pip), D.dorsal_cylinder(insertion, "DIP", "TE", first_pip + 2)]
         paths.append({"name": name, "muscle": muscle, "role": "intrinsic", "points": points, "obstacles": obstacles})
     return paths
 
@@ -486,67 +554,6 @@ def _choose_wrap_senses(D, paths):
             ob["radius_scaled"] = best[1] * abs(ob["radius_scaled"])
 
 
-# -- Hill parameters (model 4) ------------------------------------------------------------
-#: S of Eq 3.22, N/m². 96 N/cm² makes the thesis' index PCSA choices (Lieber et al. 1992,
-#: Table 3.4) reproduce Holzbaur et al.'s (2005) index forces on average (FDS 95, FDP 111,
-#: EDC 94, EIP 84 N/cm²); it lies in the 22-137 N/cm² range the thesis cites.
-MAX_STRESS = 96e4
-
-_HOLZBAUR = {  # Holzbaur et al. 2005 (MoBL-ARMS): F_max [N], l_m,o [m]
-    "FDS3": (258.8, 0.0749), "FDS4": (171.2, 0.0736), "FDS5": (75.3, 0.0515),
-    "FDP3": (212.4, 0.0835), "FDP4": (172.9, 0.0798), "FDP5": (236.8, 0.0749),
-    "EDC3": (94.4, 0.0724), "EDC4": (109.2, 0.0626), "EDC5": (39.4, 0.065),
-    "EDM": (72.4, 0.0675), "FPL": (201.0, 0.0552), "EPL": (88.3, 0.054), "EPB": (46.0, 0.0675), "AbPL": (116.7, 0.0713),
-}  # fmt: skip
-_LIEBER = "PCSA Lieber et al. 1992, l_m,o Holzbaur et al. 2005 (thesis Table 3.4)"
-_INDEX = {  # thesis Table 3.4 choices: PCSA [mm²] (Lieber et al. 1992; Jacobson et al. 1992), l_m,o [mm]
-    "FDS2": (171, 84.0, _LIEBER),
-    "FDP2": (177, 75.0, _LIEBER),
-    "EDC2": (52, 70.0, _LIEBER),
-    "EIP": (56, 59.0, _LIEBER),
-    "DI1": (150, 38.9, "Jacobson et al. 1992 (thesis Table 3.4), split equally between the heads"),
-    "PI1": (75, 30.7, "Jacobson et al. 1992 (thesis Table 3.4)"),
-    "LU1": (11, 68.0, "Jacobson et al. 1992 (thesis Table 3.4)"),
-}
-_CHOICE = "hand_ocp choice of the order of Jacobson et al. 1992 (no value in the references); split equally between the heads"
-_DI1 = "index DI1 values (Jacobson et al. 1992) assumed; split equally between the heads"
-_OTHER = {  # muscle: (PCSA of the whole muscle [mm²], l_m,o [mm], source)
-    "DI2": (150, 38.9, _DI1),
-    "DI3": (150, 38.9, _DI1),
-    "DI4": (150, 38.9, _DI1),
-    "PI2": (75, 36.0, "index PI1 PCSA (Jacobson et al. 1992) assumed; l_m,o 36 mm keeps l_m/l_m,o >= 0.5 at 90° MCP flexion (Eq 3.29)"),
-    "PI3": (75, 30.7, "index PI1 values (Jacobson et al. 1992) assumed"),
-    "LU2": (11, 68.0, "index LU1 values (Jacobson et al. 1992) assumed"),
-    "LU3": (11, 68.0, "index LU1 values (Jacobson et al. 1992) assumed; split equally between the heads"),
-    "LU4": (11, 60.0, "index LU1 PCSA (Jacobson et al. 1992) assumed, l_m,o shortened to fit the little-finger path; split equally"),
-    "FPB": (90, 36.0, _CHOICE), "AbPB": (70, 37.0, _CHOICE), "AdP": (200, 36.0, _CHOICE),
-    "OP": (100, 25.0, _CHOICE + "; l_m,o 25 mm to fit the 33-mm path"),
-    "FDM": (35, 34.0, _CHOICE), "AbDM": (90, 41.0, _CHOICE),
-    "ODM": (95, 24.0, _CHOICE + "; l_m,o 24 mm to fit the 30-mm path"),
-}  # fmt: skip
-
-
-def hill_parameters(paths):
-    """Hill parameters (PCSA m², l_m,o m, source) of every path, by the rules above."""
-    heads = {}
-    for p in paths:
-        heads[p["muscle"]] = heads.get(p["muscle"], 0) + 1
-    for p in paths:
-        name, muscle = p["name"], p["muscle"]
-        if name in _HOLZBAUR:
-            force, l_mo = _HOLZBAUR[name]
-            p["hill"] = {"pcsa": force / MAX_STRESS, "optimal_fiber_length": l_mo,
-                         "source": f"Holzbaur et al. 2005: F_max {force} N (PCSA = F_max / S), l_m,o {l_mo * 1e3:.1f} mm"}  # fmt: skip
-            continue
-        if name in _INDEX:  # one path per finger compartment: no split
-            pcsa, l_mo, source = _INDEX[name]
-            share = 1
-        else:  # a muscle's PCSA is shared equally by its heads/paths
-            pcsa, l_mo, source = _INDEX.get(muscle) or _OTHER[muscle]
-            share = heads[muscle]
-        p["hill"] = {"pcsa": pcsa * 1e-6 / share, "optimal_fiber_length": l_mo / 1000.0, "source": source}
-
-
 HEADER = """hand_ocp default muscle geometry: 27 muscles as 47 musculotendon paths (thesis Table 3.2).
 Generated by `make docs` (hand_ocp.model.muscle_design; design rules in hand_ocp/model/muscle_design.py).
 Units: SI. Points are 'scaled' by their link's reference length (bone length; third
@@ -554,9 +561,13 @@ metacarpal for hand_base; thumb metacarpal for thumb_base), so the file scales w
 Sources: An et al. (1979) J Biomech 12:775-788 normative tendon locations (middle finger, as
 tabulated in Synek et al. 2019 PeerJ 7:e7470), scaled per joint level so the index FDP matches
 Ketchum et al. (1978) J Hand Surg 3:571-578; origins and insertions after Lippert (2011) as
-listed in thesis Table 3.2. Points on humerus/ulna/radius are used by the 33-DoF model only.
+listed in thesis Table 3.2. Palmar finger tendons pass a moving joint pulley at each finger
+joint (a 'moving' point: position + polynomial in the joint angle) that holds their moment arm
+at its q = 0 value; the extensors' central slip and terminal tendon carry half of the force
+each (Synek et al. 2019 extensor-mechanism fractions). Points on humerus/ulna/radius are used
+by the 33-DoF model only.
 Hill parameters: PCSA and optimal fibre length per path with their sources (each [paths.hill]
-table); max_stress is S of Eq 3.22 (see hand_ocp/model/muscle_design.py for the choice)."""
+table); max_stress is S of Eq 3.22 (see hand_ocp/model/muscle_parameters.py for the choice)."""
 
 
 def default_file_text():

@@ -15,6 +15,9 @@ A muscle file holds the geometry of every musculotendon path, in SI units::
     points = [                   # ordered bounding points, origin to insertion
       { body = "hand_base", position = [-0.016, 0.008, -0.012] },   # m, in the link frame
       { body = "index_proximal", scaled = [0.1, 0.15, 0.0] },       # x reference length
+      { body = "index_proximal", scaled = [0.2, 0.0, -0.2],         # a moving point: its
+        moving = { joint = "index_pip_flex",                         # position plus c_k theta^k,
+                   scaled = [[-0.1, 0.0, 0.0], [0.0, 0.0, -0.05]] } },  # k = 1, 2 (MovingPathPoint)
     ]
     [[paths.obstacles]]          # optional, one per wrapped segment
     segment = 1                  # wraps the segment points[1] -> points[2]
@@ -46,7 +49,7 @@ from pathlib import Path
 import numpy as np
 
 from hand_ocp.io.atomic import write_text
-from hand_ocp.musculotendon_paths import MusclePath, Obstacle, Point, points_inside_obstacles
+from hand_ocp.musculotendon_paths import MAX_MOVING_DEGREE, MusclePath, Obstacle, Point, points_inside_obstacles
 
 FORMAT = "hand_ocp.muscles"
 VERSION = 1
@@ -185,11 +188,32 @@ def _parse_points(ctx, raw_points, where):
         if np.linalg.norm(pos) > MAX_POINT_DISTANCE:
             raise MuscleFileError(f"{pw}: the point is {np.linalg.norm(pos):.3g} m from the origin of '{body}'; "
                                   f"no bounding point of a hand or arm lies more than {MAX_POINT_DISTANCE:g} m from its link (units?)")  # fmt: skip
+        coordinate, coefficients = _parse_moving(ctx, rp.get("moving"), body, pw)
         index_map[i] = len(points)
-        points.append(Point(body, ctx.flip @ pos))
+        points.append(Point(body, ctx.flip @ pos, coordinate, [ctx.flip @ row for row in coefficients]))
     if len(points) < 2:
         raise MuscleFileError(f"{where}, field 'points': needs at least 2 points on links of this model, has {len(points)}")
     return points, index_map
+
+
+def _parse_moving(ctx, raw, body, where):
+    """``(joint, coefficient rows)`` of a moving point's ``moving`` table, or ``(None, [])``."""
+    if raw is None:
+        return None, []
+    mw = f"{where}, field 'moving'"
+    if not isinstance(raw, dict):
+        raise MuscleFileError(f"{mw}: must be a table {{ joint = ..., position = [[...], ...] }} or with 'scaled'")
+    joint = _require(raw, "joint", mw)
+    if not isinstance(joint, str):
+        raise MuscleFileError(f"{mw}, field 'joint': must be a joint name, got {joint!r}")
+    if ("position" in raw) == ("scaled" in raw):
+        raise MuscleFileError(f"{mw}: give exactly one of 'position' (m/rad^k) or 'scaled' (x the link's reference length)")
+    key = "position" if "position" in raw else "scaled"
+    rows = raw[key]
+    if not isinstance(rows, list) or not 1 <= len(rows) <= MAX_MOVING_DEGREE:
+        raise MuscleFileError(f"{mw}, field '{key}': must be 1 to {MAX_MOVING_DEGREE} rows [x, y, z], the coefficients of theta^1, theta^2, ...")
+    scale = 1.0 if key == "position" else _length_of(body, ctx.lengths, mw)
+    return joint, [_vector(row, f"{mw}, field '{key}'[{k}]") * scale for k, row in enumerate(rows)]
 
 
 def _parse_obstacles(ctx, raw_obstacles, raw_points, index_map, where):
@@ -286,7 +310,12 @@ def dumps(paths, header="", reference_lengths=None, optional_bodies=(), max_stre
         lines.append("points = [")
         for pt in p["points"]:
             key = "scaled" if "scaled" in pt else "position"
-            lines.append(f'  {{ body = "{pt["body"]}", {key} = {_fmt(pt[key])} }},')
+            moving = ""
+            if pt.get("moving"):
+                mv = pt["moving"]
+                mkey = "scaled" if "scaled" in mv else "position"
+                moving = f', moving = {{ joint = "{mv["joint"]}", {mkey} = [' + ", ".join(_fmt(row) for row in mv[mkey]) + "] }"
+            lines.append(f'  {{ body = "{pt["body"]}", {key} = {_fmt(pt[key])}{moving} }},')
         lines.append("]")
         for ob in p.get("obstacles", []):
             lines += ["[[paths.obstacles]]", f"segment = {ob['segment']}", f'body = "{ob["body"]}"']

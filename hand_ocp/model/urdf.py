@@ -64,7 +64,8 @@ class Joint:
     lower, upper : float
         Range of motion, rad.
     passive : bool
-        True for the thumb IP P/S (driven by contact, not by muscles).
+        True for the DoFs muscles do not balance by default (:data:`LIGAMENT_HELD`): the thumb
+        IP P/S (driven by contact) and the palm arc, CMC4 and CMC5 (held by ligaments).
     limit_source : str
     """
 
@@ -76,6 +77,17 @@ class Joint:
     upper: float
     passive: bool = False
     limit_source: str = ""
+
+
+#: DoFs the muscles do not balance by default in activation estimation (name them in ``dofs``
+#: to include them). The thumb IP P/S is driven by contact (thesis §2.2.1 A). The palm arc
+#: (CMC4, CMC5 Ab/Ad and F/E) moves 10-20° and is held by the strong carpometacarpal and
+#: intermetacarpal ligaments; Table 2.8 gives it no stiffness, no muscle of the model is there
+#: to balance it (every finger flexor and extensor crossing it has 9-13 mm moment arms about
+#: both of its axes), and hand models commonly treat the palm as rigid. Balancing it with the
+#: muscles too holds none of the 10 functional postures (reserves 0.003-0.089 N·m, at the ring
+#: and little PIP and DIP); leaving it to the ligaments holds 5 (``hand-ocp postures``).
+LIGAMENT_HELD = frozenset({("thumb", "ip_ps"), ("ring", "cmc_abd"), ("ring", "cmc_flex"), ("little", "cmc_abd"), ("little", "cmc_flex")})
 
 
 # -- Table 2.4: skeletal D-H parameters -------------------------------------------------
@@ -277,7 +289,7 @@ def _digit_chain(tree, digit, base_parent, base_xyz, base_R, geometry):
         child = f"{digit}_{SEGMENT_LINK[carried]}" if carried else f"{digit}_{dof}_link"
         lo, hi, source = RANGE_OF_MOTION_DEG[(digit, dof)]
         tree.joints.append(UrdfJoint(name, parent, child, xyz, rpy, (0.0, 0.0, float(sign)), "revolute", lo * DEG, hi * DEG))
-        tree.dofs.append(Joint(name, digit, dof, label, lo * DEG, hi * DEG, dof == "ip_ps", source))
+        tree.dofs.append(Joint(name, digit, dof, label, lo * DEG, hi * DEG, (digit, dof) in LIGAMENT_HELD, source))
         if carried:
             tree.links.append(_segment_link(child, geometry.segments[(digit, carried)], d_k))
         else:
