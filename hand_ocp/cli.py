@@ -148,9 +148,11 @@ def cmd_postures(args):
     unsolved = [r["name"] for r in rows if not r["result"].success.all()]
     joint = validation.joint_operating_range(hand, [r["q"] for r in rows])
     table = postures.hold_markdown(rows)
-    text = f"# Functional postures held statically: {hand.description}\n\n{table}\n\n## Eq 3.29 over the joint sample and these postures\n\n"
+    moving = postures.motion_reserves_markdown(postures.motion_reserves(hand))
+    text = f"# Functional postures held statically: {hand.description}\n\n{table}\n\n## Two whole-hand motions\n\n{moving}\n\n## Eq 3.29 over the joint sample and these postures\n\n"
     io.write_text(Path(args.out) / "postures.md", text + markdown.joint_range_markdown(joint) + "\n")
     print(table)
+    print(moving)
     print(f"Eq 3.29 over the joint sample and the postures: {sum(r['ok'] for r in joint)}/{len(joint)} paths inside [0.5, 1.7]")
     print(f"wrote {Path(args.out) / 'postures.md'}")
     if unsolved:

@@ -78,14 +78,25 @@ def test_the_default_hand_holds_the_pinches_and_cylinders(hand):
     assert all(rows[name]["held"] for name in held), {n: (rows[n]["max_reserve"], rows[n]["max_u"]) for n in held}
 
 
-@pytest.mark.xfail(strict=True, reason="geometry-fidelity issue: 5 of the 10 postures are not held yet (flat hand, spread, fist, hook, S2: reserves 0.005-0.023 N·m, mostly at the thumb and the DIPs)")
+@pytest.mark.xfail(strict=True, reason="geometry-fidelity issue: 5 of the 10 postures are not held yet (flat hand, spread, fist, hook, S2: reserves 0.005-0.039 N·m, at the thumb, the DIPs and the ring FDP in the fist)")
 def test_the_default_hand_holds_every_functional_posture(hand):
     assert all(r["held"] for r in postures.hold(hand))
+
+
+def test_whole_hand_motions_lean_little_on_reserves(hand):
+    """The demo's grasp and release and the thumb-little opposition (2 s at 50 Hz, analytic v
+    and a): reserves carry under 10 % of the required torque (measured 4.8 % and 8.4 %; with
+    the geometry before the moving joint pulleys and extensor shares, 35.9 % and 46.4 %, and
+    20.5 % and 19.9 % with them but the palm arc balanced by the muscles)."""
+    rows = {r["name"]: r for r in postures.motion_reserves(hand)}
+    assert all(r["converged"] == r["frames"] for r in rows.values())
+    assert rows["grasp and release"]["share"] < 0.10 and rows["thumb-little opposition"]["share"] < 0.10, rows
 
 
 def test_postures_command(tmp_path, capsys):
     assert main(["postures", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
     assert "postures held by the muscles alone" in out and "paths inside [0.5, 1.7]" in out
+    assert "| grasp and release |" in out
     text = (tmp_path / "postures.md").read_text()
     assert "| fist |" in text and "| FDP2 |" in text

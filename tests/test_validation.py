@@ -28,9 +28,11 @@ def test_comparisons_are_signed(rows):
 
 def test_the_fitting_reference_is_not_counted_as_a_check(rows):
     fitted = {(r["path"], r["dof"]) for r in rows if r["role"] == "fit"}
-    assert fitted == {("FDP2", "index_mcp_flex"), ("FDP2", "index_pip_flex"), ("FDP2", "index_dip_flex")}
+    ketchum = {("FDP2", "index_mcp_flex"), ("FDP2", "index_pip_flex"), ("FDP2", "index_dip_flex")}
+    an_index = {(p, d) for p in ("DI1-I", "PI1") for d in ("index_mcp_flex", "index_mcp_abd")}  # the index interossei's MCP points
+    assert fitted == ketchum | an_index
     summary = validation.comparison_summary(rows)
-    assert summary["n"] == len(rows) - 3
+    assert summary["n"] == len(rows) - 7
 
 
 def test_an_index_reference_values_follow_the_printed_table():

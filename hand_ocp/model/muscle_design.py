@@ -30,7 +30,8 @@ Design rules
     fixed in {BH}: that is where their 26-DoF paths start. In the 33-DoF model they start on
     the humerus, ulna or radius (Table 3.2 origins) and cross the wrist.
     Interossei run from their metacarpal(s) (Table 3.2) through An's RI/UI points at the
-    MCP to the proximal phalanx; lumbricals from the FDP tendon in the palm (a point on the
+    MCP to the proximal phalanx (the index's own, DI1 and PI1, from An's index table at Wu
+    et al.'s 2008 scale: the middle finger's gave DI1 twice An et al. 1983's moment arm); lumbricals from the FDP tendon in the palm (a point on the
     metacarpal) through An's LU point, then over the PIP and DIP on the radial band and
     terminal tendon to the distal phalanx (they flex the MCP and extend the PIP and DIP).
     Hypothenar muscles from the hamate/pisiform region of {BH} to the little finger.
@@ -51,8 +52,8 @@ import pinocchio as pin
 
 from hand_ocp.model import muscle_file, urdf
 from hand_ocp.model.muscle_parameters import MAX_STRESS, hill_parameters
+from hand_ocp.model.tables import KETCHUM_1978, TABLE_2_5, WU_2008_INDEX_SCALE, an_1979_index_mcp_points
 from hand_ocp.model.tables import AN_1979_MIDDLE as AN_1979
-from hand_ocp.model.tables import KETCHUM_1978
 from hand_ocp.musculotendon_paths import wrap_length
 from hand_ocp.names import DIGIT_NUMBER, FINGERS, SEGMENT_LINK
 
@@ -134,6 +135,7 @@ class Designer:
         self.bt_R, self.bt_p = self.T["thumb_base"]
         self.u = {d: self.seg[(d, "MP")].length for d in FINGERS}
         self.u_thumb = self.seg[("thumb", "PP")].length
+        self.u_index_default = TABLE_2_5[("index", "MP")]["length"]  # the hand Wu et al.'s scale is for
         mcp_index = self.joint("index", "MCP")
         self.k = {}
         for level in LEVELS:
@@ -178,7 +180,7 @@ class Designer:
         """A file point: scaled by the link's reference length."""
         return {"body": body, "scaled": self.local(body, p_bh) / self.reference[body]}
 
-    def an_points(self, digit, level, tendon, radial_shift=0.0):
+    def an_points(self, digit, level, tendon, radial_shift=0.0, table=None, scale=None):
         """The two An et al. points of ``tendon`` at a finger joint, as file points.
 
         Palmar tendons (``y < 0`` at both points) become pulley points: both at An's
@@ -187,11 +189,11 @@ class Designer:
         them that holds the moment arm at ``m`` over the range of motion
         (:meth:`joint_pulley`). Dorsal tendons keep An's points.
         """
-        (dp, yp, zp), (dd, yd, zd) = AN_1979[level][tendon]
+        (dp, yp, zp), (dd, yd, zd) = AN_1979[level][tendon] if table is None else table
         if tendon in EXTENSOR_SHARE:
             yp, yd = EXTENSOR_SHARE[tendon] * yp, EXTENSOR_SHARE[tendon] * yd
         # the per-level Ketchum scale k applies to palmar tendons; dorsal ones keep An x l_MP
-        s = self.u[digit] * (self.k[level] if yp < 0 or yd < 0 else 1.0)
+        s = self.u[digit] * (self.k[level] if yp < 0 or yd < 0 else 1.0) if scale is None else scale
         if yp < 0 and yd < 0:
             m = chord_moment_arm((dp, yp, zp), (dd, yd, zd))
             dp = dd = PULLEY_RATIO[level] * m
@@ -358,7 +360,11 @@ def _interossei(D):
             mc = D.seg[(origin, "MC")].length
             shaft = D.joint(origin, "MCP") + np.array([-0.45 * mc, side * 0.35 * D.u[origin], -0.15 * D.u[origin]])
             first = D.point(f"{origin}_metacarpal", shaft)
-        paths.append({"name": name, "muscle": muscle, "role": "intrinsic", "points": [first] + D.an_points(insertion, "MCP", tendon)})
+        if insertion == "index":  # the index's own interossei (An et al. 1979 index table, Wu et al. 2008 scale)
+            points = D.an_points("index", "MCP", tendon, table=an_1979_index_mcp_points(tendon), scale=WU_2008_INDEX_SCALE["mcp"] * D.u["index"] / D.u_index_default)
+        else:
+            points = D.an_points(insertion, "MCP", tendon)
+        paths.append({"name": name, "muscle": muscle, "role": "intrinsic", "points": [first] + points})
     return paths
 
 

@@ -250,6 +250,15 @@ AN_1979_INDEX_PRINTED = {
     ("pip", "RB"): ((0.181, 0.186), (0.268, 0.223)),
     ("pip", "ES"): ((0.266, 0.278), (-0.026, -0.027)),
 }
+def an_1979_index_mcp_points(tendon):
+    """An et al.'s (1979) index MCP points of ``tendon`` in the layout of :data:`AN_1979_MIDDLE`
+    (normalised): the index table gives the dorsal and radial offsets; the distances along the
+    bones, which it does not give, are the middle finger's."""
+    (yp, yd), (zp, zd) = AN_1979_INDEX_PRINTED[("mcp", tendon)]
+    (dp, _, _), (dd, _, _) = AN_1979_MIDDLE["MCP"][tendon]
+    return (dp, yp, zp), (dd, yd, zd)
+
+
 #: The same as signed near-neutral moment arms, m, from the mean of the two points (the
 #: tendon parallel to the bones): (joint, tendon) -> (flexion, abduction). Flexion moment arm
 #: = -y L (palmar tendons flex); abduction (radial, the positive index_mcp_abd) = +z L.

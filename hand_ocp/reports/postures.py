@@ -16,6 +16,7 @@ import warnings
 import numpy as np
 
 from hand_ocp.names import DEG, FINGERS
+from hand_ocp.reports import motions
 from hand_ocp.reports.motions import OPPOSITION_DEG
 
 RESERVE_LIMIT = 1e-3  # N·m
@@ -98,4 +99,43 @@ def hold_markdown(rows):
         lines.append(f"| {r['name']} | {'yes' if r['held'] else 'NO'} | {r['max_reserve']:.2e} | `{r['reserve_dof']}` | {r['max_u']:.2f} | {r['u_path']} |")
     held = sum(r["held"] for r in rows)
     lines += ["", f"{held} of {len(rows)} postures held by the muscles alone."]
+    return "\n".join(lines)
+
+
+def motion_reserves(hand, duration=2.0, rate=50.0, **options):
+    """How much of two whole-hand motions the muscles carry: the grasp and release of the demo
+    (every DoF to 60 % of its flexion limit and back) and the thumb-little opposition, each
+    ``duration`` s at ``rate`` Hz with their analytic v and a, in frame mode.
+
+    Returns
+    -------
+    list of dict
+        Per motion: ``name``, ``share`` (sum |reserve| / sum |required torque| over frames and
+        DoFs), ``max_reserve`` N·m, ``saturated`` (fraction of frames with some u > 0.99),
+        ``converged`` (frames), ``frames``.
+    """
+    t = np.arange(int(round(duration * rate)) + 1) / rate
+    model = hand.pinocchio_model
+    w = 2 * np.pi / (t[-1] - t[0])
+    target = motions.opposition(hand.joint_names, t)[t.size // 2]  # the turning point, s = 1
+    s, ds, dds = 0.5 * (1 - np.cos(w * t)), 0.5 * w * np.sin(w * t), 0.5 * w**2 * np.cos(w * t)
+    cases = {
+        "grasp and release": motions.grasp_release(hand.joint_names, model.lowerPositionLimit, model.upperPositionLimit, t),
+        "thumb-little opposition": (np.outer(s, target), np.outer(ds, target), np.outer(dds, target)),
+    }
+    rows = []
+    for name, (q, v, a) in cases.items():
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # the reserves are the answer here
+            res = hand.estimate_activations(t, q, v, a, **options)
+        rows.append({"name": name, "share": float(np.nansum(np.abs(res.reserve)) / np.sum(np.abs(res.tau))),
+                     "max_reserve": float(np.nanmax(np.abs(res.reserve))), "saturated": float(np.mean(np.nanmax(res.u, axis=1) > 0.99)),
+                     "converged": int(res.success.sum()), "frames": t.size})  # fmt: skip
+    return rows
+
+
+def motion_reserves_markdown(rows):
+    """The motion table (``hand-ocp postures``)."""
+    lines = ["| motion | reserves / required torque | max reserve [N·m] | frames with u > 0.99 | converged |", "|---|---:|---:|---:|---|"]
+    lines += [f"| {r['name']} | {100 * r['share']:.1f} % | {r['max_reserve']:.2e} | {100 * r['saturated']:.0f} % | {r['converged']}/{r['frames']} |" for r in rows]
     return "\n".join(lines)

@@ -44,6 +44,11 @@ AN_TENDON_PATHS = {"FP": ("FDP2",), "FS": ("FDS2",), "LE": ("EDC2", "EIP"), "ES"
 MAGNITUDE_BAND = (1 / 1.3, 1.3)
 
 
+#: An et al. (1979) index rows the default geometry is built from (the index interossei's MCP
+#: points, hand_ocp/model/muscle_design.py), so they cannot check it.
+AN_INDEX_FITTED = frozenset({("mcp", "RI"), ("mcp", "UI")})
+
+
 def _fitted_by_ketchum(muscle, digit, joint):
     """Whether the default geometry was fitted to this Ketchum row (the index FDP sets the
     per-level scale of hand_ocp/model/muscle_design.py), so it cannot check it."""
@@ -76,10 +81,11 @@ def reference_comparison(hand):
         role = "fit" if _fitted_by_ketchum(muscle, digit, joint) else "check"
         add("Ketchum et al. 1978", f"{muscle}{DIGIT_NUMBER[digit]}", f"{digit}_{joint}_flex", ref, role)
     for (joint, tendon), (flex, abd) in AN_1979_INDEX.items():
+        role = "fit" if (joint, tendon) in AN_INDEX_FITTED else "check"
         for name in AN_TENDON_PATHS[tendon]:
-            add("An et al. 1979 (index, Wu et al. 2008)", name, f"index_{joint}_flex", flex, "check")
+            add("An et al. 1979 (index, Wu et al. 2008)", name, f"index_{joint}_flex", flex, role)
             if joint == "mcp":
-                add("An et al. 1979 (index, Wu et al. 2008)", name, "index_mcp_abd", abd, "check")
+                add("An et al. 1979 (index, Wu et al. 2008)", name, "index_mcp_abd", abd, role)
     return rows
 
 
