@@ -251,18 +251,18 @@ def cmd_pipeline(args):
         raise UserError(f"--out {target} exists and is not a hand-ocp pipeline output folder (no manifest.json): "
                         "the pipeline replaces its output folder whole, so give a new or a previous pipeline folder")  # fmt: skip
     with io.atomic_directory(target) as out:  # the whole set replaces the old one, or nothing does
-        res, said = _pipeline_into(args, hand, out)
+        res, said, stages = _pipeline_into(args, hand, out)
         files = sorted(p for p in out.iterdir() if p.is_file())
-        runs.write_manifest(out / "manifest.json", "pipeline", {"motion": args.motion, "markers": args.markers},
-                            _options(args), files, frame_status=res.status, allowed_failures=args.allow_failures, warnings=said)  # fmt: skip
+        runs.write_manifest(out / "manifest.json", "pipeline", {"motion": args.motion, "markers": args.markers}, _options(args), files,
+                            stages=stages, frame_status=res.status, allowed_failures=args.allow_failures, warnings=said)  # fmt: skip
     print(f"outputs in {args.out}: " + ", ".join(p.name for p in files) + ", manifest.json")
     _refuse_failed_frames(res, args)
 
 
 def _pipeline_into(args, hand, out):
-    """The pipeline's stages, written into ``out``; returns the ActivationResult and the
-    warnings printed."""
-    from hand_ocp.reports import pipeline
+    """The pipeline's stages, written into ``out``; returns the ActivationResult, the warnings
+    printed and the per-stage status rows of the manifest."""
+    from hand_ocp.reports import pipeline, runs
 
     if args.markers:
         from hand_ocp import io
@@ -303,7 +303,10 @@ def _pipeline_into(args, hand, out):
     said = list(dict.fromkeys(str(w.message) for w in caught))
     for w in said:
         print(f"warning: {w}")
-    return res, said
+    stages = [{"name": "marker IK", "status": runs.stage_status(kin.status)}] if args.markers else []
+    stages += [{"name": r["stage"], "seconds": round(r["seconds"], 3), "status": runs.stage_status(res.status) if r["stage"].startswith("activations") else "ok",
+                "summary": r["summary"]} for r in rows]  # fmt: skip
+    return res, said, stages
 
 
 def _stage(name):
@@ -353,7 +356,8 @@ def _finish(args, command, stem, files, members, inputs, options, frame_status=N
 
     manifest = Path(f"{stem}_manifest.json")
     runs.remove_stale(stem, members, files)
-    runs.write_manifest(manifest, command, inputs, {**_options(args), **options}, files, frame_status=frame_status,
+    stages = [{"name": command, "status": "ok" if frame_status is None else runs.stage_status(frame_status)}]
+    runs.write_manifest(manifest, command, inputs, {**_options(args), **options}, files, stages=stages, frame_status=frame_status,
                         allowed_failures=getattr(args, "allow_failures", False), warnings=warnings)  # fmt: skip
     return manifest
 

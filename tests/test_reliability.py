@@ -59,6 +59,11 @@ def test_commands_exit_non_zero_when_ipopt_fails(tmp_path, capsys, command):
     sto = tmp_path / "so_activation.sto" if command == "activations" else out / "activations_activation.sto"
     labels, data, _ = io.read_storage(sto)
     assert np.isnan(data[:, 1:]).all()  # every activation of every failed frame
+    manifest = json.loads((tmp_path / "so_manifest.json" if command == "activations" else out / "manifest.json").read_text())
+    status = {stage["name"]: stage["status"] for stage in manifest["stages"]}  # per-stage status
+    assert status["activations" if command == "activations" else "activations, forces (Eq 3.31)"] == "12 of 12 frames failed"
+    if command == "pipeline":
+        assert status["torques (Eq 2.29)"] == "ok" and len(status) == 5
 
 
 # -- item 5: truncated marker files -------------------------------------------------------

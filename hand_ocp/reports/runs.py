@@ -53,6 +53,12 @@ def _versions():
     return out
 
 
+def stage_status(frame_status):
+    """``"ok"``, or how many frames failed (a stage's status in a manifest)."""
+    failed = sum(str(s) not in CONVERGED for s in frame_status)
+    return "ok" if not failed else f"{failed} of {len(frame_status)} frames failed"
+
+
 def write_manifest(path, command, inputs, options, outputs, stages=(), frame_status=None, allowed_failures=False, warnings=()):
     """Write the manifest of a run, last and atomically; returns its path.
 
