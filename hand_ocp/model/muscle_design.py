@@ -31,7 +31,10 @@ Design rules
     the humerus, ulna or radius (Table 3.2 origins) and cross the wrist.
     Interossei run from their metacarpal(s) (Table 3.2) through An's RI/UI points at the
     MCP to the proximal phalanx (the index's own, DI1 and PI1, from An's index table at Wu
-    et al.'s 2008 scale: the middle finger's gave DI1 twice An et al. 1983's moment arm); lumbricals from the FDP tendon in the palm (a point on the
+    et al.'s 2008 scale: the middle finger's gave DI1 twice An et al. 1983's moment arm); the
+    palmar interossei go on, like the lumbricals, over the PIP on An's ulnar (PI1) or radial
+    (PI2, PI3) band and over the DIP on the terminal tendon (they insert into the extensor
+    expansion; An et al. 1983 measure PI1's PIP and DIP extension); lumbricals from the FDP tendon in the palm (a point on the
     metacarpal) through An's LU point, then over the PIP and DIP on the radial band and
     terminal tendon to the distal phalanx (they flex the MCP and extend the PIP and DIP).
     Hypothenar muscles from the hamate/pisiform region of {BH} to the little finger.
@@ -71,9 +74,7 @@ WRAP_FACTOR = 0.9  # cylinder radius / smaller dorsal offset of the bounding poi
 #: over the whole range of motion (2 m c cos(theta) + (c^2 - m^2) sin(theta) > 0 up to 90°,
 #: 110° and 80° flexion at the MCP, PIP and DIP).
 PULLEY_RATIO = {"MCP": 1.5, "PIP": 1.6, "DIP": 1.2}
-#: Degree of the polynomial (in the joint angle) of the moving joint pulley (see
-#: :func:`joint_pulley_depth`).
-PULLEY_DEGREE = 5
+PULLEY_DEGREE = 5  #: of the moving joint pulley's polynomial in the joint angle (:func:`joint_pulley_depth`)
 #: The flexion joint at each finger level, and the link it moves (the pulley rides on its parent).
 _FLEX_JOINT = {"MCP": ("mcp_flex", "mcp_abd_link", "proximal"), "PIP": ("pip_flex", "proximal", "medial"), "DIP": ("dip_flex", "medial", "distal")}
 
@@ -96,15 +97,11 @@ def joint_pulley_depth(half_angle, c, m):
     return c * s + m * co - np.sign(half_angle) * np.sqrt(np.maximum(disc, 0.0))
 
 ARM_BODIES = ("humerus", "ulna", "radius")
-#: Share of a long extensor's force that each slip of the extensor mechanism carries: the
-#: central slip (ES) to the middle phalanx, over the PIP, and through the lateral bands the
-#: terminal tendon (TE) to the distal phalanx, over the DIP (Synek et al. 2019's fractions for
-#: An et al.'s 1979 model: RI, LU, UI and LE to ES 0.5 each, the rest to the bands). A single
-#: path carries the whole force, so by virtual work its moment arm at the PIP (DIP) is the
-#: share times An's central-slip (terminal-tendon) offset: those dorsal offsets, and their
-#: cylinders, are scaled by it. The bands' own, small PIP moment arm is neglected. The
-#: lumbricals' terminal tendon takes the same share; their band over the PIP keeps An's RB
-#: offsets. Fit: An et al. 1979 and Synek et al. 2019; check: An et al. 1983's excursions.
+#: Share of a long extensor's force carried by the central slip (ES, over the PIP) and through
+#: the lateral bands by the terminal tendon (TE, over the DIP): Synek et al.'s (2019) fractions
+#: for An et al.'s (1979) model. One path carries the whole force, so by virtual work its PIP
+#: (DIP) moment arm is the share times An's ES (TE) offset, which scales those offsets and
+#: cylinders (the bands' small PIP moment arm neglected). Checked by An et al. 1983.
 EXTENSOR_SHARE = {"ES": 0.5, "TE": 0.5}
 
 
@@ -360,11 +357,16 @@ def _interossei(D):
             mc = D.seg[(origin, "MC")].length
             shaft = D.joint(origin, "MCP") + np.array([-0.45 * mc, side * 0.35 * D.u[origin], -0.15 * D.u[origin]])
             first = D.point(f"{origin}_metacarpal", shaft)
-        if insertion == "index":  # the index's own interossei (An et al. 1979 index table, Wu et al. 2008 scale)
-            points = D.an_points("index", "MCP", tendon, table=an_1979_index_mcp_points(tendon), scale=WU_2008_INDEX_SCALE["mcp"] * D.u["index"] / D.u_index_default)
-        else:
-            points = D.an_points(insertion, "MCP", tendon)
-        paths.append({"name": name, "muscle": muscle, "role": "intrinsic", "points": [first] + points})
+        index = insertion == "index"  # the index's own interossei: An et al. 1979's index table at Wu et al. 2008's scale
+        points = D.an_points(insertion, "MCP", tendon, table=an_1979_index_mcp_points(tendon) if index else None,
+                             scale=WU_2008_INDEX_SCALE["mcp"] * D.u["index"] / D.u_index_default if index else None)  # fmt: skip
+        path = {"name": name, "muscle": muscle, "role": "intrinsic", "points": [first] + points}
+        if muscle.startswith("PI"):  # the palmar interossei insert into the extensor expansion: on over the PIP and DIP
+            band, side = ("UB", -1.0) if tendon == "UI" else ("RB", 1.0)
+            pip = 1 + len(points)
+            path["points"] += D.an_points(insertion, "PIP", band) + D.an_points(insertion, "DIP", "TE", side * 0.1 * D.u[insertion])
+            path["obstacles"] = [D.dorsal_cylinder(insertion, "PIP", band, pip), D.dorsal_cylinder(insertion, "DIP", "TE", pip + 2)]
+        paths.append(path)
     return paths
 
 
