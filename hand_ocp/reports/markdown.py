@@ -269,10 +269,15 @@ def _postures_section(hand):
         "",
         "## Functional postures held statically (`hand-ocp postures`)",
         "",
-        "v = a = 0, palm down, no contact force, torque balance at every actuated DoF (all but the",
-        "thumb IP P/S); joint angles in `hand_ocp/reports/postures.py`.",
+        "v = a = 0, palm down, no contact force, torque balance at every DoF the muscles balance by",
+        "default (all but the thumb IP P/S and the ligament-held palm arc, `urdf.LIGAMENT_HELD`);",
+        "joint angles in `hand_ocp/reports/postures.py`.",
         "",
         postures.hold_markdown(postures.hold(hand)),
+        "",
+        "And two whole-hand motions, 2 s at 50 Hz with their analytic v and a, in frame mode:",
+        "",
+        postures.motion_reserves_markdown(postures.motion_reserves(hand)),
     ]
 
 
