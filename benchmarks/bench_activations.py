@@ -4,7 +4,8 @@ Run:  .venv/bin/python -m benchmarks.bench_activations [--sizes 100,200,500,1000
 
 Motion: a whole-hand grasp and release (hand_ocp.reports.motions.grasp_release) lasting the number of
 frames at 100 Hz. Measured in one run:
-* per-frame mode: median solve time per frame and frames/s (solver built once, warm starts);
+* per-frame mode: median solve time per frame and frames/s (solver built once, warm starts), and
+  a first call against a second one on the same Hand (problem and solvers reused);
 * trajectory mode: total time for each size, and its growth from 500 to 1000 frames;
 * exact Hessian vs IPOPT's limited-memory approximation (trajectory, 200 frames);
 * exact AD moment arms vs the thesis' forward differences (Eq 3.15) feeding the same estimation:
@@ -50,6 +51,11 @@ def main(argv=None):
     med = float(np.median(res.timing["per_frame"]))
     print(f"\nper-frame mode, 500 frames: median {med * 1e3:.2f} ms/frame ({1 / med:.0f} frames/s; target <= 2 ms), "
           f"median {np.median(res.iterations):.0f} IPOPT iterations, {res.success.sum()}/500 converged, total {total:.1f} s incl. setup")
+    fresh = hand.with_passive("thesis")  # nothing built yet
+    _, first = run(fresh, 100)
+    r2, again = run(fresh, 100)
+    print(f"frame mode, 100 frames on a new Hand: first call {first:.2f} s, a second call {again:.2f} s "
+          f"(setup {r2.timing['setup']:.3f} s: the problem and solvers are built once per Hand and options)")
     print("\n| trajectory frames | total [s] | IPOPT iterations | converged |")
     print("|---:|---:|---:|---|")
     times = {}
@@ -70,6 +76,7 @@ def main(argv=None):
           f"max |du| between the two estimations {np.abs(res.u - r_fd.u).max():.1e}")
     summary = {
         "activations per frame, median [ms]": (f"{med * 1e3:.2f}", "<= 2"),
+        "frame mode, 100 frames: first call / second call on a Hand": (f"{first / again:.2f}", ""),
         "limited-memory / exact Hessian time, trajectory 200 frames": (f"{t_lbfgs / t_exact:.2f}", ""),
         "moment arms by forward differences / AD, 500 frames": (f"{fd / ad:.1f}", ""),
     }

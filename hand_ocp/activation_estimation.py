@@ -12,7 +12,9 @@ DoF with a heavy penalty ``W_r`` (N·m⁻²), default exponent ``p = 2`` and wei
 
 ``mode="frame"``
     The NLP is built once with the frame data as parameters and solved frame after frame,
-    warm-started from the previous solution (primal and multipliers).
+    warm-started from the previous solution (primal and multipliers). The problem and its
+    solvers are kept per Hand and option set, so a later call (another trial) builds nothing
+    (:func:`built_problems`; in memory only, not across processes).
 ``mode="trajectory"``
     One sparse NLP over all frames with exact Hessians (``hessian="exact"``, or IPOPT's
     ``limited-memory``). Options couple the frames: ``activation_dynamics=True`` makes ``u`` a
@@ -37,6 +39,7 @@ from __future__ import annotations
 
 import time
 import warnings
+import weakref
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -302,7 +305,8 @@ def estimate(
         raise ValueError("activation_dynamics and smoothness couple frames: use mode='trajectory'")
     t, q, v, a = _check_inputs(hand, t, q, v, a)
     start = time.perf_counter()
-    prob = _Problem(hand, dofs, model, exponent, weights, reserve_weight)
+    opts = _ipopt_options(hessian, tol, max_iter)
+    prob = _cached(hand, ("problem", dofs, model, exponent, weights, reserve_weight), lambda: _Problem(hand, dofs, model, exponent, weights, reserve_weight))
     tau_all = hand.joint_torque(q, v, a, convention=convention)
     lengths = hand.musculotendon_length(q)
     tic = time.perf_counter()
@@ -311,9 +315,9 @@ def estimate(
     ldot = length_rate(J, v)
     P = prob.frame_parameters(tau_all, lengths, ldot, J)
     T = t.size
-    opts = _ipopt_options(hessian, tol, max_iter)
     if mode == "frame":
-        U, R, status, iters, timing = _frames(prob, P, opts, reserves, progress, start)
+        solvers = _cached(hand, ("frame solvers", dofs, model, exponent, weights, reserve_weight, hessian, tol, max_iter), lambda: _frame_solvers(prob, opts))
+        U, R, status, iters, timing = _frames(prob, P, solvers, reserves, progress, start)
         E = None
         success = np.array([st in IPOPT_SUCCESS for st in status])
     else:
@@ -341,15 +345,41 @@ def estimate(
     return result
 
 
-def _frames(prob, P, opts, reserves, progress, start):
-    """Frame mode: one NLP built once, solved frame after frame with warm starts.
+#: Problems and frame-mode solvers built for a Hand, per option set: built once, reused by every
+#: later call on any trial (a Hand is immutable, so they cannot go stale), dropped with the Hand.
+_BUILT = weakref.WeakKeyDictionary()
+
+
+def _cached(hand, key, build):
+    """``build()`` once per Hand and key (weights by value)."""
+    key = tuple(tuple(np.asarray(k, float).ravel()) if isinstance(k, np.ndarray) else (tuple(k) if isinstance(k, list) else k) for k in key)
+    built = _BUILT.setdefault(hand, {})
+    if key not in built:
+        built[key] = build()
+    return built[key]
+
+
+def built_problems(hand):
+    """How many problems and solvers are cached for ``hand`` (0 before its first estimation)."""
+    return len(_BUILT.get(hand, {}))
+
+
+def _frame_solvers(prob, opts):
+    """The cold-start and warm-start per-frame IPOPT solvers of a problem."""
+    x, r, p = ca.SX.sym("x", prob.n), ca.SX.sym("r", prob.nd), ca.SX.sym("p", prob.n_params)
+    nlp = {"x": ca.vertcat(x, r), "p": p, "f": prob.cost(x, r), "g": prob.constraint(x, r, p)}
+    warm = dict(opts)
+    warm["ipopt"] = {**opts["ipopt"], "warm_start_init_point": "yes", "warm_start_bound_push": 1e-9, "warm_start_mult_bound_push": 1e-9, "mu_init": 1e-4}
+    return ca.nlpsol("static_optimisation", "ipopt", nlp, opts), ca.nlpsol("static_optimisation_warm", "ipopt", nlp, warm)
+
+
+def _frames(prob, P, solvers, reserves, progress, start):
+    """Frame mode: the NLP built once (per Hand and options), solved frame after frame with warm starts.
 
     Returns ``(U (T, n), R (T, nd) N·m, status, iterations, timing)``.
     """
     n, nd, T = prob.n, prob.nd, P.shape[1]
-    x, r, p = ca.SX.sym("x", n), ca.SX.sym("r", nd), ca.SX.sym("p", prob.n_params)
-    nlp = {"x": ca.vertcat(x, r), "p": p, "f": prob.cost(x, r), "g": prob.constraint(x, r, p)}
-    solver = ca.nlpsol("static_optimisation", "ipopt", nlp, opts)
+    solver, warm_solver = solvers
     timing = {"setup": time.perf_counter() - start}
     r_bound = np.inf if reserves else 0.0
     lbx = np.concatenate([np.zeros(n), np.full(nd, -r_bound)])
@@ -357,9 +387,6 @@ def _frames(prob, P, opts, reserves, progress, start):
     X = np.zeros((n + nd, T))
     status, iters, per_frame = [], np.zeros(T, int), np.zeros(T)
     x0, lam_x, lam_g = np.concatenate([np.full(n, 0.01), np.zeros(nd)]), None, None
-    warm = dict(opts)
-    warm["ipopt"] = {**opts["ipopt"], "warm_start_init_point": "yes", "warm_start_bound_push": 1e-9, "warm_start_mult_bound_push": 1e-9, "mu_init": 1e-4}
-    warm_solver = None
     with checks.interrupt_guard() as interrupted:
         for k in range(T):
             s = solver if k == 0 else warm_solver
@@ -376,8 +403,6 @@ def _frames(prob, P, opts, reserves, progress, start):
             X[:, k] = np.asarray(sol["x"]).ravel()
             if stats["success"]:
                 x0, lam_x, lam_g = X[:, k], np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel()
-            if k == 0:
-                warm_solver = ca.nlpsol("static_optimisation_warm", "ipopt", nlp, warm)
             if progress is not None:
                 progress(k + 1, T)
     timing["solve"] = float(per_frame.sum())

@@ -255,3 +255,24 @@ def test_spline_derivatives(hand, thesis_scenario):
     inner = slice(5, -5)
     assert np.abs(vs[inner, j] - v[inner, j]).max() < 0.02 * np.abs(v[:, j]).max()
     assert np.abs(as_[inner, j] - a[inner, j]).max() < 0.1 * np.abs(a[:, j]).max()
+
+
+def test_the_frame_solver_is_built_once_per_hand_and_options(hand):
+    """A second trial reuses the problem and solvers the first one built (issue: build once,
+    reuse everywhere); other options build their own; the same data give the same answer."""
+    fresh = hand.with_passive("thesis")  # a Hand of its own, nothing built yet
+    assert activation_estimation.built_problems(fresh) == 0
+    t = np.linspace(0.0, 1.0, 11)
+    model = fresh.pinocchio_model
+    runs = []
+    for closure in (0.6, 0.4, 0.6):
+        q, v, a = motions.grasp_release(fresh.joint_names, model.lowerPositionLimit, model.upperPositionLimit, t, closure=closure)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            runs.append(fresh.estimate_activations(t, q, v, a))
+        assert activation_estimation.built_problems(fresh) == 2  # the problem and its two solvers, once
+    assert np.array_equal(runs[0].u, runs[2].u, equal_nan=True)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        fresh.estimate_activations(t, q, v, a, dofs=["index_mcp_flex"])
+    assert activation_estimation.built_problems(fresh) == 4
