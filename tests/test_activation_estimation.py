@@ -257,9 +257,12 @@ def test_spline_derivatives(hand, thesis_scenario):
     assert np.abs(as_[inner, j] - a[inner, j]).max() < 0.1 * np.abs(a[:, j]).max()
 
 
-def test_the_frame_solver_is_built_once_per_hand_and_options(hand):
+def test_the_frame_solver_is_built_once_per_hand_and_options(hand, monkeypatch):
     """A second trial reuses the problem and solvers the first one built (issue: build once,
     reuse everywhere); other options build their own; the same data give the same answer."""
+    builds = []
+    build = activation_estimation._frame_solvers
+    monkeypatch.setattr(activation_estimation, "_frame_solvers", lambda *args: builds.append(1) or build(*args))
     fresh = hand.with_passive("thesis")  # a Hand of its own, nothing built yet
     assert activation_estimation.built_problems(fresh) == 0
     t = np.linspace(0.0, 1.0, 11)
@@ -271,6 +274,7 @@ def test_the_frame_solver_is_built_once_per_hand_and_options(hand):
             warnings.simplefilter("ignore", RuntimeWarning)
             runs.append(fresh.estimate_activations(t, q, v, a))
         assert activation_estimation.built_problems(fresh) == 2  # the problem and its two solvers, once
+    assert len(builds) == 1  # three trials, one build
     assert np.array_equal(runs[0].u, runs[2].u, equal_nan=True)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)

@@ -65,6 +65,13 @@ def eq_2_34(joint_names, t, fingers=FINGERS):
     return sinusoid(joint_names, t, amplitudes, EQ_2_34_OMEGA, EQ_2_34_PHASE)
 
 
+def _ramp(t, duration=None):
+    """``s = (1 - cos(2 pi (t - t_0) / D)) / 2`` (0 -> 1 -> 0 over D, default the span of ``t``)
+    and its first two time derivatives."""
+    w = 2 * np.pi / ((t[-1] - t[0]) if duration is None else duration)
+    return 0.5 * (1 - np.cos(w * (t - t[0]))), 0.5 * w * np.sin(w * (t - t[0])), 0.5 * w**2 * np.cos(w * (t - t[0]))
+
+
 def grasp_release(joint_names, lower, upper, t, duration=None, closure=0.6):
     """A whole-hand grasp and release: every DoF moves from 0 toward ``closure`` of its
     flexion (upper) limit and back, ``q(t) = closure q_max (1 - cos(2 pi t / D)) / 2``.
@@ -73,11 +80,7 @@ def grasp_release(joint_names, lower, upper, t, duration=None, closure=0.6):
     span of ``t``. Returns ``q, v, a`` of shape (T, nq) with analytic derivatives.
     """
     t = np.asarray(t, dtype=float)
-    D = (t[-1] - t[0]) if duration is None else duration
-    w = 2 * np.pi / D
-    s = 0.5 * (1 - np.cos(w * (t - t[0])))
-    ds = 0.5 * w * np.sin(w * (t - t[0]))
-    dds = 0.5 * w**2 * np.cos(w * (t - t[0]))
+    s, ds, dds = _ramp(t, duration)
     target = np.array([(closure if n.endswith("_flex") else closure / 4) * max(hi, 0.0) for n, hi in zip(joint_names, upper)])
     target = np.clip(target, lower, upper)
     return np.outer(s, target), np.outer(ds, target), np.outer(dds, target)
@@ -93,7 +96,7 @@ OPPOSITION_DEG = {
 }  # fmt: skip
 
 
-def opposition(joint_names, t, posture=None):
+def opposition(joint_names, t, posture=None, derivatives=False):
     """Thumb-little finger opposition: a smooth ramp from q = 0 to ``posture`` and back.
 
     ``q(t) = q_target (1 - cos(2 pi (t - t_0) / D)) / 2`` with D the span of ``t``.
@@ -102,17 +105,19 @@ def opposition(joint_names, t, posture=None):
     ----------
     posture : dict of str -> float, optional
         Target angles, rad; default :data:`OPPOSITION_DEG`.
+    derivatives : bool
+        Also return the analytic ``v`` and ``a``.
 
     Returns
     -------
     q : numpy.ndarray, shape (T, nq)
-        rad.
+        rad; ``(q, v, a)`` (rad, rad/s, rad/s²) with ``derivatives``.
     """
     t = np.asarray(t, dtype=float)
     posture = {k: v * DEG for k, v in OPPOSITION_DEG.items()} if posture is None else posture
     unknown = sorted(set(posture) - set(joint_names))
     if unknown:
         raise ValueError(f"unknown joint(s) {unknown}; the model has {joint_names}")
-    s = 0.5 * (1 - np.cos(2 * np.pi * (t - t[0]) / (t[-1] - t[0])))
     target = np.array([posture.get(n, 0.0) for n in joint_names])
-    return np.outer(s, target)
+    ramp = _ramp(t)
+    return tuple(np.outer(x, target) for x in ramp) if derivatives else np.outer(ramp[0], target)

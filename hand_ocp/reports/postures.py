@@ -116,12 +116,9 @@ def motion_reserves(hand, duration=2.0, rate=50.0, **options):
     """
     t = np.arange(int(round(duration * rate)) + 1) / rate
     model = hand.pinocchio_model
-    w = 2 * np.pi / (t[-1] - t[0])
-    target = motions.opposition(hand.joint_names, t)[t.size // 2]  # the turning point, s = 1
-    s, ds, dds = 0.5 * (1 - np.cos(w * t)), 0.5 * w * np.sin(w * t), 0.5 * w**2 * np.cos(w * t)
     cases = {
         "grasp and release": motions.grasp_release(hand.joint_names, model.lowerPositionLimit, model.upperPositionLimit, t),
-        "thumb-little opposition": (np.outer(s, target), np.outer(ds, target), np.outer(dds, target)),
+        "thumb-little opposition": motions.opposition(hand.joint_names, t, derivatives=True),
     }
     rows = []
     for name, (q, v, a) in cases.items():

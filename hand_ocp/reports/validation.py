@@ -110,14 +110,15 @@ def excursion_comparison(hand):
         ``ratio``, ``sign_ok``, ``magnitude_ok`` (within :data:`EXCURSION_BAND`), ``role``.
     """
     names, joints = hand.path_names, hand.joint_names
+    l0 = hand.musculotendon_length(np.zeros(hand.nq))
     rows = []
     for (joint, tendon), (rom, ref, sd) in AN_1983_INDEX.items():
         dof = f"index_{joint}_flex"
         if dof not in joints:
             continue
-        q0, q1 = np.zeros(hand.nq), np.zeros(hand.nq)
+        q1 = np.zeros(hand.nq)
         q1[joints.index(dof)] = rom
-        l0, l1 = hand.musculotendon_length(q0), hand.musculotendon_length(q1)
+        l1 = hand.musculotendon_length(q1)
         for name in AN_1983_TENDON_PATHS[tendon]:
             if name not in names:
                 continue
