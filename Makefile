@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 OUT ?= demo_output
 
-.PHONY: demo test bench docs clean-cache
+.PHONY: demo test bench docs screenshots clean-cache
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -30,6 +30,9 @@ docs: $(STAMP)  # regenerate the generated data and tables (muscle file, docs ta
 	$(BIN)/python -c "from hand_ocp import Hand; from hand_ocp.reports import markdown; markdown.update_docs(Hand.default(), 'docs/muscles.md')"
 	$(BIN)/python -c "from hand_ocp import Hand; from hand_ocp.reports import postures; print('wrote', *postures.write_task_motions(Hand.default()))"
 	$(BIN)/python -c "from hand_ocp import Hand; from hand_ocp.reports import feasibility; print('wrote', feasibility.update_capacity_doc(Hand.default(), 'docs/capacity.md'))"
+
+screenshots: $(STAMP)  # docs/viewer_rest.png, docs/viewer_fist.png: the browser view in headless Chromium (apt-get install chromium)
+	$(BIN)/python -c "from hand_ocp import Hand; from hand_ocp.reports import demo; print('wrote', *demo.docs_screenshots(Hand.default(), 'docs'))"
 
 clean-cache:
 	rm -rf $${HAND_OCP_CACHE:-$${XDG_CACHE_HOME:-$$HOME/.cache}/hand_ocp}

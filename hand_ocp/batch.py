@@ -225,3 +225,12 @@ def summary_csv(rows):
         writer.writerow({k: (f"{row[k]:.6g}" if isinstance(row[k], float) else row[k]) for k in SUMMARY_FIELDS})
     return buf.getvalue()
 
+
+
+def summary_table(rows):
+    """The rows of :func:`run` as a fixed-width text table (one line per trial)."""
+    lines = [f"{'trial':<32} {'status':<8} {'frames':>6} {'conv.':>6} {'reserves':>9} {'peak u':>7} {'time [s]':>8}"]
+    for r in rows:
+        lines.append(f"{r['trial']:<32} {r['status']:<8} {r['frames'] or 0:>6} {r['converged'] or 0:>6} {100 * (r['reserve_share'] or 0):>8.1f}% "
+                     f"{r['peak_u'] if r['peak_u'] is not None else float('nan'):>7.2f} {r['seconds'] or 0:>8.1f}" + (f"  {r['error']}" if r["error"] else ""))  # fmt: skip
+    return "\n".join(lines)

@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import functools
 import signal
 import sys
 import threading
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np  # fast; the heavy imports (pinocchio, casadi) stay lazy
@@ -95,9 +97,7 @@ def _read_motion(args, hand):
 
 
 def cmd_moment_arms(args):
-    from hand_ocp.reports import export
-
-    from hand_ocp.reports import runs
+    from hand_ocp.reports import export, runs
 
     hand = _muscle_hand(args)
     t, q = _read_motion(args, hand)
@@ -125,15 +125,11 @@ def cmd_validate(args):
     io.write_text(out / "moment_arm_validation.md", markdown.report_markdown(hand, result))
     files = figures.moment_arm_figures(hand, result, out)
     rows = validation.reference_comparison(hand)
-    for r in rows:
-        print(f"{r['source']:<38} {r['path']:<6} {r['dof']:<16} {r['role']:<5} {r['model'] * 1e3:+7.2f} mm  ref {r['reference'] * 1e3:+6.2f} mm  "
-              f"ratio {r['ratio']:+.2f}{'' if r['sign_ok'] else '  WRONG SIGN'}")
+    print(validation.comparison_lines(rows))
     summary = validation.comparison_summary(rows)
     print(f"independent checks: {summary['n']}, sign right {100 * summary['sign_ok']:.0f} %, within ±30 % {100 * summary['magnitude_ok']:.0f} %")
     excursions = validation.excursion_comparison(hand)
-    for r in excursions:
-        print(f"{r['source']:<38} {r['path']:<6} {r['dof']:<16} {r['role']:<5} {r['model'] * 1e3:+7.2f} mm  ref {r['reference'] * 1e3:+6.2f} mm  "
-              f"ratio {r['ratio']:+.2f}{'' if r['sign_ok'] else '  WRONG SIGN'}  (mean over 0-{np.degrees(r['range']):.0f} deg)")
+    print(validation.comparison_lines(excursions))
     summary = validation.comparison_summary(excursions)
     if summary["n"]:
         print(f"excursion checks (An et al. 1983): {summary['n']}, sign right {100 * summary['sign_ok']:.0f} %, within ±25 % {100 * summary['magnitude_ok']:.0f} %")
@@ -162,16 +158,12 @@ def cmd_postures(args):
 
 
 def cmd_activations(args):
-    import warnings
-
-    import numpy as np
-
     from hand_ocp import io
+    from hand_ocp.reports import runs
 
     hand = _muscle_hand(args)
     t, q = _read_motion(args, hand)
-    if len(t) < 5:
-        raise UserError(f"{args.motion}: at least 5 frames are needed (velocities and accelerations come from a smoothing spline)")
+    _need_frames(t, args.motion)
     dofs = args.dofs.split(",") if args.dofs else None
     options = {"mode": args.mode, "dofs": dofs, "convention": args.convention, "max_iter": args.max_iter}
     if args.loads:
@@ -185,8 +177,6 @@ def cmd_activations(args):
         warnings.simplefilter("always")
         res = hand.estimate_activations(t, q, **options)
     progress.close()
-    from hand_ocp.reports import runs
-
     stem = runs.output_stem(args.out, (".sto",))
     files = io.write_activations(stem, res)
     kept = {k: v for k, v in options.items() if k not in ("progress", "external_forces")}
@@ -212,18 +202,13 @@ def _read_loads(args, hand, t):
 
 
 def cmd_feasibility(args):
-    import warnings
-
     from hand_ocp import io
     from hand_ocp.reports import feasibility, runs
 
     hand = _muscle_hand(args)
     t, q = _read_motion(args, hand)
-    if len(t) < 5:
-        raise UserError(f"{args.motion}: at least 5 frames are needed (velocities and accelerations come from a smoothing spline)")
-    target = Path(args.out)
-    if target.exists() and (not target.is_dir() or (any(target.iterdir()) and not (target / "manifest.json").exists())):
-        raise UserError(f"--out {target} exists and is not a hand-ocp output folder (no manifest.json); the report replaces its folder whole")
+    _need_frames(t, args.motion)
+    _check_out_folder(Path(args.out), "feasibility")
     loads, loads_in = _read_loads(args, hand, t) if args.loads else (None, "base")
     dofs = args.dofs.split(",") if args.dofs else None
     _stage(f"feasibility over {len(t)} frames: activations, then the torque capacity of every DoF in every frame")
@@ -253,10 +238,7 @@ def cmd_batch(args):
 
     _stage(f"batch: {'scheduler ' + args.scheduler if args.scheduler else 'a LocalCluster'}; trials of {args.input}")
     rows = batch.run(args.input, args.out, scheduler=args.scheduler, workers=args.workers, options=options, progress=progress)
-    print(f"{'trial':<32} {'status':<8} {'frames':>6} {'conv.':>6} {'reserves':>9} {'peak u':>7} {'time [s]':>8}")
-    for r in rows:
-        print(f"{r['trial']:<32} {r['status']:<8} {r['frames'] or 0:>6} {r['converged'] or 0:>6} {100 * (r['reserve_share'] or 0):>8.1f}% "
-              f"{r['peak_u'] if r['peak_u'] is not None else float('nan'):>7.2f} {r['seconds'] or 0:>8.1f}" + (f"  {r['error']}" if r["error"] else ""))  # fmt: skip
+    print(batch.summary_table(rows))
     print(f"summary in {Path(args.out) / 'summary.csv'}")
     failed = [r["trial"] for r in rows if r["status"] == "failed"]
     unconverged = [r["trial"] for r in rows if r["status"] != "failed" and r["converged"] != r["frames"]]
@@ -265,11 +247,25 @@ def cmd_batch(args):
                         "the others finished (rerun to retry only those)")  # fmt: skip
 
 
-def cmd_kinematics(args):
-    import numpy as np
+def cmd_view(args):
+    from hand_ocp import viewer
 
+    hand = _muscle_hand(args)
+    if args.motion and args.markers:
+        raise UserError("give --motion or --markers, not both (the view fits the markers' own joint angles by marker IK)")
+    t, q = _read_motion(args, hand) if args.motion else (None, None)
+    kin = _marker_angles(args, hand) if args.markers else None
+    scene = viewer.files.scene(hand, t, q, kinematics=kin, activations=args.activations, title=args.motion or args.markers)
+    if args.html:
+        print(f"wrote {viewer.page.export_html(scene, args.html)}: {len(scene['t'])} frame(s), {hand.n_paths} paths, {len(scene['colours'])} colourings")
+        return
+    viewer.files.serve(hand, scene, port=args.port, browser=not args.no_browser, say=print)
+
+
+def cmd_kinematics(args):
     from hand_ocp import io
-    from hand_ocp.kinematics import MarkerData, singular_message
+    from hand_ocp.kinematics import MarkerData
+    from hand_ocp.reports import pipeline
 
     hand = _hand(args)
     names, X, rate, start = io.read_markers(args.markers, units=args.units)
@@ -288,19 +284,7 @@ def cmd_kinematics(args):
             {"markers": args.markers, "thickness": args.thickness}, {}, res.status)  # fmt: skip
     how = f"{res.method} ({args.mode})" if res.method == "optimal" else "thesis (Algorithm 2.2)"
     print(f"wrote {', '.join(str(p) for p in paths)}: {len(res.t)} frames, {hand.nq} DoFs, method {how}; {int(res.converged.sum())}/{len(res.t)} frames solved, in {res.timing['solve']:.2f} s")
-    print(f"{'marker':<6} {'RMS E_i [mm]':>12} {'max E_i [mm]':>12} {'missing frames':>15}")
-    for i, name in enumerate(res.marker_names):
-        e = res.marker_error[:, i]
-        seen = np.isfinite(e)
-        rms = np.sqrt(np.mean(e[seen] ** 2)) * 1e3 if seen.any() else float("nan")
-        mx = np.max(e[seen]) * 1e3 if seen.any() else float("nan")
-        print(f"{name:<6} {rms:12.3f} {mx:12.3f} {int(np.isnan(X[:, i]).any(axis=1).sum()):15d}")
-    for name, runs in res.gaps.items():
-        print(f"gap: {name} missing in frames " + ", ".join(f"{a}-{b - 1}" for a, b in runs) + (" (the angles that need it are NaN there in the .mot)" if res.method == "thesis" else " (bridged)"))
-    for code, frames in res.singular.items():
-        print(f"note: {singular_message(code)}: {len(frames)} frame(s), first {frames[:5].tolist()}")
-    for joint, frames in res.out_of_range.items():
-        print(f"warning: {joint} is outside its range of motion in {len(frames)} frame(s), first {frames[:5].tolist()}")
+    print(pipeline.kinematics_summary(res, X))
     if res.method == "optimal" and not res.converged.all() and not args.allow_failures:
         raise UserError(f"IPOPT did not converge in {int((~res.converged).sum())} frame(s) (NaN in the outputs); statuses: {sorted(set(res.status))}")
 
@@ -312,10 +296,7 @@ def cmd_pipeline(args):
     hand = _muscle_hand(args)
     if (args.motion is None) == (args.markers is None):
         raise UserError("give exactly one of --motion (joint angles) or --markers (marker trajectories)")
-    target = Path(args.out)
-    if target.exists() and (not target.is_dir() or (any(target.iterdir()) and not (target / "manifest.json").exists())):
-        raise UserError(f"--out {target} exists and is not a hand-ocp pipeline output folder (no manifest.json): "
-                        "the pipeline replaces its output folder whole, so give a new or a previous pipeline folder")  # fmt: skip
+    target = _check_out_folder(Path(args.out), "pipeline")
     with io.atomic_directory(target) as out:  # the whole set replaces the old one, or nothing does
         res, said, stages = _pipeline_into(args, hand, out)
         files = sorted(p for p in out.iterdir() if p.is_file())
@@ -332,32 +313,16 @@ def _pipeline_into(args, hand, out):
 
     if args.markers:
         from hand_ocp import io
-        from hand_ocp.kinematics import MarkerData
 
-        names, X, rate, start = io.read_markers(args.markers, units=args.units)
-        print(f"-> skeletal kinematics: {args.ik_method} method over {X.shape[0]} frames", file=sys.stderr)
-        bar = _Progress(None, "marker IK") if args.ik_method == "optimal" else None
-        kin = hand.markers_to_angles(MarkerData(names, X, rate, start), method=args.ik_method, **({"progress": bar} if bar else {}))
-        if bar is not None:
-            bar.close()
-        if np.isnan(kin.q).any():
-            frames = np.nonzero(np.isnan(kin.q).any(axis=1))[0]
-            raise UserError(f"the thesis method has no angles in {frames.size} frame(s) (first {frames[:5].tolist()}; missing markers {sorted(kin.gaps)}); "
-                            "use --ik-method optimal, which bridges gaps")  # fmt: skip
-        if not kin.converged.all():
-            raise UserError(f"marker IK did not converge in {int((~kin.converged).sum())} frame(s); statuses: {sorted(set(kin.status))}")
+        kin = _marker_angles(args, hand)[0]
         t, q = kin.t, kin.q
         io.write_kinematics(out / "marker_kinematics.mot", kin, hand.joint_names)
         print(f"markers -> joint angles ({args.ik_method}): RMS E_i {np.sqrt(np.nanmean(kin.marker_error ** 2)) * 1e3:.2f} mm")
     else:
         t, q = _read_motion(args, hand)
-    source = args.markers or args.motion
-    if len(t) < 5:
-        raise UserError(f"{source}: at least 5 frames are needed (velocities and accelerations come from a smoothing spline)")
+    _need_frames(t, args.markers or args.motion)
     dofs = args.dofs.split(",") if args.dofs else None
     bar = _Progress(len(t) if args.mode == "frame" else None, "activations")
-    import warnings
-
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")  # every warning is printed below, once
         rows, res = pipeline.run(
@@ -373,6 +338,38 @@ def _pipeline_into(args, hand, out):
     stages += [{"name": r["stage"], "seconds": round(r["seconds"], 3), "status": runs.stage_status(res.status) if r["stage"].startswith("activations") else "ok",
                 "summary": r["summary"]} for r in rows]  # fmt: skip
     return res, said, stages
+
+
+def _check_out_folder(target, command):
+    if target.exists() and (not target.is_dir() or (any(target.iterdir()) and not (target / "manifest.json").exists())):
+        raise UserError(f"--out {target} exists and is not a hand-ocp {command} output folder (no manifest.json); the {command} replaces its folder whole")
+    return target
+
+
+def _need_frames(t, source):
+    if len(t) < 5:
+        raise UserError(f"{source}: at least 5 frames are needed (velocities and accelerations come from a smoothing spline)")
+
+
+def _marker_angles(args, hand):
+    """``(KinematicsResult, names, X (T, n, 3) m)`` of ``--markers`` by marker IK (``--ik-method``, default optimal)."""
+    from hand_ocp import io
+    from hand_ocp.kinematics import MarkerData
+
+    names, X, rate, start = io.read_markers(args.markers, units=args.units)
+    method = getattr(args, "ik_method", "optimal")
+    print(f"-> skeletal kinematics: {method} method over {X.shape[0]} frames", file=sys.stderr)
+    bar = _Progress(None, "marker IK") if method == "optimal" else None
+    kin = hand.markers_to_angles(MarkerData(names, X, rate, start), method=method, **({"progress": bar} if bar else {}))
+    if bar is not None:
+        bar.close()
+    if np.isnan(kin.q).any():
+        frames = np.nonzero(np.isnan(kin.q).any(axis=1))[0]
+        raise UserError(f"the thesis method has no angles in {frames.size} frame(s) (first {frames[:5].tolist()}; missing markers {sorted(kin.gaps)}); "
+                        "use --ik-method optimal, which bridges gaps")  # fmt: skip
+    if not kin.converged.all():
+        raise UserError(f"marker IK did not converge in {int((~kin.converged).sum())} frame(s); statuses: {sorted(set(kin.status))}")
+    return kin, names, X
 
 
 def _stage(name):
@@ -429,8 +426,7 @@ def _finish(args, command, stem, files, members, inputs, options, frame_status=N
 
 
 def _refuse_failed_frames(res, args):
-    """Exit 2 when IPOPT failed in any frame (its rows are NaN in every output), unless
-    ``--allow-failures`` (stated in the manifest)."""
+    """Exit 2 when IPOPT failed in any frame (NaN rows in every output), unless ``--allow-failures`` (stated in the manifest)."""
     failed = np.nonzero(~res.success)[0]
     if failed.size and not getattr(args, "allow_failures", False):
         raise UserError(f"IPOPT failed in {failed.size} of {len(res.t)} frame(s) (first {failed[:5].tolist()}, statuses {sorted(set(res.status))}); "
@@ -455,8 +451,7 @@ def _motion_options(p, required=True):
     p.add_argument("--allow-out-of-range", action="store_true", help="evaluate postures outside the range of motion")
 
 
-def _optional_motion_options(p):
-    _motion_options(p, required=False)
+_optional_motion_options = functools.partial(_motion_options, required=False)
 
 
 def _arg(*flags, **options):
@@ -527,6 +522,14 @@ COMMANDS = {
         _arg("--dofs", help="comma-separated DoFs to balance (default: all)"),
         _arg("--convention", choices=("physical", "thesis"), default="physical"),
         _MAX_ITER, _ALLOW_FAILURES,
+    ]),
+    "view": (cmd_view, "3-D view of the hand and its muscle paths in the browser (a motion, markers, activations), or one HTML file",
+             (_muscle_model_options, _optional_motion_options), [
+        _arg("--markers", help="markers to show against the model's (joint angles by optimal marker IK)"), _UNITS,
+        _arg("--activations", help="<stem>_activation.sto of hand-ocp activations over the same --motion: paths coloured by u and F_mt"),
+        _arg("--html", metavar="FILE", help="write one self-contained HTML file (opens offline) instead of serving"),
+        _arg("--port", type=int, default=0, help="local port (default: a free one)"),
+        _arg("--no-browser", action="store_true", help="print the address only"),
     ]),
     "postures": (cmd_postures, "hold ten functional postures statically: reserves, peak activations, Eq 3.29 jointly", (_muscle_model_options,),
                  [_arg("--out", default="postures_output", help=_OUT_DIR)]),

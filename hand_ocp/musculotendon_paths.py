@@ -205,6 +205,15 @@ def wrap_length(P, S, radius):
     >>> abs(float(length) - (2 * math.sqrt(3) + math.pi / 3)) < 1e-14, int(wraps)
     (True, 1)
     """
+    w = _wrap_terms(P, S, radius)
+    straight = ca.norm_2(w["P"] - w["S"])
+    phi = w["phi"]
+    flag = ca.if_else(w["outside"], ca.if_else(phi > 0, ca.if_else(phi > math.pi, 2, 1), 0), -1)
+    return ca.if_else(w["wrapping"], w["length"], straight), flag
+
+
+def _wrap_terms(P, S, radius):
+    """The quantities of Algorithm 3.2 shared by :func:`wrap_length` and :func:`wrap_polyline` (SX)."""
     P, S = ca.SX(P) if not isinstance(P, ca.SX) else P, ca.SX(S) if not isinstance(S, ca.SX) else S
     R = abs(float(radius))
     sense = -1.0 if radius > 0 else 1.0  # direction of travel about +z (Eqs 3.4-3.5)
@@ -217,12 +226,50 @@ def wrap_length(P, S, radius):
     delta = sense * _planar_angle(P, S)
     delta = ca.if_else(delta < 0, delta + 2 * math.pi, delta)
     phi = delta - alpha_P - alpha_S
-    wrapping = ca.logic_and(outside, phi > 0)
-    planar = ca.sqrt(rho_Pg**2 - R**2) + R * ca.fmax(phi, 0) + ca.sqrt(rho_Sg**2 - R**2)
-    wrapped = ca.sqrt(planar**2 + (S[2] - P[2]) ** 2)
-    straight = ca.norm_2(P - S)
-    flag = ca.if_else(outside, ca.if_else(phi > 0, ca.if_else(phi > math.pi, 2, 1), 0), -1)
-    return ca.if_else(wrapping, wrapped, straight), flag
+    l_pq, l_ts = ca.sqrt(rho_Pg**2 - R**2), ca.sqrt(rho_Sg**2 - R**2)
+    planar = l_pq + R * ca.fmax(phi, 0) + l_ts
+    return {
+        "P": P, "S": S, "R": R, "sense": sense, "outside": outside, "alpha_P": alpha_P, "phi": phi, "l_pq": l_pq, "l_ts": l_ts,
+        "planar": planar, "wrapping": ca.logic_and(outside, phi > 0), "length": ca.sqrt(planar**2 + (S[2] - P[2]) ** 2),
+    }  # fmt: skip
+
+
+def wrap_polyline(P, S, radius, samples):
+    """Points of the path P -> S over a cylinder, for drawing: the tangent points Q, T and the helix between.
+
+    Parameters
+    ----------
+    P, S : casadi.SX, shape (3,)
+        Bounding points in the cylinder frame {O}, m.
+    radius : float
+        Signed radius, m (as :func:`wrap_length`).
+    samples : int
+        Points on the arc, Q and T included (>= 2).
+
+    Returns
+    -------
+    casadi.SX, shape (3, samples)
+        In {O}, m. Wrapped: ``samples`` points of the helix Q -> T at equal angle steps (z
+        linear in the arc angle, Eq 3.11), so that ``|PQ| + arc + |TS|`` is the length of
+        :func:`wrap_length`; the chords of ``n = samples - 1`` pieces fall short of the helix by at
+        most ``|r| phi^3 / (24 n^2)``. Not wrapped: equally spaced points of the straight line
+        P -> S (the polyline length is then ``|PS|`` exactly).
+    """
+    if samples < 2:
+        raise ValueError("an arc needs at least 2 samples (its tangent points)")
+    w = _wrap_terms(P, S, radius)
+    P, S, R, sense = w["P"], w["S"], w["R"], w["sense"]
+    span = ca.fmax(w["planar"], 1e-300)
+    zq = P[2] + (S[2] - P[2]) * w["l_pq"] / span  # Eq 3.11a
+    zt = S[2] - (S[2] - P[2]) * w["l_ts"] / span  # Eq 3.11b
+    th_q = ca.atan2(P[1], P[0]) + sense * w["alpha_P"]
+    cols = []
+    for k in range(samples):
+        s = k / (samples - 1)
+        th = th_q + sense * s * ca.fmax(w["phi"], 0)
+        helix = ca.vertcat(R * ca.cos(th), R * ca.sin(th), zq + s * (zt - zq))
+        cols.append(ca.if_else(w["wrapping"], helix, P + s * (S - P)))
+    return ca.horzcat(*cols)
 
 
 def tangent_points(P, S, radius):
@@ -306,6 +353,30 @@ def wrapping_flags(path, placements, angle=None):
     X = [point_in_world(pt, placements, angle) for pt in path.points]
     flags = [wrap_length(*_in_obstacle_frame(ob, placements, X[n], X[n + 1]), ob.radius)[1] for n, ob in sorted(path.obstacles.items())]
     return ca.vertcat(*flags)
+
+
+def path_polyline(path, placements, angle=None, samples=12):
+    """World points of one path for drawing: its bounding points with each obstacle's arc between.
+
+    Built from the same terms as :func:`path_length` (Algorithm 3.2), so the length of the
+    polyline is ``l_mt`` up to the chord error of the arcs (see :func:`wrap_polyline`).
+
+    Returns
+    -------
+    casadi.SX, shape (3, n_points + samples n_obstacles)
+        m, in the base frame, in path order.
+    """
+    X = [point_in_world(pt, placements, angle) for pt in path.points]
+    cols = [X[0]]
+    for n in range(len(X) - 1):
+        ob = path.obstacles.get(n)
+        if ob is not None:
+            p, R = placements[ob.body]
+            RO, centre = ca.DM(ob.frame()), ca.DM(ob.centre)
+            arc = wrap_polyline(*_in_obstacle_frame(ob, placements, X[n], X[n + 1]), ob.radius, samples)
+            cols.append(ca.repmat(p, 1, samples) + ca.mtimes(R, ca.repmat(centre, 1, samples) + ca.mtimes(RO, arc)))
+        cols.append(X[n + 1])
+    return ca.horzcat(*cols)
 
 
 #: Wrap flags that a numeric evaluation warns about, and what they mean.

@@ -97,7 +97,8 @@ def _readme_python_blocks():
     return re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S)
 
 
-def test_readme_quick_examples_run():
+def test_readme_quick_examples_run(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # the examples write files (view.html, pinch.png) into the working folder
     blocks = _readme_python_blocks()
     assert blocks, "the README has no python example"
     for code in blocks:

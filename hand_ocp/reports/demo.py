@@ -12,12 +12,12 @@ from pathlib import Path
 
 import numpy as np
 
-from hand_ocp import io, kinematics, symbolic
+from hand_ocp import io, kinematics, symbolic, viewer
 from hand_ocp.kinematics import MarkerData
 from hand_ocp.model import urdf
 from hand_ocp.names import FINGERS
 from hand_ocp.reports import figures as plots
-from hand_ocp.reports import feasibility, markdown, motions, pipeline, scenarios, validation
+from hand_ocp.reports import feasibility, markdown, motions, pipeline, postures, scenarios, validation
 
 def full_pipeline(hand, out_dir, log=print, duration=2.0, rate=50.0, noise=0.0005, failures=None):
     """Synthetic markers of a whole-hand grasp -> optimal IK -> the whole pipeline.
@@ -143,7 +143,33 @@ def _muscle_outputs(hand, out, log, failures):
         + ", ".join(f"{r['direction']} {r['model_distal']:.1f}/{r['measured']:.1f} N" for r in rows) + " (distal-phalanx axes)")
     tip = hand.fingertip_force_capacity(q_tip, "index")
     files.append(plots.save(plots.feasible_force_set(hand.feasible_force_set(q_tip, "index"), (tip.vectors, tip.force)), out / "index_feasible_force_set.png"))
+    files += views(hand, out, log)
     return files + full_pipeline(hand, out / "pipeline", log, failures=failures)
+
+
+def views(hand, out, log=print):
+    """3-D pictures of the hand and its paths at rest and in a fist (PNG), and the rest-to-fist
+    motion as one self-contained HTML view (open it in any browser)."""
+    fist = postures.posture_angles(hand)["fist"]
+    files = [viewer.picture(hand, q, Path(out) / f"hand_3d_{name}.png", title=f"{hand.n_paths} musculotendon paths, {name}: colour l_m / l_m,o")
+             for name, q in (("rest", np.zeros(hand.nq)), ("fist", fist))]  # fmt: skip
+    s = np.sin(np.linspace(0.0, np.pi / 2, 50))[:, None] ** 2
+    files.append(viewer.export_html(hand, Path(out) / "hand_view.html", q=s * fist, t=np.arange(50) / 50.0, title="rest to fist"))
+    log(f"  3-D view: {files[0].name}, {files[1].name}; {files[2].name} (rest to fist; drag to turn, click a path)")
+    return files
+
+
+def docs_screenshots(hand, folder="docs"):
+    """Screenshots of the browser view (headless Chromium, :mod:`hand_ocp.viewer.browser`) at rest
+    and in a fist: ``viewer_rest.png`` and ``viewer_fist.png`` in ``folder``; returns the paths."""
+    import tempfile
+
+    out = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for name, q, view in (("rest", np.zeros(hand.nq), None), ("fist", postures.posture_angles(hand)["fist"], (1.25, -0.2))):
+            page = viewer.export_html(hand, Path(tmp) / f"{name}.html", q=q, title=f"{hand.description}: {name}")
+            out.append(viewer.browser.screenshot(page.resolve().as_uri(), Path(folder) / f"viewer_{name}.png", view=view))
+    return out
 
 
 def run(hand, out_dir, log=print):

@@ -24,6 +24,7 @@ import numpy as np
 
 from hand_ocp import checks, io
 from hand_ocp.activation_estimation import derivatives_from_spline
+from hand_ocp.kinematics import singular_message
 from hand_ocp.musculotendon_paths import length_rate
 from hand_ocp.reports import figures as plots
 
@@ -118,4 +119,24 @@ def format_summary(rows):
     lines = [f"{'stage':<44} {'time [s]':>9}  result"]
     for r in rows:
         lines.append(f"{r['stage']:<44} {r['seconds']:9.2f}  {r['summary']}")
+    return "\n".join(lines)
+
+
+def kinematics_summary(res, X):
+    """Marker-IK result as text: RMS and max E_i per marker (mm), missing frames, gaps, singular
+    frames and angles outside the range of motion (``X``: the measured markers (T, n, 3))."""
+    from_thesis = res.method == "thesis"
+    lines = [f"{'marker':<6} {'RMS E_i [mm]':>12} {'max E_i [mm]':>12} {'missing frames':>15}"]
+    for i, name in enumerate(res.marker_names):
+        e = res.marker_error[:, i]
+        seen = np.isfinite(e)
+        rms = np.sqrt(np.mean(e[seen] ** 2)) * 1e3 if seen.any() else float("nan")
+        mx = np.max(e[seen]) * 1e3 if seen.any() else float("nan")
+        lines.append(f"{name:<6} {rms:12.3f} {mx:12.3f} {int(np.isnan(X[:, i]).any(axis=1).sum()):15d}")
+    for name, runs in res.gaps.items():
+        lines.append(f"gap: {name} missing in frames " + ", ".join(f"{a}-{b - 1}" for a, b in runs) + (" (the angles that need it are NaN there in the .mot)" if from_thesis else " (bridged)"))
+    for code, frames in res.singular.items():
+        lines.append(f"note: {singular_message(code)}: {len(frames)} frame(s), first {frames[:5].tolist()}")
+    for joint, frames in res.out_of_range.items():
+        lines.append(f"warning: {joint} is outside its range of motion in {len(frames)} frame(s), first {frames[:5].tolist()}")
     return "\n".join(lines)

@@ -216,3 +216,13 @@ def operating_range(hand, n_random=2000, seed=0):
         "all_min": both.min(axis=0),
         "all_max": both.max(axis=0),
     }
+
+
+def comparison_lines(rows):
+    """Rows of :func:`reference_comparison` or :func:`excursion_comparison` as text, one per line (mm)."""
+    out = []
+    for r in rows:
+        over = f"  (mean over 0-{np.degrees(r['range']):.0f} deg)" if "range" in r else ""
+        out.append(f"{r['source']:<38} {r['path']:<6} {r['dof']:<16} {r['role']:<5} {r['model'] * 1e3:+7.2f} mm  ref {r['reference'] * 1e3:+6.2f} mm  "
+                   f"ratio {r['ratio']:+.2f}{'' if r['sign_ok'] else '  WRONG SIGN'}{over}")
+    return "\n".join(out)
