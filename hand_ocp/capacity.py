@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import weakref
 from dataclasses import dataclass
+from types import SimpleNamespace
 
 import casadi as ca
 import numpy as np
@@ -519,14 +520,17 @@ def diagnose(hand, q, v, terms, u, reserve, dof_index, threshold=1e-3, saturatio
     required = sum(terms[k] for k in TERMS)
     crossing = moment_arm_pattern(hand)
     out = []
-    frames = sorted({int(k) for k in np.argwhere(np.abs(np.nan_to_num(reserve)) > threshold)[:, 0]})
+    hits = np.abs(np.nan_to_num(reserve)) > threshold
+    frames = np.flatnonzero(hits.any(axis=1))
+    if capacity is None and frames.size:  # one call over the frames that need a reserve, for the DoFs that do
+        only = [names[jj] for jj in np.flatnonzero(hits.any(axis=0))]
+        cap = torque_capacity(hand, q[frames], v[frames], dofs=names, tau=required[frames], activations=False, only=only)
+        capacity = SimpleNamespace(minimum=np.full(reserve.shape, np.nan), maximum=np.full(reserve.shape, np.nan))
+        capacity.minimum[frames], capacity.maximum[frames] = cap.minimum.reshape(frames.size, -1), cap.maximum.reshape(frames.size, -1)
     for k in frames:
-        need = np.flatnonzero(np.abs(reserve[k]) > threshold)
-        if capacity is None:
-            cap = torque_capacity(hand, q[k], v[k], dofs=names, tau=required[k], activations=False, only=[names[jj] for jj in need])
-            minimum, maximum = cap.minimum, cap.maximum
-        else:
-            minimum, maximum = capacity.minimum[k], capacity.maximum[k]
+        k = int(k)
+        need = np.flatnonzero(hits[k])
+        minimum, maximum = capacity.minimum[k], capacity.maximum[k]
         for jj in need:
             j = dof_index[jj]
             parts = np.array([terms[name][k, j] for name in TERMS])

@@ -169,7 +169,7 @@ def _get(url):
             return err.code, err.read().decode()
 
 
-def test_server_answers_the_explorer_and_refuses_bad_postures(hand):
+def test_server_answers_the_explorer_and_refuses_bad_postures(hand, tmp_path):
     with viewer.show(hand) as v:
         code, home = _get(v.url)
         assert code == 200 and '"live":true' in home
@@ -182,6 +182,8 @@ def test_server_answers_the_explorer_and_refuses_bad_postures(hand):
             code, body = _get(v.url + "pose?" + query)
             assert code == 400 and message in body
         assert _get(v.url + "nothing")[0] == 404
+        saved = v.export_html(tmp_path / "same.html").read_text()
+        assert json.loads(saved.split('id="scene">')[1].split("</script>")[0])["live"] is False
 
 
 def test_picture_is_written(hand, tmp_path):

@@ -36,7 +36,7 @@ def _posture(hand, query):
 
 
 class Viewer:
-    """A running viewer (:func:`show`): ``url``, ``scene``, ``close()``; a context manager."""
+    """A running viewer (:func:`show`): ``url``, ``scene``, ``export_html(path)``, ``close()``; a context manager."""
 
     def __init__(self, hand, scene, host="127.0.0.1", port=0):
         self.hand, self.scene = hand, dict(scene, live=True)
@@ -75,6 +75,10 @@ class Viewer:
         self.url = f"http://{host}:{self._server.server_address[1]}/"
         self._thread = threading.Thread(target=self._server.serve_forever, name="hand_ocp-viewer", daemon=True)
         self._thread.start()
+
+    def export_html(self, path):
+        """Write what this viewer shows as one self-contained HTML file (atomic); returns the path."""
+        return page.export_html(self.scene, path)
 
     def close(self):
         """Stop the server and free its port."""
