@@ -8,7 +8,9 @@ Motions: the thesis' grasp tasks D2 and D3 as committed motion files
 sum of sinusoids of every flexion DoF (0.7 Hz, 15 % of the upper limit, analytic v and a).
 Measured in one run, per motion: frame mode on a new Hand (first call, setup included) and a
 second call (problem and solvers reused), ms per frame end to end and the median IPOPT solve;
-trajectory mode; frame vs trajectory max |du|; the reserve share.
+trajectory mode, first and second call; frame vs trajectory max |du|; the reserve share. Then
+trajectory mode on 100 and 1000 frames of the task files back to back (second calls), and the
+growth from 100 to 1000 frames (target <= 12x).
 """
 
 from __future__ import annotations
@@ -52,15 +54,40 @@ def main(argv=None):
             first, t_first = timed(lambda: hand.estimate_activations(t, q, v, a, diagnose=False))
             frame, t_frame = timed(lambda: hand.estimate_activations(t, q, v, a, diagnose=False))
             traj, t_traj = timed(lambda: hand.estimate_activations(t, q, v, a, mode="trajectory", diagnose=False))
+            _, t_traj2 = timed(lambda: hand.estimate_activations(t, q, v, a, mode="trajectory", diagnose=False))
         T = t.size
         share = np.nansum(np.abs(frame.reserve)) / np.sum(np.abs(frame.tau))
         du = float(np.nanmax(np.abs(frame.u - traj.u)))
         print(f"{name}: {T} frames; frame mode first call {1e3 * t_first / T:.2f} ms/frame, second call {1e3 * t_frame / T:.2f} ms/frame "
               f"(median IPOPT solve {1e3 * np.median(frame.timing['per_frame']):.2f} ms); trajectory {t_traj:.2f} s "
-              f"({1e3 * t_traj / T:.1f} ms/frame); frame vs trajectory max |du| {du:.1e}; reserves {100 * share:.1f} % of the required torque")  # fmt: skip
+              f"({1e3 * t_traj / T:.1f} ms/frame), second call {t_traj2:.2f} s; frame vs trajectory max |du| {du:.1e}; "
+              f"reserves {100 * share:.1f} % of the required torque")  # fmt: skip
         summary[f"{name}: frame mode, second call [ms/frame]"] = (f"{1e3 * t_frame / T:.2f}", "")
+        summary[f"{name}: trajectory, second call [s per 100 frames]"] = (f"{100 * t_traj2 / T:.2f}", "<= 1")
         summary[f"{name}: frame vs trajectory max |du|"] = (f"{du:.1e}", "<= 1e-4")
+    summary.update(scaling())
     return summary
+
+
+def scaling(sizes=(100, 1000)):
+    """Trajectory mode on the first 100 and 1000 frames of the task files played one after the
+    other (D2, D3, D2, ...; 100 Hz; each starts and ends at rest), second calls: the growth."""
+    hand = Hand.default()
+    files = [io.read_motion(postures.TASK_FOLDER / f"{name}.mot", hand.joint_names)[1] for name in postures.TASK_MOTIONS]
+    q = np.concatenate([files[k % len(files)] for k in range(2 + max(sizes) // min(len(f) for f in files))])
+    seconds = {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        for T in sizes:
+            t = np.arange(T) / 100.0
+            hand.estimate_activations(t, q[:T], mode="trajectory", diagnose=False)
+            res, seconds[T] = timed(lambda: hand.estimate_activations(t, q[:T], mode="trajectory", diagnose=False))
+            print(f"task files back to back, {T} frames: trajectory mode, second call {seconds[T]:.2f} s "
+                  f"({res.iterations[0]} IPOPT iterations, setup {res.timing['setup']:.2f} s, solve {res.timing['solve']:.2f} s)")  # fmt: skip
+    ratio = seconds[max(sizes)] / seconds[min(sizes)]
+    print(f"growth {max(sizes)} / {min(sizes)} frames: {ratio:.1f}x")
+    return {f"trajectory, task files back to back: {max(sizes)} / {min(sizes)} frames": (f"{ratio:.1f}x", "<= 12x"),
+            f"trajectory, task files back to back, {min(sizes)} frames, second call [s]": (f"{seconds[min(sizes)]:.2f}", "<= 1")}
 
 
 if __name__ == "__main__":

@@ -24,7 +24,9 @@ DoF with a heavy penalty ``W_r`` (N·m⁻²), default exponent ``p = 2`` and wei
     ``tanh((e - u) / 0.1)``, after Thelen 2003 / Winters 1995); ``smoothness=lambda`` adds
     ``lambda sum_k h_k ((u_{k+1} - u_k)/h_k)^2``. A coupled problem is started from the
     uncoupled optimum. With both off the NLP separates by frame and reproduces the per-frame
-    solution.
+    solution. The NLP and its solver are kept per Hand, problem, frame count and options (and
+    time steps, which the coupling terms use): a later trial of the same length builds nothing;
+    the :data:`TRAJECTORY_SOLVERS_KEPT` most recent are kept.
 
 ``dofs`` restricts the torque balance to some DoFs (e.g. ``["index_mcp_flex"]``, the thesis'
 case); by default it covers every DoF but those of ``hand_ocp.model.urdf.LIGAMENT_HELD``: the
@@ -37,6 +39,7 @@ smoothing spline of ``q`` with the smoothing chosen by generalised cross-validat
 
 from __future__ import annotations
 
+import hashlib
 import time
 import warnings
 import weakref
@@ -333,7 +336,8 @@ def estimate(
         E = None
         success = np.array([st in IPOPT_SUCCESS for st in status])
     else:
-        U, R, E, status, success, iters, timing = _trajectory(prob, t, P, opts, activation_dynamics, tau_act, tau_deact, smoothness, start, reserves, progress)
+        U, R, E, status, success, iters, timing = _trajectory(prob, t, P, opts, activation_dynamics, tau_act, tau_deact, smoothness, start, reserves, progress,
+                                                              lambda key, build: _cached(hand, key, build, recent=TRAJECTORY_SOLVERS_KEPT))  # fmt: skip
         R = R * prob.reserve_unit  # N·m
     timing["moment_arms"] = moment_arm_time
     F = np.asarray(prob.force.map(T)(U.T, P).full()).T
@@ -366,11 +370,20 @@ def estimate(
 _BUILT = weakref.WeakKeyDictionary()
 
 
-def _cached(hand, key, build):
-    """``build()`` once per Hand and key (weights by value)."""
+#: Trajectory solvers kept per Hand (one per frame count and options; the oldest goes first).
+TRAJECTORY_SOLVERS_KEPT = 4
+
+
+def _cached(hand, key, build, recent=None):
+    """``build()`` once per Hand and key (weights by value); with ``recent``, at most that many
+    entries of this key's kind (its first element) are kept, the oldest dropped first."""
     key = tuple(tuple(np.asarray(k, float).ravel()) if isinstance(k, np.ndarray) else (tuple(k) if isinstance(k, list) else k) for k in key)
     built = _BUILT.setdefault(hand, {})
     if key not in built:
+        if recent is not None:
+            same_kind = [k for k in built if k[0] == key[0]]
+            for old in same_kind[: max(0, len(same_kind) - recent + 1)]:
+                del built[old]
         built[key] = build()
     return built[key]
 
@@ -445,22 +458,20 @@ def _warn(result, threshold):
         warnings.warn(msg, RuntimeWarning, stacklevel=3)
 
 
-def _trajectory(prob, t, P, opts, activation_dynamics, tau_act, tau_deact, smoothness, start, reserves=True, progress=None):
+def _trajectory_nlp(prob, t, activation_dynamics, tau_act, tau_deact, smoothness):
+    """The trajectory NLP (``x``, ``p``, ``f``, ``g``) and its constraint bounds; see the module notes."""
     T, n, nd = t.size, prob.n, prob.nd
     U = ca.MX.sym("U", n, T)
     R = ca.MX.sym("R", nd, T)
     Pm = ca.MX.sym("P", prob.n_params, T)
     g = [ca.vec(prob.constraint.map(T)(U, R, Pm))]
     lbg, ubg = [np.zeros(nd * T)], [np.zeros(nd * T)]
-    r_bound = np.inf if reserves else 0.0
-    variables, lbx, ubx = [ca.vec(U), ca.vec(R)], [np.zeros(n * T), np.full(nd * T, -r_bound)], [np.ones(n * T), np.full(nd * T, r_bound)]
+    variables = [ca.vec(U), ca.vec(R)]
     if activation_dynamics:
         if T < 2:
             raise ValueError("activation dynamics need at least 2 frames")
         E = ca.MX.sym("E", n, T)
         variables.append(ca.vec(E))
-        lbx.append(np.zeros(n * T))
-        ubx.append(np.ones(n * T))
         h = np.diff(t)
         e_, u_ = ca.SX.sym("e", n), ca.SX.sym("u", n)
         blend = 0.5 + 0.5 * ca.tanh((e_ - u_) / 0.1)
@@ -480,16 +491,48 @@ def _trajectory(prob, t, P, opts, activation_dynamics, tau_act, tau_deact, smoot
         du = (U[:, 1:] - U[:, :-1]) / ca.repmat(h, n, 1)
         cost = cost + smoothness * ca.sum2(ca.sum1(du**2) * h)
     nlp = {"x": ca.vertcat(*variables), "p": ca.vec(Pm), "f": cost, "g": ca.vertcat(*g)}
-    solver, _callback = iterations.with_progress("trajectory_static_optimisation", nlp, opts, progress)
+    return nlp, np.concatenate(lbg), np.concatenate(ubg)
+
+
+def _trajectory_solver(prob, t, opts, activation_dynamics, tau_act, tau_deact, smoothness, progress, cached):
+    """``(solver, lbg, ubg)`` of the trajectory NLP, built once per problem, frame count, time steps
+    (when the dynamics or the smoothness use them) and options: a later trial of the same length
+    builds nothing. ``progress`` is re-attached to a reused solver's iteration callback."""
+    coupled = bool(activation_dynamics or smoothness)
+    steps = hashlib.sha256(np.diff(t).tobytes()).hexdigest() if coupled else None
+    key = ("trajectory solver", id(prob), t.size, steps, bool(activation_dynamics), tau_act, tau_deact, float(smoothness), repr(opts), progress is not None)
+
+    def build():
+        nlp, lbg, ubg = _trajectory_nlp(prob, t, activation_dynamics, tau_act, tau_deact, smoothness)
+        report = {"to": progress}
+        solver, callback = iterations.with_progress("trajectory_static_optimisation", nlp, opts, None if progress is None else lambda k, n: report["to"](k, n))
+        return solver, callback, report, lbg, ubg
+
+    solver, callback, report, lbg, ubg = cached(key, build)
+    report["to"] = progress
+    if callback is not None:
+        callback.iteration = 0
+    return solver, lbg, ubg
+
+
+def _trajectory(prob, t, P, opts, activation_dynamics, tau_act, tau_deact, smoothness, start, reserves=True, progress=None, cached=None):
+    T, n, nd = t.size, prob.n, prob.nd
+    cached = cached or (lambda key, build: build())
+    solver, lbg, ubg = _trajectory_solver(prob, t, opts, activation_dynamics, tau_act, tau_deact, smoothness, progress, cached)
+    r_bound = np.inf if reserves else 0.0
+    lbx, ubx = [np.zeros(n * T), np.full(nd * T, -r_bound)], [np.ones(n * T), np.full(nd * T, r_bound)]
+    if activation_dynamics:
+        lbx.append(np.zeros(n * T))
+        ubx.append(np.ones(n * T))
     setup = time.perf_counter() - start
     x0 = [np.full(n * T, 0.01), np.zeros(nd * T)] + ([np.full(n * T, 0.01)] if activation_dynamics else [])
     if activation_dynamics or smoothness:
         # start the coupled problem from the uncoupled (per-frame) optimum
-        U0, R0, *_ = _trajectory(prob, t, P, opts, False, tau_act, tau_deact, 0.0, time.perf_counter(), reserves, progress)
+        U0, R0, *_ = _trajectory(prob, t, P, opts, False, tau_act, tau_deact, 0.0, time.perf_counter(), reserves, progress, cached)
         x0 = [U0.ravel(), R0.ravel()] + ([U0.ravel()] if activation_dynamics else [])
     tic = time.perf_counter()
     with checks.interrupt_guard() as interrupted:
-        sol = solver(x0=np.concatenate(x0), p=P.T.ravel(), lbx=np.concatenate(lbx), ubx=np.concatenate(ubx), lbg=np.concatenate(lbg), ubg=np.concatenate(ubg))
+        sol = solver(x0=np.concatenate(x0), p=P.T.ravel(), lbx=np.concatenate(lbx), ubx=np.concatenate(ubx), lbg=lbg, ubg=ubg)
         interrupted()
     solve = time.perf_counter() - tic
     stats = solver.stats()

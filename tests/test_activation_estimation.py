@@ -287,3 +287,34 @@ def test_the_frame_solver_is_built_once_per_hand_and_options(hand, monkeypatch):
         warnings.simplefilter("ignore", RuntimeWarning)
         fresh.estimate_activations(t, q, v, a, dofs=["index_mcp_flex"])
     assert activation_estimation.built_problems(fresh) == 4
+
+
+def test_the_trajectory_solver_is_built_once_per_length_and_reports_to_the_new_progress(hand, monkeypatch):
+    """A second trial of the same length reuses the trajectory NLP and solver (and gives the
+    same answer on the same data); a new length builds one; a reused solver reports its IPOPT
+    iterations to the new call's progress; at most TRAJECTORY_SOLVERS_KEPT are kept."""
+    builds = []
+    build = activation_estimation._trajectory_nlp
+    monkeypatch.setattr(activation_estimation, "_trajectory_nlp", lambda *args: builds.append(args[1].size) or build(*args))
+    fresh = hand.with_passive("thesis")
+    model = fresh.pinocchio_model
+    dofs = ["index_mcp_flex", "index_pip_flex", "index_dip_flex"]
+
+    def run(T, closure=0.6, progress=None):
+        t = np.linspace(0.0, 1.0, T)
+        q, v, a = motions.grasp_release(fresh.joint_names, model.lowerPositionLimit, model.upperPositionLimit, t, closure=closure)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            return fresh.estimate_activations(t, q, v, a, mode="trajectory", dofs=dofs, progress=progress)
+
+    first, _, again = run(11), run(11, closure=0.4), run(11)
+    assert builds == [11] and np.array_equal(first.u, again.u, equal_nan=True)
+    seen = [[], []]
+    run(11, progress=lambda k, n: seen[0].append(k))
+    run(11, progress=lambda k, n: seen[1].append(k))
+    assert builds == [11, 11]  # with a progress callback: one more solver, then reused
+    assert seen[0] and seen[1] and seen[1][0] == 0 and seen[1][-1] == first.iterations[0]
+    for T in (12, 13, 14, 15):
+        run(T)
+    kinds = [k for k in activation_estimation._BUILT[fresh] if k[0] == "trajectory solver"]
+    assert len(kinds) == activation_estimation.TRAJECTORY_SOLVERS_KEPT
