@@ -40,6 +40,8 @@ import numpy as np
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import ConvexHull
 
+from hand_ocp.symbolic.cache import cached_function
+
 #: Unit directions in {BH} (x distal, y radial for a right hand, z dorsal); a left hand's radial is -y.
 DIRECTIONS = {"palmar": (0.0, 0.0, -1.0), "dorsal": (0.0, 0.0, 1.0), "distal": (1.0, 0.0, 0.0), "radial": (0.0, 1.0, 0.0), "ulnar": (0.0, -1.0, 0.0)}
 
@@ -278,6 +280,28 @@ def _frame_capacity(hand, groups, J, F_lo, F_hi, tau, balance, out, t, targets):
                 u[paths] = x
                 out[f"u_{name}"][t, j] = u
                 out["gap"][t, j, s], out["residual"][t, j, s], out["status"][t, j, s] = gap, res, status
+
+
+@cached_function
+def unbalanced_capacity_fun(hand, model="hill"):
+    """``unbalanced_capacity(q, v) -> (tau_max, tau_min)`` (nq,), N·m: the closed-form bound per DoF.
+
+    ``c_j + sum_i max(0, a_ij)`` and ``c_j + sum_i min(0, a_ij)`` with ``c = J^T F(u=0)`` and
+    ``a_ij = J_ij (F_i(u=1) - F_i(u=0))``: the largest and most negative muscle torque about
+    each DoF when nothing else is held (``torque_capacity(..., balance="none")``'s
+    ``unbalanced_*`` fields, of every DoF). A named, cached ``casadi.Function`` on SX, so it can
+    enter an optimisation as a constraint; it is not differentiable where an ``a_ij`` changes
+    sign (a moment arm crossing zero).
+    """
+    q, v = ca.SX.sym("q", hand.nq), ca.SX.sym("v", hand.nq)
+    J = hand.moment_arms_fun()(q)
+    force = hand.muscle_force_fun(model)
+    F_lo, F_hi = force(ca.DM.zeros(hand.n_paths), q, v), force(ca.DM.ones(hand.n_paths), q, v)
+    A = ca.mtimes(ca.diag(F_hi - F_lo), J)  # (n_paths, nq): torque per unit activation fraction
+    c = ca.mtimes(J.T, F_lo)
+    tau_max = c + ca.sum1(ca.fmax(A, 0)).T
+    tau_min = c + ca.sum1(ca.fmin(A, 0)).T
+    return ca.Function("unbalanced_capacity", [q, v], [tau_max, tau_min], ["q", "v"], ["tau_max", "tau_min"])
 
 
 def torque_capacity(hand, q, v=None, dofs=None, balance="others", tau=None, model="hill", activations=True, only=None):

@@ -308,3 +308,24 @@ def test_frame_and_trajectory_modes_agree_on_a_task_file(hand):
         trajectory = hand.estimate_activations(t, q, mode="trajectory", diagnose=False)
     assert frame.success.all() and trajectory.success.all()
     assert np.max(np.abs(frame.u - trajectory.u)) <= 1e-4
+
+
+def test_the_unbalanced_bound_as_a_casadi_function_equals_the_numeric_one(hand):
+    """``capacity.unbalanced_capacity_fun`` (SX, cached, named) equals torque_capacity's
+    closed-form ``unbalanced_*`` fields of every DoF, isometric and moving, to 1e-9 N·m; the
+    bound brackets the balanced capacity (holding other DoFs can only cost torque)."""
+    fun = capacity.unbalanced_capacity_fun(hand)
+    assert fun is capacity.unbalanced_capacity_fun(hand) and fun.name() == "unbalanced_capacity"
+    rng = np.random.default_rng(5)
+    lo, hi = hand.pinocchio_model.lowerPositionLimit, hand.pinocchio_model.upperPositionLimit
+    for q, v in ((np.zeros(hand.nq), np.zeros(hand.nq)), (rng.uniform(lo, hi), rng.normal(0.0, 0.5, hand.nq))):
+        cap = hand.torque_capacity(q, v, balance="none")
+        top, bottom = (np.asarray(x).ravel() for x in fun(q, v))
+        idx = [hand.joint_names.index(d) for d in cap.dof_names]
+        assert np.max(np.abs(top[idx] - cap.unbalanced_maximum)) <= 1e-9  # N·m
+        assert np.max(np.abs(bottom[idx] - cap.unbalanced_minimum)) <= 1e-9
+        assert np.all(bottom <= top)
+    balanced = hand.torque_capacity(np.zeros(hand.nq))
+    top, bottom = (np.asarray(x).ravel()[[hand.joint_names.index(d) for d in balanced.dof_names]] for x in fun(np.zeros(hand.nq), np.zeros(hand.nq)))
+    ok = np.isfinite(balanced.maximum)
+    assert np.all(balanced.maximum[ok] <= top[ok] + 1e-9) and np.all(balanced.minimum[ok] >= bottom[ok] - 1e-9)
