@@ -116,7 +116,7 @@ def test_scene_positions_are_the_models(hand):
 
 
 def test_scene_refuses_bad_input(hand):
-    with pytest.raises(ValueError, match="NaN or inf in frame"):
+    with pytest.raises(ValueError, match=r"non-finite values \(NaN or inf\)"):  # Hand's own state check
         scene.build(hand, [0.0, 0.01], np.vstack([np.zeros(hand.nq), np.full(hand.nq, np.nan)]))
     with pytest.raises(ValueError, match=r"activation must have shape \(1, 47\)"):
         scene.build(hand, [0.0], np.zeros((1, hand.nq)), activations=np.zeros((1, 3)))

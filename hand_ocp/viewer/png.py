@@ -75,7 +75,7 @@ def picture(hand, q, path, colour="fibre_length", size=(7.0, 7.0), dpi=110, titl
         half = 0.5 * scene_module.cylinder_length(ob[2])
         A, B = P(c - half * axis), P(c + half * axis)
         segs.append((0.5 * (A[2] + B[2]), (A[:2], B[:2]), (0.5, 0.5, 0.5, 0.2), max(1.0, 2 * abs(ob[2].radius) * scale)))
-    for i, X in enumerate(scene_module.path_polylines(hand, q[0])):
+    for i, X in enumerate(scene_module.split_paths(hand, g["points"][0])):  # the polylines geometry() evaluated
         S = P(X)
         rgba = cmap(np.clip((values[i] - lo) / (hi - lo), 0, 1))
         for n in range(len(S) - 1):

@@ -63,11 +63,6 @@ def unpack(packed):
     return np.where(raw == MISSING, np.nan, raw * packed["scale"]).reshape(packed["shape"])
 
 
-def _placements(hand, q):
-    p, R = hand.body_placements_fun()(q)
-    return {name: (p[:, k], R[:, 3 * k : 3 * k + 3]) for k, name in enumerate(hand.body_names)}
-
-
 @cached_function
 def path_polylines_fun(hand, samples=ARC_SAMPLES):
     """``path_polylines(q) -> X`` (3, n_points): every path's drawn polyline, m, in the base frame.
@@ -78,8 +73,7 @@ def path_polylines_fun(hand, samples=ARC_SAMPLES):
     """
     hand._require_muscles()
     q = ca.SX.sym("q", hand.nq)
-    placements, names = _placements(hand, q), hand.joint_names
-    angle = lambda name: q[names.index(name)]  # noqa: E731
+    placements, angle = hand._placements(q), hand._angle(q)  # the placements and angles l_mt is built on
     X = ca.horzcat(*[musculotendon_paths.path_polyline(path, placements, angle, samples) for path in hand.muscle_paths])
     return ca.Function("path_polylines", [q], [X], ["q"], ["X"])
 
@@ -91,7 +85,11 @@ def path_point_counts(hand, samples=ARC_SAMPLES):
 
 def path_polylines(hand, q, samples=ARC_SAMPLES):
     """Drawn polyline of every path at ``q`` (rad, (nq,)): a list of (n_i, 3) arrays, m."""
-    X = np.array(path_polylines_fun(hand, samples)(np.asarray(q, float))).T
+    return split_paths(hand, np.array(path_polylines_fun(hand, samples)(np.asarray(q, float))).T, samples)
+
+
+def split_paths(hand, X, samples=ARC_SAMPLES):
+    """The per-path pieces of all paths' points ``X`` (n_points, 3): a list of (n_i, 3) arrays."""
     bounds = np.cumsum([0] + path_point_counts(hand, samples))
     return [X[a:b] for a, b in zip(bounds[:-1], bounds[1:])]
 
@@ -148,7 +146,7 @@ def _obstacles(hand):
     return out
 
 
-def _obstacle_poses(hand, body_T, obstacles):
+def _obstacle_poses(body_T, obstacles):
     """(T, n_obstacles, 6): centre (m) and unit axis of every cylinder in the base frame."""
     T = next(iter(body_T.values())).shape[0]
     out = np.zeros((T, len(obstacles), 6))
@@ -183,7 +181,7 @@ def geometry(hand, q):
         "body_p": np.stack([body_T[n][:, :3, 3] for n in names], axis=1),
         "body_R": np.stack([body_T[n][:, :3, :3].reshape(-1, 9) for n in names], axis=1),
         "points": points,
-        "obstacles": _obstacle_poses(hand, body_T, _obstacles(hand)),
+        "obstacles": _obstacle_poses(body_T, _obstacles(hand)),
         "markers": np.atleast_3d(hand.marker_positions(q)).reshape(q.shape[0], -1, 3),
     }
 
@@ -215,8 +213,6 @@ def build(hand, t, q, activations=None, forces=None, experimental_markers=None, 
     t, q = np.asarray(t, float).reshape(-1), np.atleast_2d(np.asarray(q, float))
     if q.shape != (t.size, hand.nq):
         raise ValueError(f"q must have shape ({t.size}, {hand.nq}) for {t.size} times, got {q.shape}")
-    if not np.all(np.isfinite(q)):
-        raise ValueError(f"q has NaN or inf in frame(s) {np.nonzero(~np.isfinite(q).all(axis=1))[0][:5].tolist()}: nothing to draw there")
     g = geometry(hand, q)
     exp = None if experimental_markers is None else np.asarray(experimental_markers, float)
     if exp is not None and exp.shape != g["markers"].shape:
