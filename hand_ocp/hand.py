@@ -16,12 +16,12 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 
-from hand_ocp import activation_estimation, capacity, checks, kinematics, musculotendon_dynamics, musculotendon_paths, skeletal_dynamics, symbolic
+from hand_ocp import activation_estimation, capacity, checks, kinematics, musculotendon_dynamics, musculotendon_paths, osim, skeletal_dynamics, symbolic
 from hand_ocp.frozen import readonly
 from hand_ocp.model import anthropometry, muscle_design, muscle_file, urdf
 from hand_ocp.symbolic import bridge
 from hand_ocp.symbolic.cache import cached_function
-from hand_ocp.symbolic.evaluate import evaluate
+from hand_ocp.symbolic.evaluate import evaluate, homogeneous
 
 DEFAULT_GRAVITY = (0.0, 0.0, -9.81)
 """Gravity in {BH}, m/s²: along -z of {BH}, i.e. the hand palm-down on a table with the
@@ -74,7 +74,7 @@ class Hand:
     """
 
     def __init__(self, urdf_text, *, urdf_path=None, dofs=None, gravity=DEFAULT_GRAVITY, side="right", description="", muscles=None,
-                 reference_lengths=None, geometry=None, passive="thesis", tendon_slack="flexor_range"):  # fmt: skip
+                 reference_lengths=None, geometry=None, passive="thesis", tendon_slack="flexor_range", muscle_paths=None, import_report=()):  # fmt: skip
         d = self.__dict__
         d["side"] = checks.side(side)
         d["description"] = description
@@ -105,8 +105,10 @@ class Hand:
         d["_function_cache"], d["_derived"] = {}, {}
         d["muscle_file"] = None if muscles is None else Path(muscles)
         d["_init"] = dict(urdf_text=urdf_text, urdf_path=urdf_path, dofs=dofs, gravity=gravity, side=side, description=description,
-                          muscles=muscles, reference_lengths=reference_lengths, geometry=geometry, passive=self.passive_parameters, tendon_slack=tendon_slack)  # fmt: skip
-        paths = ()
+                          muscles=muscles, reference_lengths=reference_lengths, geometry=geometry, passive=self.passive_parameters, tendon_slack=tendon_slack,
+                          muscle_paths=muscle_paths, import_report=import_report)  # fmt: skip
+        d["import_report"] = tuple(import_report)
+        paths = () if muscle_paths is None else tuple(muscle_paths)
         if muscles is not None:
             links = [f.name for f in model.frames if f.type == pin.FrameType.BODY]
             chain = functools.partial(musculotendon_paths.on_chain, model)
@@ -188,6 +190,18 @@ class Hand:
     def from_files(cls, urdf_path, muscles, gravity=DEFAULT_GRAVITY, side="right", passive="thesis"):
         """A user model: a URDF and a muscle file (format of :mod:`hand_ocp.model.muscle_file`)."""
         return cls.from_urdf(urdf_path, gravity=gravity, side=side, muscles=muscles, passive=passive)
+
+    @classmethod
+    def from_osim(cls, path, gravity=None, passive="none", unsupported_wraps="error"):
+        """An OpenSim ``.osim`` model read by :func:`hand_ocp.osim.read` (coordinates, bodies, muscles,
+        gravity unless ``gravity`` is given; passive joint torques ``"none"`` unless asked for);
+        :attr:`import_report` lists what was mapped, approximated or dropped."""
+        imported = osim.read(path, unsupported_wraps=unsupported_wraps)
+        hand = cls(imported.urdf_text, gravity=imported.gravity if gravity is None else gravity, description=f"OpenSim model {imported.name} ({Path(path).name})",
+                   passive=passive, tendon_slack="rest", muscle_paths=imported.paths, import_report=imported.report)  # fmt: skip
+        if hand.joint_names != list(imported.coordinates):
+            raise osim.OsimError(f"{Path(path).name}: the kinematic tree orders the coordinates {hand.joint_names}, not as the file's {list(imported.coordinates)} ({osim.NOT_YET})")
+        return hand
 
     def with_passive(self, passive):
         """A copy with other passive joint torques: ``"thesis"``, ``"none"`` or a ``PassiveParameters``."""
@@ -305,15 +319,8 @@ class Hand:
         """Base-frame placement of every link from ``q`` (rad, (nq,) or (T, nq)): a dict keyed by link
         name of homogeneous transforms (m), shape (4, 4) or (T, 4, 4)."""
         q = checks.states(q, self._joint_names, "q")
-        qs = np.atleast_2d(q)
-        p, R = self._evaluate(self.body_placements_fun(), qs, matrix=True)  # (T, 3, n), (T, 3, 3n)
-        out = {}
-        for k, name in enumerate(self.body_names):
-            T = np.tile(np.eye(4), (qs.shape[0], 1, 1))
-            T[:, :3, :3] = R[:, :, 3 * k : 3 * k + 3]
-            T[:, :3, 3] = p[:, :, k]
-            out[name] = T[0] if q.ndim == 1 else T
-        return out
+        p, R = self._evaluate(self.body_placements_fun(), np.atleast_2d(q), matrix=True)  # (T, 3, n), (T, 3, 3n)
+        return homogeneous(p, R, self.body_names, single=q.ndim == 1)
 
     @cached_function
     def frame_jacobian_fun(self, frame):
@@ -399,9 +406,8 @@ class Hand:
         """``marker_positions(q) -> X`` (3, n_markers): markers in the base frame, m."""
         markers = self.marker_set if markers is None else list(markers)
         q = ca.SX.sym("q", self.nq)
-        p, R = self._pinocchio()[0]["body_placements"](q)
-        col = {name: k for k, name in enumerate(self.body_names)}
-        X = ca.horzcat(*[p[:, col[m.body]] + ca.mtimes(R[:, 3 * col[m.body] : 3 * col[m.body] + 3], ca.DM(m.position)) for m in markers])
+        pl = self._placements(q)
+        X = ca.horzcat(*[pl[m.body][0] + ca.mtimes(pl[m.body][1], ca.DM(m.position)) for m in markers])
         return ca.Function("marker_positions", [q], [X], ["q"], ["X"])
 
     def marker_positions(self, q, markers=None):
@@ -447,11 +453,6 @@ class Hand:
     def moment_arms_fun(self):
         """``moment_arms(q) -> J`` (n_paths, nq), m: ``J = -dl_mt/dq`` (Eq 3.13) by exact AD."""
         return self._function("moment_arms", "q", "J", lambda q: -ca.jacobian(self._length_expr(q), q))
-
-    def moment_arm_fun(self, compiled=False):
-        """Deprecated alias of :meth:`moment_arms_fun`."""
-        checks.deprecated("Hand.moment_arm_fun", "Hand.moment_arms_fun")
-        return self.moment_arms_fun(compiled=compiled)
 
     def moment_arms(self, q):
         """Moment arms ``J(q) = -dl_mt/dq`` (Eq 3.13), m; shape (n_paths, nq) or (T, n_paths, nq)."""
@@ -577,10 +578,7 @@ class Hand:
         q, v = checks.states(q, self._joint_names, "q"), checks.states(v, self._joint_names, "v")
         if not (u.ndim == q.ndim == v.ndim) or (u.ndim == 2 and not (u.shape[0] == q.shape[0] == v.shape[0])):
             raise ValueError("u, q and v must all be single states or trajectories with the same number of rows")
-        f = self.muscle_force_fun(model)
-        if u.ndim == 1:
-            return np.asarray(f(u, q, v).full()).ravel()
-        return np.asarray(f.map(u.shape[0], "serial")(u.T, q.T, v.T).full()).T
+        return evaluate(self.muscle_force_fun(model), u, q, v, matrix=False)
 
     def estimate_activations(self, t, q, v=None, a=None, mode="frame", dofs=None, **options):
         """Muscle activations by static optimisation (Eq 3.31); see :mod:`hand_ocp.activation_estimation`."""

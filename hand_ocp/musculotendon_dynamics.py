@@ -94,6 +94,8 @@ class HillParameters:
     def from_paths(cls, paths, l_mt_rest, l_mt_range=None, ranged=None):
         """From the muscle file's per-path ``hill`` tables.
 
+        A path whose table gives ``tendon_slack_length`` (an imported OpenSim muscle) keeps it.
+
         ``l_t,o`` by Eq 3.28 from the lengths at the rest posture ``l_mt_rest`` (n_paths,) m;
         with ``l_mt_range = (l_min, l_max)`` over a posture sample, by
         :func:`operating_range_slack_lengths` instead, for every path or, with ``ranged``
@@ -104,10 +106,13 @@ class HillParameters:
             raise ValueError(f"paths without Hill parameters in the muscle file: {', '.join(missing[:6])}")
         F = np.array([p.hill["max_isometric_force"] for p in paths])
         l_mo = np.array([p.hill["optimal_fiber_length"] for p in paths])
+        given = np.array([p.hill.get("tendon_slack_length", np.nan) for p in paths])
         if l_mt_range is None:
-            return cls(F, l_mo, tendon_slack_lengths(l_mt_rest, l_mo))
-        by_range = operating_range_slack_lengths(*l_mt_range, l_mt_rest, l_mo)[0]
-        return cls(F, l_mo, by_range if ranged is None else np.where(ranged, by_range, tendon_slack_lengths(l_mt_rest, l_mo)))
+            slack = tendon_slack_lengths(l_mt_rest, l_mo)
+        else:
+            by_range = operating_range_slack_lengths(*l_mt_range, l_mt_rest, l_mo)[0]
+            slack = by_range if ranged is None else np.where(ranged, by_range, tendon_slack_lengths(l_mt_rest, l_mo))
+        return cls(F, l_mo, np.where(np.isnan(given), slack, given))
 
     def subset(self, index):
         """The parameters of the paths ``index`` (a list of path indices)."""

@@ -49,6 +49,7 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 
+from hand_ocp import opensim_wrapping
 from hand_ocp.frozen import FrozenDict, freeze, readonly
 
 
@@ -146,14 +147,20 @@ class MusclePath:
         Path name (e.g. ``FDP2``).
     muscle : str
         The muscle (one of the 27) the path belongs to.
-    role : str
-        ``flexor``, ``extensor`` or ``intrinsic`` (used for documentation and sign checks).
+    role : str or None
+        ``flexor``, ``extensor`` or ``intrinsic`` (used for documentation and sign checks);
+        None where the source has no such notion (an imported OpenSim muscle).
     points : tuple of Point
     obstacles : FrozenDict of int -> Obstacle
         Keyed by segment index ``n`` (the segment from ``points[n]`` to ``points[n + 1]``).
     hill : FrozenDict or None
         Hill parameters from the muscle file (``max_isometric_force`` N = S PCSA,
-        ``optimal_fiber_length`` m, ``pcsa`` m², ``source``).
+        ``optimal_fiber_length`` m, ``pcsa`` m², ``source``; an imported OpenSim muscle
+        has ``tendon_slack_length`` m, ``pennation_angle`` rad, ``max_contraction_velocity``
+        l_m,o/s instead of ``pcsa``).
+    wraps : tuple of opensim_wrapping.PathWrap
+        OpenSim wrap objects of an imported path (at most one; then ``obstacles`` is empty):
+        its length follows OpenSim's rules (:mod:`hand_ocp.opensim_wrapping`).
 
     Every field is immutable (the lengths and moment arms of a model are cached graphs of it).
     """
@@ -164,9 +171,13 @@ class MusclePath:
     points: tuple
     obstacles: FrozenDict = field(default_factory=FrozenDict)
     hill: FrozenDict = None  # max_isometric_force [N], optimal_fiber_length [m], pcsa [m²], source
+    wraps: tuple = ()
 
     def __post_init__(self):
         object.__setattr__(self, "points", tuple(self.points))
+        object.__setattr__(self, "wraps", tuple(self.wraps))
+        if self.wraps and (self.obstacles or len(self.wraps) > 1):
+            raise ValueError(f"path {self.name}: one OpenSim wrap object at most, and no Garner-Pandy obstacles beside it")
         object.__setattr__(self, "obstacles", FrozenDict(self.obstacles))
         if self.hill is not None:
             object.__setattr__(self, "hill", freeze(dict(self.hill)))
@@ -345,6 +356,8 @@ def path_length(path, placements, angle=None):
     """Musculotendon length ``l_mt,i(q)`` of one path (Eq 3.1), SX, m (``angle``: see
     :func:`point_in_world`)."""
     X = [point_in_world(pt, placements, angle) for pt in path.points]
+    if path.wraps:
+        return opensim_wrapping.path_length(X, (path.wraps[0], placements))[0]
     return sum(segment_length(X[n], X[n + 1], path.obstacles.get(n), placements) for n in range(len(X) - 1))
 
 

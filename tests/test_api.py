@@ -75,8 +75,7 @@ def test_deprecated_names_warn_once(hand, monkeypatch):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         assert hand.muscle_names == hand.path_names  # the second time: silent
-    with pytest.warns(DeprecationWarning, match="Hand.moment_arms_fun"):
-        assert hand.moment_arm_fun() is hand.moment_arms_fun()
+    assert not hasattr(hand, "moment_arm_fun")  # removed after its deprecation
 
 
 def test_numeric_twins_and_batches_equal_single_calls(hand):

@@ -39,3 +39,25 @@ def evaluate(fun, *arrays, matrix=None):
             r = np.asarray(r.full())
             out.append(r.reshape(rows, T, cols).transpose(1, 0, 2) if is_matrix[k] else r.T)
     return out[0] if fun.n_out() == 1 else out
+
+
+def homogeneous(p, R, names, single=False):
+    """Placements as 4x4 transforms keyed by name.
+
+    Parameters
+    ----------
+    p : numpy.ndarray, shape (T, 3, n)
+        Origins, m.
+    R : numpy.ndarray, shape (T, 3, 3 n)
+        Rotations side by side.
+    names : sequence of str, length n
+    single : bool
+        Return (4, 4) per name (for T = 1) instead of (T, 4, 4).
+    """
+    out = {}
+    for k, name in enumerate(names):
+        T = np.tile(np.eye(4), (p.shape[0], 1, 1))
+        T[:, :3, :3] = R[:, :, 3 * k : 3 * k + 3]
+        T[:, :3, 3] = p[:, :, k]
+        out[name] = T[0] if single else T
+    return out

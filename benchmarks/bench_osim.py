@@ -1,0 +1,69 @@
+"""OpenSim import: reading ``arm26.osim``, building the model, and evaluating its lengths and moment arms.
+
+Run:  .venv/bin/python -m benchmarks.bench_osim
+
+Measured in one run:
+* ``osim.read`` (XML to URDF and paths) and ``Hand.from_osim`` (plus Pinocchio), medians of 5;
+* the first ``lengths_and_moment_arms`` evaluation (the CasADi graph built on SX), one call;
+* lengths and moment arms at 301 postures (the OpenSim reference postures) and along a
+  1000-frame reach (shoulder and elbow together, synthetic), per posture and per entry
+  (muscle x coordinate), with the default hand's per-entry cost beside them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+from benchmarks._timing import median_time
+
+from hand_ocp import Hand, osim
+from hand_ocp.data import osim_model
+
+REFERENCE = Path(__file__).resolve().parents[1] / "tests" / "data" / "osim" / "arm26_reference.json"
+
+
+def _arm():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the dropped TRIlong wraps: listed in import_report
+        return Hand.from_osim(osim_model("arm26"), unsupported_wraps="drop")
+
+
+def main(argv=None):
+    argparse.ArgumentParser(description=__doc__.splitlines()[0]).parse_args(argv)
+    path = osim_model("arm26")
+    print("# bench_osim: OpenSim's arm26 imported")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        read, _ = median_time(lambda: osim.read(path, unsupported_wraps="drop"))
+    build, arm = median_time(_arm)
+    start = time.perf_counter()
+    arm.lengths_and_moment_arms_fun()(np.zeros(arm.nq))
+    first = time.perf_counter() - start
+    print(f"osim.read {1e3 * read:.1f} ms; Hand.from_osim {1e3 * build:.1f} ms; first lengths+moment arms (graph build) {first:.2f} s")
+    summary = {"osim.read + Hand.from_osim, arm26": (f"{1e3 * (read + build):.0f} ms", ""), "first lengths+moment arms, arm26": (f"{first:.2f} s", "")}
+    q_ref = np.array(json.loads(REFERENCE.read_text())["postures"]["q_rad"])
+    s = np.linspace(0, 1, 1000)[:, None]
+    q_reach = np.hstack([0.2 + 1.2 * s, 0.1 + 1.8 * s])
+    fun = arm.lengths_and_moment_arms_fun()
+    hand = Hand.default()
+    hand_fun = hand.lengths_and_moment_arms_fun()
+    q_hand = np.zeros((300, hand.nq))
+    per_hand, _ = median_time(lambda: hand_fun.map(len(q_hand))(q_hand.T))
+    per_hand_entry = per_hand / len(q_hand) / (hand.n_paths * hand.nq)
+    for name, q in {"301 reference postures": q_ref, "1000-frame reach (synthetic)": q_reach}.items():
+        seconds, _ = median_time(lambda q=q: fun.map(len(q))(q.T))
+        per_posture, per_entry = seconds / len(q), seconds / len(q) / (arm.n_paths * arm.nq)
+        print(f"arm26, {name}: {1e6 * per_posture:.1f} us per posture, {1e9 * per_entry:.0f} ns per entry "
+              f"(default hand: {1e9 * per_hand_entry:.0f} ns per entry, 47 x 26)")  # fmt: skip
+        summary[f"arm26 lengths+moment arms, {name}"] = (f"{1e6 * per_posture:.1f} us/posture, {1e9 * per_entry:.0f} ns/entry", "")
+    summary["default hand lengths+moment arms, per entry"] = (f"{1e9 * per_hand_entry:.0f} ns/entry", "")
+    return summary
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,369 @@
+"""OpenSim's path wrapping over a ``WrapCylinder``, as CasADi expressions.
+
+An imported OpenSim model (:mod:`hand_ocp.osim`) must give the lengths OpenSim gives, so
+its cylinders follow OpenSim 4.6's rules, not the exact geodesic of Garner & Pandy that
+hand_ocp's own paths use (:mod:`hand_ocp.musculotendon_paths`). The rules, read from
+OpenSim's ``WrapCylinder::wrapLine`` and ``GeometryPath::applyWrapObjects`` and written
+here afresh on ``casadi.SX``:
+
+In the cylinder frame {W} (axis ``z``, centred at the origin, radius ``r``, display length
+``L``), for a straight segment from ``P`` to ``S``:
+
+1. *Inside.* If ``P`` or ``S`` lies within ``r`` of the (infinite) axis, no wrap.
+2. *Contact* (quadrant ``all``): the closest points of the infinite line ``PS`` and the
+   axis are nearer than ``r`` and the one on ``PS`` lies strictly between ``P`` and ``S``.
+   Otherwise no wrap. (Unlike Garner-Pandy, an unconstrained cylinder wraps only a path it
+   would otherwise cut.)
+3. *Tangent candidates.* For each end, the two tangent points of its planar projection,
+   at the end's own height ``z``; of the four pairs the one whose radial directions are
+   most nearly parallel is taken (the short way round).
+4. *Height of the tangent points.* Each is slid along the surface line through it onto the
+   plane through ``P``, ``S`` and an "apex" on the cylinder: the apex is the surface point
+   nearest to ``P + t (S - P)``, ``t = rho_P / (rho_P + rho_S)``, in the plane of ``P``,
+   ``S`` and the axis point at that height. A slid point is kept only if its height moves it
+   towards the other end's axial foot, as OpenSim's test does.
+5. If both tangent points lie beyond ``|z| > L / 2``: no wrap.
+6. The surface path is the helix ``sqrt((r theta)^2 + (z_T - z_Q)^2)``, ``theta`` the
+   signed angle between the tangent points' radial vectors; the segment's length is
+   ``|PQ| + helix + |TS|``.
+
+For a path with one wrap object (OpenSim's ``singleWrap``) the first segment in the wrap's
+point range that makes contact is wrapped; a path with several wrap objects, whose tangent
+points OpenSim refines iteratively, and constrained quadrants (``+x``, ``-y``, ...) are
+refused by :mod:`hand_ocp.osim` (not yet implemented).
+
+The lengths are piecewise smooth; the moment arms ``-dl/dq`` are exact AD derivatives of
+them. OpenSim's own ``computeMomentArm`` is not the derivative of its length where a path
+wraps (up to 3.6e-2 m on arm26), so AD and OpenSim's moment arms differ there.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from hand_ocp.frozen import readonly
+
+#: OpenSim's ``LINE_EPSILON`` of ``IntersectLineSegPlane``.
+LINE_EPSILON = 1e-5
+
+
+@dataclass(frozen=True)
+class Cylinder:
+    """An OpenSim ``WrapCylinder`` fixed in a link.
+
+    Attributes
+    ----------
+    name : str
+    body : str
+        Link whose frame the pose is expressed in.
+    rotation : numpy.ndarray, shape (3, 3)
+        link <- {W}; the third column is the axis.
+    translation : numpy.ndarray, shape (3,)
+        {W}'s origin (the cylinder's centre) in the link frame, m.
+    radius : float
+        m, > 0.
+    length : float
+        m: OpenSim's display length; tangent points both beyond ``L/2`` mean no wrap.
+    """
+
+    name: str
+    body: str
+    rotation: np.ndarray
+    translation: np.ndarray
+    radius: float
+    length: float
+
+    def __post_init__(self):
+        object.__setattr__(self, "rotation", readonly(self.rotation))
+        object.__setattr__(self, "translation", readonly(self.translation))
+
+    def segment(self, P, S):
+        """``(wraps, wrapped_length)`` of the segment P -> S given in {W}; see :func:`cylinder_segment`."""
+        return cylinder_segment(P, S, self.radius, self.length)[:2]
+
+
+@dataclass(frozen=True)
+class PathWrap:
+    """One ``PathWrap`` of a path: the wrap object and the range of bounding points it may wrap.
+
+    ``start`` and ``end`` are 0-based indices into the path's points (OpenSim's 1-based
+    ``range``, ``-1`` meaning the first or last point).
+    """
+
+    obstacle: object  # Cylinder or Ellipsoid
+    start: int
+    end: int
+
+
+def _unit(v):
+    return v / ca.norm_2(v)
+
+
+def _tangent_candidates(X, r):
+    """The two tangent points of the planar projection of ``X`` at ``X``'s height, and rho."""
+    rho = ca.sqrt(X[0] ** 2 + X[1] ** 2)
+    vx, vy = X[0] / rho, X[1] / rho
+    s = r / rho
+    along, across = r * s, ca.sqrt(r**2 - (r * s) ** 2)
+    base = ca.vertcat(along * vx, along * vy, X[2])
+    side = ca.vertcat(-vy, vx, 0) * across
+    return base + side, base - side, rho
+
+
+def _pick(cond, a, b):
+    return ca.if_else(cond, a, b)
+
+
+def _det3(a, b, c):
+    """Determinant of the 3x3 matrix with rows a, b, c."""
+    return ca.dot(a, ca.cross(b, c))
+
+
+def _slide(R, foot_other, foot_own, n, d):
+    """Slide tangent point ``R`` along z onto the plane ``n . x + d = 0`` (step 4)."""
+    e = ca.DM([0.0, 0.0, 1.0])
+    lo = R - 10.0 * e
+    dot = 20.0 * n[2]
+    t = (-d - ca.dot(n, lo)) / dot
+    hit = ca.logic_and(ca.fabs(dot) >= LINE_EPSILON, ca.logic_and(t >= -LINE_EPSILON, t <= 1 + LINE_EPSILON))
+    Rp = lo + t * 20.0 * e
+    keep = ca.logic_and(hit, (Rp[2] - foot_other) ** 2 < (foot_own - foot_other) ** 2)
+    return ca.if_else(keep, Rp, R)
+
+
+def cylinder_segment(P, S, radius, length):
+    """OpenSim's wrap of the segment ``P -> S`` over an unconstrained cylinder.
+
+    Parameters
+    ----------
+    P, S : casadi.SX, shape (3, 1)
+        The segment's ends in the cylinder frame {W}, m.
+    radius, length : float
+        m.
+
+    Returns
+    -------
+    wraps : casadi.SX
+        1 where the segment wraps (OpenSim's ``mandatoryWrap``), else 0.
+    wrapped_length : casadi.SX
+        ``|PQ| + helix + |TS|``, m (meaningful where ``wraps``).
+    Q, T : casadi.SX, shape (3, 1)
+        The tangent points, {W}, m.
+    """
+    r = float(radius)
+    rho2P, rho2S = P[0] ** 2 + P[1] ** 2, S[0] ** 2 + S[1] ** 2
+    outside = ca.logic_and(rho2P >= r**2, rho2S >= r**2)
+    # closest points of the infinite lines P->S and the axis (steps 1-2)
+    e = ca.DM([0.0, 0.0, 1.0])
+    start = ca.DM([0.0, 0.0, -0.5 * length])
+    mag = ca.norm_2(S - P)
+    w = (S - P) / mag
+    c = ca.cross(w, e)
+    denom = ca.sumsqr(c)
+    a0 = start - P
+    s_line = _det3(a0, e, c) / denom  # along P->S, m
+    t_axis = _det3(a0, w, c) / denom  # along the axis from -L/2, m
+    near12, near00 = P + s_line * w, start + t_axis * e
+    contact = ca.logic_and(ca.sumsqr(near12 - near00) < r**2, ca.logic_and(s_line > 0, s_line < mag))
+    contact = ca.logic_and(contact, denom > 1e-24)
+    # tangent candidates and the short-way pair (step 3)
+    r1a, r1b, rhoP = _tangent_candidates(P, r)
+    r2a, r2b, rhoS = _tangent_candidates(S, r)
+    fP, fS = ca.vertcat(0, 0, P[2]), ca.vertcat(0, 0, S[2])
+    na, nb, ma, mb = _unit(r1a - fP), _unit(r1b - fP), _unit(r2a - fS), _unit(r2b - fS)
+    d1, d2, d3, d4 = ca.dot(na, ma), ca.dot(na, mb), ca.dot(nb, ma), ca.dot(nb, mb)
+    first = ca.logic_and(d1 > d2, ca.logic_and(d1 > d3, d1 > d4))
+    second = ca.logic_and(d2 > d3, d2 > d4)
+    third = d3 > d4
+    Q = _pick(first, r1a, _pick(second, r1a, _pick(third, r1b, r1b)))
+    T = _pick(first, r2a, _pick(second, r2b, _pick(third, r2a, r2b)))
+    # apex and the plane through P, S, apex (step 4)
+    t = rhoP / (rhoP + rhoS)
+    mpt = P + t * (S - P)
+    axispt = ca.vertcat(0, 0, mpt[2])
+    normal = _unit(ca.cross(_unit(P - axispt), _unit(S - axispt)))
+    vert = _unit(ca.cross(e, normal))
+    apex1, apex2 = axispt + r * vert, axispt - r * vert
+    apex = _pick(ca.sumsqr(mpt - apex1) < ca.sumsqr(mpt - apex2), apex1, apex2)
+    n2 = _unit(ca.cross(_unit(P - apex), _unit(S - apex)))
+    d = -ca.dot(P, n2)
+    Q = _slide(Q, S[2], P[2], n2, d)
+    T = _slide(T, P[2], S[2], n2, d)
+    half = 0.5 * length
+    beyond = ca.logic_and(ca.logic_or(Q[2] < -half, Q[2] > half), ca.logic_or(T[2] < -half, T[2] > half))
+    # the helix (step 6)
+    uQ, uT = ca.vertcat(Q[0], Q[1], 0), ca.vertcat(T[0], T[1], 0)
+    theta = ca.atan2(ca.dot(ca.cross(uQ, uT), e), ca.dot(uQ, uT))
+    helix = ca.sqrt((r * theta) ** 2 + (T[2] - Q[2]) ** 2)
+    wrapped_length = ca.norm_2(P - Q) + helix + ca.norm_2(T - S)
+    wraps = ca.logic_and(outside, ca.logic_and(contact, ca.logic_not(beyond)))
+    return ca.if_else(wraps, 1, 0), wrapped_length, Q, T
+
+
+def in_wrap_frame(obstacle, placements, X):
+    """World point ``X`` in the wrap object's frame {W}: ``R_W^T (R_b^T (X - p_b) - t_W)``."""
+    p, R = placements[obstacle.body]
+    return ca.mtimes(ca.DM(obstacle.rotation).T, ca.mtimes(R.T, X - p) - ca.DM(obstacle.translation))
+
+
+def path_length(X, wrap):
+    """Length of a path through world points ``X`` (list of SX (3, 1)) with at most one wrap.
+
+    ``wrap`` is ``None`` or ``(PathWrap, placements)``. The first segment in the wrap's
+    range that makes contact is wrapped (OpenSim's first ``mandatoryWrap``).
+
+    Returns
+    -------
+    length : casadi.SX
+        m.
+    flag : casadi.SX
+        Index (1-based) of the wrapped segment, 0 when none wraps.
+    """
+    straight = [ca.norm_2(X[n + 1] - X[n]) for n in range(len(X) - 1)]
+    total = sum(straight)
+    if wrap is None:
+        return total, ca.SX(0)
+    pw, placements = wrap
+    length, flag = total, ca.SX(0)
+    for n in reversed(range(pw.start, pw.end)):
+        P, S = (in_wrap_frame(pw.obstacle, placements, X[k]) for k in (n, n + 1))
+        wraps, wrapped = pw.obstacle.segment(P, S)
+        length = ca.if_else(wraps, total - straight[n] + wrapped, length)
+        flag = ca.if_else(wraps, n + 1, flag)
+    return length, flag
+
+
+# -- ellipsoids -------------------------------------------------------------------------
+#: Gauss-Legendre nodes for the arc length along a plane section of an ellipsoid.
+ARC_NODES = 16
+#: Newton steps on the plane's angle (from the starting plane; quadratic convergence).
+PLANE_NEWTON_STEPS = 5
+
+
+@dataclass(frozen=True)
+class Ellipsoid:
+    """An OpenSim ``WrapEllipsoid`` fixed in a link.
+
+    Attributes
+    ----------
+    name, body : str
+    rotation : numpy.ndarray, shape (3, 3)
+        link <- {W}, {W} the ellipsoid's principal axes.
+    translation : numpy.ndarray, shape (3,)
+        The centre in the link frame, m.
+    radii : numpy.ndarray, shape (3,)
+        Semi-axes along x, y, z of {W}, m (OpenSim's ``dimensions``).
+    quadrant : tuple of (int, int) or None
+        ``(axis, sign)`` of a constrained wrap (``-y`` is ``(1, -1)``): the path passes on
+        that side; None for ``all``.
+    """
+
+    name: str
+    body: str
+    rotation: np.ndarray
+    translation: np.ndarray
+    radii: np.ndarray
+    quadrant: tuple = None
+
+    def __post_init__(self):
+        for key in ("rotation", "translation", "radii"):
+            object.__setattr__(self, key, readonly(getattr(self, key)))
+
+    def segment(self, P, S):
+        """``(wraps, wrapped_length)`` of the segment P -> S given in {W}; see :func:`ellipsoid_segment`."""
+        return ellipsoid_segment(P, S, self.radii, self.quadrant)
+
+
+def _section_path(P, S, w, D):
+    """Length of the shortest path from P to S in the plane through P, S and direction ``w``,
+    around the ellipsoid ``diag(D)`` on the ``w`` side: tangent, arc of the section, tangent.
+
+    In the coordinates ``y = x / D`` the ellipsoid is the unit sphere and the section a circle;
+    affine maps keep tangency, so the tangent points are those of the circle, mapped back.
+    """
+    Dm = ca.DM(D)
+    Pp, Sp, wp = P / Dm, S / Dm, w / Dm
+    e1 = _unit(Sp - Pp)
+    e2 = _unit(wp - ca.dot(wp, e1) * e1)
+    n = ca.cross(e1, e2)
+    h = ca.dot(n, Pp)
+    y0 = h * n
+    rho = ca.sqrt(ca.fmax(1 - h**2, 1e-12))
+
+    def tangent_angle(X):
+        x1, x2 = ca.dot(X - y0, e1), ca.dot(X - y0, e2)
+        base, half = ca.atan2(x2, x1), ca.acos(ca.fmin(rho / ca.sqrt(x1**2 + x2**2), 1.0))
+        return ca.if_else(ca.sin(base + half) > ca.sin(base - half), base + half, base - half)
+
+    t1, t2 = tangent_angle(Pp), tangent_angle(Sp)
+    span = ca.fmod(t1 - t2 + 4 * np.pi, 2 * np.pi)
+    nodes, weights = np.polynomial.legendre.leggauss(ARC_NODES)
+    arc = 0
+    for x, wk in zip(nodes, weights):
+        t = t2 + span * (1 + x) / 2
+        arc += wk * span / 2 * rho * ca.norm_2(Dm * (-ca.sin(t) * e1 + ca.cos(t) * e2))
+    T1 = Dm * (y0 + rho * (ca.cos(t1) * e1 + ca.sin(t1) * e2))
+    T2 = Dm * (y0 + rho * (ca.cos(t2) * e1 + ca.sin(t2) * e2))
+    return ca.norm_2(P - T1) + arc + ca.norm_2(T2 - S)
+
+
+def _plane_search(D):
+    """``(P, S, psi) -> (L, dL/dpsi, d2L/dpsi2)`` for the plane at angle psi (see :func:`ellipsoid_segment`)."""
+    P, S, b1, b2 = (ca.SX.sym(n, 3) for n in ("P", "S", "b1", "b2"))
+    psi = ca.SX.sym("psi")
+    L = _section_path(P, S, ca.cos(psi) * b1 + ca.sin(psi) * b2, D)
+    g = ca.gradient(L, psi)
+    return ca.Function("section_path", [P, S, b1, b2, psi], [L, g, ca.gradient(g, psi)])
+
+
+def ellipsoid_segment(P, S, radii, quadrant=None):
+    """The wrap of the segment ``P -> S`` over an ellipsoid, hand_ocp's algorithm.
+
+    Engagement follows OpenSim's ``WrapEllipsoid``: the segment wraps when neither end is
+    inside, the ends are not collinear with the centre, and the segment itself crosses the
+    surface twice. The path then is the shortest *planar* path: among the planes containing
+    ``P`` and ``S``, the one whose section gives the shortest tangent-arc-tangent path, found
+    by Newton steps on the plane's angle from a start like OpenSim's: the plane through the
+    surface point outward of the chord's midpoint, that point mirrored to the constrained
+    side when it lies on the other (OpenSim's flip of ``c1``). OpenSim takes a plane through P, S and a point chosen
+    by its "hybrid" fan/Frans rule and measures the section with 1 mm chords; the two agree
+    to second order in the planes' angle (docs/osim.md gives the measured difference).
+
+    Returns
+    -------
+    wraps, wrapped_length : casadi.SX
+    """
+    D = np.asarray(radii, float)
+    Dm = ca.DM(D)
+    inside = ca.logic_or(ca.sumsqr(P / Dm) - 1 < -1e-4, ca.sumsqr(S / Dm) - 1 < -1e-4)
+    collinear = ca.fabs(ca.dot(_unit(P), _unit(S)) - 1) < 1e-4
+    f1, f2 = (P - S) / Dm, S / Dm
+    aa, bb, cc = ca.sumsqr(f1), 2 * ca.dot(f1, f2), ca.sumsqr(f2) - 1
+    disc = bb**2 - 4 * aa * cc
+    root = ca.sqrt(ca.fmax(disc, 0))
+    l1, l2 = (-bb + root) / (2 * aa), (-bb - root) / (2 * aa)
+    crosses = ca.logic_and(disc >= 0, ca.logic_and(ca.logic_and(l1 > 0, l1 < 1), ca.logic_and(l2 > 0, l2 < 1)))
+    wraps = ca.logic_and(ca.logic_not(inside), ca.logic_and(ca.logic_not(collinear), crosses))
+    d = _unit(S - P)
+    mid = S + (l1 + l2) / 2 * (P - S)  # the chord's midpoint, inside
+    w0 = mid / Dm**2
+    w0 = w0 - ca.dot(w0, d) * d  # the surface normal there, across the chord: lean outwards
+    if quadrant is not None:  # OpenSim's flip: a surface point on the wrong side is mirrored
+        axis, sign = quadrant
+        a2, b2_, c2 = ca.sumsqr(w0 / Dm), 2 * ca.dot(mid / Dm, w0 / Dm), ca.sumsqr(mid / Dm) - 1
+        c = mid + (-b2_ + ca.sqrt(ca.fmax(b2_**2 - 4 * a2 * c2, 0))) / (2 * a2) * w0
+        flipped = ca.vertcat(*[-c[k] if k == axis else c[k] for k in range(3)])
+        c = ca.if_else(sign * c[axis] < 0, flipped, c)
+        w0 = (c - mid) - ca.dot(c - mid, d) * d
+    b1 = _unit(w0)
+    b2 = ca.cross(d, b1)
+    search = _plane_search(tuple(D))
+    psi = ca.SX(0)
+    for _ in range(PLANE_NEWTON_STEPS):
+        _, g, H = search(P, S, b1, b2, psi)
+        step = ca.if_else(H > 0, g / H, 0.1 * ca.sign(g))
+        psi = psi - ca.fmin(ca.fmax(step, -0.3), 0.3)
+    return ca.if_else(wraps, 1, 0), search(P, S, b1, b2, psi)[0]

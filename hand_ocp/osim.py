@@ -1,0 +1,430 @@
+"""Reading OpenSim ``.osim`` models: ``read(path)`` gives the URDF, muscle paths and gravity
+that :meth:`hand_ocp.Hand.from_osim` builds a model from.
+
+The XML is parsed with the standard library (``opensim`` is never imported: its bundled
+libcasadi clashes with CasADi's). What is read, and how:
+
+* **Gravity** from ``<gravity>`` (m/s², ground frame). Ground becomes the URDF root link
+  ``ground``.
+* **Bodies**: mass, mass centre, inertia about the mass centre ``[Ixx Iyy Izz Ixy Ixz Iyz]``.
+  Each body's URDF link frame is its parent joint's child frame (the point the joint
+  rotates about); everything fixed in the body (inertia, path points, wrap objects) is
+  re-expressed in that frame, so nothing moves.
+* **Joints**: ``WeldJoint`` (fixed), ``PinJoint`` (revolute about the joint frames' ``z``),
+  and ``CustomJoint`` whose ``SpatialTransform`` drives one rotation axis by one coordinate
+  through ``LinearFunction(1, 0)``, every other axis ``Constant(0)``. A locked coordinate
+  becomes a fixed joint at its default value. Generalised coordinates keep the file's names
+  and ``CoordinateSet`` order; ranges become joint limits.
+* **Muscles** (``Thelen2003Muscle``, ``Millard2012EquilibriumMuscle``,
+  ``DeGrooteFregly2016Muscle``, ``Schutte1993Muscle``): max isometric force, optimal fibre
+  length, tendon slack length (used as given), pennation at optimal and max contraction
+  velocity (recorded). hand_ocp's rigid-tendon Hill model of thesis §3.2.2 is used for every
+  type: tendon compliance, pennation and each type's own curves are approximated by it (the
+  import report says so per muscle).
+* **Paths**: ``PathPoint`` on bodies; ``WrapCylinder`` with quadrant ``all`` on paths with
+  one wrap object, by OpenSim's rules (:mod:`hand_ocp.opensim_wrapping`).
+
+Refused, with a one-line :class:`OsimError` naming the element (not yet implemented):
+other joint types and transform functions, couplers and other constraints,
+``ConditionalPathPoint``, ``MovingPathPoint``, ``WrapEllipsoid``, ``WrapSphere``,
+``WrapTorus``, constrained cylinder quadrants and paths with several wrap objects. With
+``unsupported_wraps="drop"`` an unsupported wrap is left out of its path instead: the path is
+then straight where OpenSim would wrap it, a warning says so and the report lists it.
+Non-muscle forces (actuators, ligaments, contact) are not imported and are listed.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from hand_ocp.musculotendon_paths import MusclePath, Point
+from hand_ocp.opensim_wrapping import Cylinder, Ellipsoid, PathWrap
+
+MUSCLE_TYPES = ("Thelen2003Muscle", "Millard2012EquilibriumMuscle", "DeGrooteFregly2016Muscle", "Schutte1993Muscle", "Schutte1993Muscle_Deprecated")
+#: What hand_ocp's rigid-tendon Hill model approximates, per OpenSim muscle type.
+APPROXIMATED = {
+    "Thelen2003Muscle": "Thelen's curves and compliant tendon",
+    "Millard2012EquilibriumMuscle": "Millard's curves, compliant tendon and damping",
+    "DeGrooteFregly2016Muscle": "De Groote-Fregly's curves and tendon",
+    "Schutte1993Muscle": "Schutte's curves and tendon",
+    "Schutte1993Muscle_Deprecated": "Schutte's curves and tendon",
+}
+NOT_YET = "not supported yet"
+
+
+class OsimError(ValueError):
+    """A ``.osim`` file hand_ocp cannot read; the message names the element."""
+
+
+@dataclass(frozen=True)
+class Imported:
+    """What :func:`read` makes of a ``.osim`` file.
+
+    Attributes
+    ----------
+    name : str
+        The model's name.
+    urdf_text : str
+        Bodies and joints as URDF (link frames: see the module notes).
+    paths : tuple of musculotendon_paths.MusclePath
+        One per muscle, ``ForceSet`` order, with Hill parameters from the file.
+    gravity : tuple of float
+        m/s², ground frame.
+    coordinates : tuple of str
+        The generalised coordinates, ``CoordinateSet`` order.
+    report : tuple of (str, str, str, str)
+        (element type, name, ``mapped`` | ``approximated`` | ``dropped`` | ``not imported``,
+        detail) for every element read.
+    """
+
+    name: str
+    urdf_text: str
+    paths: tuple
+    gravity: tuple
+    coordinates: tuple
+    report: tuple
+
+
+# -- small parsers ----------------------------------------------------------------------
+def _numbers(el, tag, n, where, default=None):
+    node = el.find(tag)
+    if node is None or node.text is None or not node.text.strip():
+        if default is not None:
+            return np.array(default, dtype=float)
+        raise OsimError(f"{where}: missing <{tag}>")
+    try:
+        values = np.array([float(x) for x in node.text.split()])
+    except ValueError:
+        raise OsimError(f"{where}: <{tag}> is not numbers: {node.text.strip()!r}") from None
+    if values.shape != (n,) or not np.all(np.isfinite(values)):
+        raise OsimError(f"{where}: <{tag}> needs {n} finite numbers, got {node.text.strip()!r}")
+    return values
+
+
+def _number(el, tag, where, default=None):
+    return float(_numbers(el, tag, 1, where, None if default is None else [default])[0])
+
+
+def _text(el, tag, default=""):
+    node = el.find(tag)
+    return default if node is None or node.text is None else node.text.strip()
+
+
+def body_fixed_xyz(angles):
+    """Rotation of OpenSim's body-fixed X-Y-Z sequence: ``Rx(a) Ry(b) Rz(c)``."""
+    a, b, c = angles
+    ca_, sa, cb, sb, cc, sc = math.cos(a), math.sin(a), math.cos(b), math.sin(b), math.cos(c), math.sin(c)
+    Rx = np.array([[1, 0, 0], [0, ca_, -sa], [0, sa, ca_]])
+    Ry = np.array([[cb, 0, sb], [0, 1, 0], [-sb, 0, cb]])
+    Rz = np.array([[cc, -sc, 0], [sc, cc, 0], [0, 0, 1]])
+    return Rx @ Ry @ Rz
+
+
+def _axis_rotation(axis, angle):
+    k = np.asarray(axis, float) / np.linalg.norm(axis)
+    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    return np.eye(3) + math.sin(angle) * K + (1 - math.cos(angle)) * K @ K
+
+
+def _pose(R, p):
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = R, p
+    return T
+
+
+def _children(el, path):
+    node = el.find(path)
+    return [] if node is None else list(node)
+
+
+def _body_of(socket):
+    """Body name of a socket path such as ``/bodyset/r_humerus``, ``/ground`` or ``../base``."""
+    return socket.strip().rstrip("/").split("/")[-1]
+
+
+def _function(axis_el, where):
+    """(kind, value): ``("constant", c)`` or ``("linear", (slope, intercept))``."""
+    children = [c for c in axis_el if c.tag not in ("coordinates", "axis")]
+    if not children:
+        raise OsimError(f"{where}: no transform function")
+    fn = children[0]
+    if fn.tag == "Constant":
+        return "constant", _number(fn, "value", where)
+    if fn.tag == "LinearFunction":
+        return "linear", tuple(_numbers(fn, "coefficients", 2, where))
+    raise OsimError(f"{where}: transform function {fn.tag} {NOT_YET} (Constant and LinearFunction(1, 0) are)")
+
+
+# -- bodies and joints ------------------------------------------------------------------
+def _frame(joint_el, socket, where):
+    """(body, 4x4 pose of the frame in that body) of a joint's parent or child socket."""
+    name = _text(joint_el, socket)
+    if not name:
+        raise OsimError(f"{where}: missing <{socket}>")
+    for f in _children(joint_el, "frames"):
+        if f.get("name") == name:
+            if f.tag != "PhysicalOffsetFrame":
+                raise OsimError(f"{where}: frame {name} is a {f.tag}, {NOT_YET}")
+            body = _body_of(_text(f, "socket_parent"))
+            R = body_fixed_xyz(_numbers(f, "orientation", 3, where, [0, 0, 0]))
+            return body, _pose(R, _numbers(f, "translation", 3, where, [0, 0, 0]))
+    return _body_of(name), np.eye(4)
+
+
+def _coordinates(joint_el, where):
+    out = []
+    for c in _children(joint_el, "coordinates"):
+        name = c.get("name")
+        lo, hi = _numbers(c, "range", 2, f"{where} coordinate {name}", [-math.pi, math.pi])
+        locked = _text(c, "locked", "false").lower() == "true"
+        out.append(dict(name=name, default=_number(c, "default_value", where, 0.0), range=(lo, hi), locked=locked))
+    return out
+
+
+def _motion(joint_el, kind, coords, where):
+    """``(axis, coordinate)`` of the joint's one rotation, or ``None`` for a fixed joint."""
+    if kind == "WeldJoint":
+        return None
+    if kind == "PinJoint":
+        return np.array([0.0, 0.0, 1.0]), coords[0]["name"]
+    if kind != "CustomJoint":
+        raise OsimError(f"{where}: {kind} {NOT_YET} (WeldJoint, PinJoint and one-rotation CustomJoints are)")
+    moving = []
+    for ax in _children(joint_el, "SpatialTransform"):
+        aw = f"{where} {ax.get('name')}"
+        kind_fn, value = _function(ax, aw)
+        names = _text(ax, "coordinates").split()
+        if kind_fn == "constant":
+            if value != 0.0:
+                raise OsimError(f"{aw}: a non-zero Constant transform {NOT_YET}")
+            continue
+        if not ax.get("name", "").startswith("rotation"):
+            raise OsimError(f"{aw}: a translation driven by a coordinate {NOT_YET}")
+        if len(names) != 1 or tuple(value) != (1.0, 0.0):
+            raise OsimError(f"{aw}: only LinearFunction(1, 0) of one coordinate is supported yet, got {value} of {names}")
+        moving.append((_numbers(ax, "axis", 3, aw), names[0]))
+    if len(moving) > 1:
+        raise OsimError(f"{where}: a CustomJoint with {len(moving)} rotations {NOT_YET} (one rotation per joint is)")
+    return moving[0] if moving else None
+
+
+def _joints(model_el):
+    joints = []
+    for j in _children(model_el, "JointSet/objects"):
+        where = f"{j.tag} {j.get('name')}"
+        coords = _coordinates(j, where)
+        parent, X_parent = _frame(j, "socket_parent_frame", where)
+        child, X_child = _frame(j, "socket_child_frame", where)
+        motion = _motion(j, j.tag, coords, where)
+        if motion is not None and motion[1] not in [c["name"] for c in coords]:
+            raise OsimError(f"{where}: its transform uses coordinate {motion[1]}, which the joint does not own")
+        joints.append(dict(name=j.get("name"), type=j.tag, parent=parent, child=child, X_parent=X_parent, X_child=X_child, motion=motion, coordinates=coords))
+    for c in _children(model_el, "ConstraintSet/objects"):
+        raise OsimError(f"{c.tag} {c.get('name')}: constraints are {NOT_YET}")
+    return joints
+
+
+def _bodies(model_el):
+    bodies = {}
+    for b in _children(model_el, "BodySet/objects"):
+        where = f"Body {b.get('name')}"
+        inertia = _numbers(b, "inertia", 6, where, [0] * 6)
+        Ixx, Iyy, Izz, Ixy, Ixz, Iyz = inertia
+        bodies[b.get("name")] = dict(mass=_number(b, "mass", where, 0.0), com=_numbers(b, "mass_center", 3, where, [0, 0, 0]),
+                                     inertia=np.array([[Ixx, Ixy, Ixz], [Ixy, Iyy, Iyz], [Ixz, Iyz, Izz]]),
+                                     wraps=_children(b, "WrapObjectSet/objects"))  # fmt: skip
+    return bodies
+
+
+def _f(x):
+    return repr(float(x))
+
+
+def _origin(T):
+    rpy = pin.rpy.matrixToRpy(T[:3, :3])
+    return f'<origin xyz="{" ".join(_f(x) for x in T[:3, 3])}" rpy="{" ".join(_f(x) for x in rpy)}"/>'
+
+
+def _urdf(name, bodies, joints, link_from_body):
+    """URDF text: one link per body, in link frames ``link_from_body`` (4x4 per body)."""
+    lines = [f'<robot name="{name}">', '  <link name="ground"/>']
+    for b, data in bodies.items():
+        L = link_from_body[b]
+        com, I = L[:3, :3] @ data["com"] + L[:3, 3], L[:3, :3] @ data["inertia"] @ L[:3, :3].T
+        lines += [f'  <link name="{b}"><inertial><origin xyz="{" ".join(_f(x) for x in com)}" rpy="0 0 0"/>',
+                  f'    <mass value="{_f(data["mass"])}"/><inertia ixx="{_f(I[0, 0])}" ixy="{_f(I[0, 1])}" ixz="{_f(I[0, 2])}" iyy="{_f(I[1, 1])}" iyz="{_f(I[1, 2])}" izz="{_f(I[2, 2])}"/>',
+                  "  </inertial></link>"]  # fmt: skip
+    for j in joints:
+        origin = link_from_body[j["parent"]] @ j["X_parent"]
+        motion, coords = j["motion"], {c["name"]: c for c in j["coordinates"]}
+        if motion is not None and coords[motion[1]]["locked"]:
+            origin = origin @ _pose(_axis_rotation(motion[0], coords[motion[1]]["default"]), np.zeros(3))
+            motion = None
+        head = f'  <joint name="{j["name"] if motion is None else motion[1]}" type="{"fixed" if motion is None else "revolute"}">'
+        body = [_origin(origin), f'<parent link="{j["parent"]}"/>', f'<child link="{j["child"]}"/>']
+        if motion is not None:
+            axis = motion[0] / np.linalg.norm(motion[0])
+            lo, hi = coords[motion[1]]["range"]
+            body += [f'<axis xyz="{" ".join(_f(x) for x in axis)}"/>', f'<limit lower="{_f(lo)}" upper="{_f(hi)}" effort="0" velocity="0"/>']
+        lines += [head, *("    " + x for x in body), "  </joint>"]
+    return "\n".join(lines + ["</robot>", ""])
+
+
+# -- muscles ----------------------------------------------------------------------------
+def _quadrant(text, where):
+    """OpenSim's quadrant: None for ``all``, else ``(axis, sign)``."""
+    q = text.strip().lower()
+    if q in ("all", "unassigned", ""):
+        return None
+    sign, axis = (-1, q[1:]) if q.startswith("-") else (1, q.lstrip("+"))
+    if axis not in ("x", "y", "z"):
+        raise OsimError(f"{where}: quadrant {text!r} is not all, x, -x, y, -y, z or -z")
+    return "xyz".index(axis), sign
+
+
+def _wrap_object(el, body, link_from_body, where):
+    """A :class:`Cylinder` or :class:`Ellipsoid` in link coordinates, or the reason it is not supported."""
+    if el.tag not in ("WrapCylinder", "WrapEllipsoid"):
+        return f"{el.tag} {NOT_YET}"
+    quadrant = _quadrant(_text(el, "quadrant", "all"), where)
+    L = link_from_body[body]
+    R = L[:3, :3] @ body_fixed_xyz(_numbers(el, "xyz_body_rotation", 3, where, [0, 0, 0]))
+    t = L[:3, :3] @ _numbers(el, "translation", 3, where, [0, 0, 0]) + L[:3, 3]
+    if el.tag == "WrapEllipsoid":
+        radii = _numbers(el, "dimensions", 3, where)
+        if not np.all(radii > 0):
+            raise OsimError(f"{where}: dimensions must be > 0 m, got {radii}")
+        return Ellipsoid(el.get("name"), body, R, t, radii, quadrant)
+    if quadrant is not None:
+        return f"a WrapCylinder with quadrant {_text(el, 'quadrant')!r} {NOT_YET} (quadrant 'all' is)"
+    radius, length = _number(el, "radius", where), _number(el, "length", where, 1.0)
+    if not radius > 0 or not length > 0:
+        raise OsimError(f"{where}: radius and length must be > 0 m, got {radius}, {length}")
+    return Cylinder(el.get("name"), body, R, t, radius, length)
+
+
+def _hill(m, where, source):
+    def value(*tags):
+        for tag in tags:
+            if m.find(tag) is not None:
+                return _number(m, tag, where)
+        raise OsimError(f"{where}: missing <{tags[0]}>")
+
+    hill = dict(max_isometric_force=value("max_isometric_force"), optimal_fiber_length=value("optimal_fiber_length"),
+                tendon_slack_length=value("tendon_slack_length"), pennation_angle=value("pennation_angle_at_optimal", "pennation_angle"),
+                max_contraction_velocity=value("max_contraction_velocity"), source=f"OpenSim {m.tag} in {source}")  # fmt: skip
+    for key in ("max_isometric_force", "optimal_fiber_length", "tendon_slack_length"):
+        if not hill[key] > 0:
+            raise OsimError(f"{where}: {key} must be > 0, got {hill[key]}")
+    return hill
+
+
+def _muscle(m, bodies, wrap_objects, link_from_body, unsupported_wraps, source, report):
+    where = f"{m.tag} {m.get('name')}"
+    points = []
+    for pp in _children(m, "GeometryPath/PathPointSet/objects"):
+        if pp.tag != "PathPoint":
+            raise OsimError(f"{where}: {pp.tag} {pp.get('name')} {NOT_YET} (PathPoint is)")
+        body = _body_of(_text(pp, "socket_parent_frame") or _text(pp, "body"))
+        if body not in link_from_body:
+            raise OsimError(f"{where}: path point {pp.get('name')} is on {body!r}, which is not a body of the model ({NOT_YET} for offset frames)")
+        L = link_from_body[body]
+        points.append(Point(body, L[:3, :3] @ _numbers(pp, "location", 3, where) + L[:3, 3]))
+    if len(points) < 2:
+        raise OsimError(f"{where}: a path needs at least 2 path points, got {len(points)}")
+    wraps = []
+    for pw in _children(m, "GeometryPath/PathWrapSet/objects"):
+        name = _text(pw, "wrap_object")
+        if name not in wrap_objects:
+            raise OsimError(f"{where}: PathWrap {pw.get('name')} names wrap object {name!r}, which no body has")
+        el, body = wrap_objects[name]
+        if _text(el, "active", "true").lower() == "false":
+            report.append(("PathWrap", f"{m.get('name')}/{name}", "mapped", "inactive wrap object: ignored, as OpenSim does"))
+            continue
+        cyl = _wrap_object(el, body, link_from_body, f"{el.tag} {name}")
+        if not isinstance(cyl, str) and wraps:
+            cyl = f"a path with several wrap objects {NOT_YET}"
+        if isinstance(cyl, str):
+            if unsupported_wraps != "drop":
+                raise OsimError(f"{where}: wrap object {name}: {cyl}; Hand.from_osim(..., unsupported_wraps='drop') leaves it out")
+            report.append(("PathWrap", f"{m.get('name')}/{name}", "dropped", f"{cyl}: the path is straight where OpenSim wraps it"))
+            continue
+        lo, hi = (int(x) for x in _numbers(pw, "range", 2, where, [-1, -1]))
+        start, end = (lo - 1 if lo >= 1 else 0), (hi - 1 if hi >= 1 else len(points) - 1)
+        if not 0 <= start < end < len(points):
+            raise OsimError(f"{where}: PathWrap {pw.get('name')} range {lo} {hi} is outside its {len(points)} points")
+        wraps.append(PathWrap(cyl, start, end))
+        report.append(("PathWrap", f"{m.get('name')}/{name}", "mapped", f"{el.tag} over points {start + 1}-{end + 1}" + (", OpenSim's single-wrap rules" if el.tag == "WrapCylinder" else ", shortest planar path (OpenSim's engagement)")))
+    hill = _hill(m, where, source)
+    report.append((m.tag, m.get("name"), "approximated", f"rigid-tendon Hill model of thesis §3.2.2 in place of {APPROXIMATED[m.tag]}; "
+                   f"pennation {hill['pennation_angle']:.3f} rad and max contraction velocity {hill['max_contraction_velocity']:g} l_m,o/s recorded, not used"))  # fmt: skip
+    return MusclePath(m.get("name"), m.get("name"), None, tuple(points), hill=hill, wraps=tuple(wraps))
+
+
+# -- the model --------------------------------------------------------------------------
+def _parse(path):
+    path = Path(path)
+    try:
+        root = ET.parse(path).getroot()
+    except OSError as exc:
+        raise OsimError(f"cannot read {path}: {exc.strerror}") from exc
+    except ET.ParseError as exc:
+        raise OsimError(f"{path.name} is not well-formed XML: {exc}") from exc
+    model = root.find("Model") if root.tag == "OpenSimDocument" else None
+    if model is None:
+        raise OsimError(f"{path.name} is not an OpenSim model (no <OpenSimDocument><Model>)")
+    return path, model
+
+
+def read(path, unsupported_wraps="error"):
+    """Read an OpenSim ``.osim`` model (format 4.x); see the module notes for what is supported.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+    unsupported_wraps : {"error", "drop"}
+        What to do with a wrap object hand_ocp cannot compute yet.
+
+    Returns
+    -------
+    Imported
+    """
+    if unsupported_wraps not in ("error", "drop"):
+        raise ValueError(f"unsupported_wraps must be 'error' or 'drop', got {unsupported_wraps!r}")
+    path, model = _parse(path)
+    gravity = tuple(float(g) for g in _numbers(model, "gravity", 3, "Model", [0, -9.80665, 0]))
+    bodies, joints = _bodies(model), _joints(model)
+    link_from_body = {"ground": np.eye(4)}
+    report = []
+    for j in joints:
+        if j["child"] in link_from_body or j["child"] not in bodies:
+            raise OsimError(f"{j['type']} {j['name']}: child {j['child']!r} is ground, unknown or already has a parent joint (closed loops are {NOT_YET})")
+        X = j["X_child"]
+        link_from_body[j["child"]] = _pose(X[:3, :3].T, -X[:3, :3].T @ X[:3, 3])
+        report.append((j["type"], j["name"], "mapped", "fixed" if j["motion"] is None else f"revolute about {np.round(j['motion'][0], 6).tolist()}, coordinate {j['motion'][1]}"))
+    missing = [b for b in bodies if b not in link_from_body]
+    if missing:
+        raise OsimError(f"Body {missing[0]}: no joint connects it to the model")
+    unordered = [j for j in joints if j["parent"] not in link_from_body]
+    if unordered:
+        raise OsimError(f"{unordered[0]['type']} {unordered[0]['name']}: parent {unordered[0]['parent']!r} is not a body of the model")
+    wrap_objects = {el.get("name"): (el, b) for b, data in bodies.items() for el in data["wraps"]}
+    paths = []
+    for f in _children(model, "ForceSet/objects"):
+        if f.tag in MUSCLE_TYPES:
+            paths.append(_muscle(f, bodies, wrap_objects, link_from_body, unsupported_wraps, path.name, report))
+        else:
+            report.append((f.tag, f.get("name"), "not imported", "not a muscle"))
+    dropped = [r[1] for r in report if r[2] == "dropped"]
+    if dropped:
+        warnings.warn(f"{path.name}: wrap objects left out ({', '.join(dropped)}); those paths are straight where OpenSim wraps them", stacklevel=2)
+    coords = tuple(c["name"] for j in joints for c in j["coordinates"] if not c["locked"] and j["motion"] is not None)
+    urdf_text = _urdf(model.get("name") or path.stem, bodies, joints, link_from_body)
+    return Imported(model.get("name") or path.stem, urdf_text, tuple(paths), gravity, coords, tuple(report))

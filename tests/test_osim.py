@@ -1,0 +1,319 @@
+"""OpenSim models in: ``hand_ocp.osim`` and ``Hand.from_osim`` against OpenSim 4.6's own numbers.
+
+The reference (``tests/data/osim/arm26_reference.json``) was made with OpenSim's Python API in
+another process: lengths, ``computeMomentArm``, ``-dl/dq`` by central differences (h = 1e-6
+rad) and inverse dynamics of ``arm26.osim``. Nothing here fits anything to it.
+"""
+
+import json
+import math
+import warnings
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from hand_ocp import Hand, opensim_wrapping, osim
+from hand_ocp.data import osim_model
+from hand_ocp.osim import OsimError
+
+DATA = Path(__file__).parent / "data" / "osim" / "arm26_reference.json"
+ARM26 = osim_model("arm26")
+#: Paths over a cylinder or over no obstacle (OpenSim's rules are reproduced exactly there).
+EXACT = ("TRIlat", "TRImed", "BICshort", "BRA")
+#: m: lengths are sums of a few terms of ~0.1 m; 1e-9 m leaves six orders above round-off.
+LENGTH_TOL = 1e-9
+
+
+@pytest.fixture(scope="module")
+def ref():
+    return json.loads(DATA.read_text())
+
+
+@pytest.fixture(scope="module")
+def arm():
+    with pytest.warns(UserWarning, match="wrap objects left out"):
+        return Hand.from_osim(ARM26, unsupported_wraps="drop")
+
+
+@pytest.fixture(scope="module")
+def evaluated(arm, ref):
+    q = np.array(ref["postures"]["q_rad"])
+    return q, arm.musculotendon_length(q), arm.moment_arms(q)
+
+
+def engaged(ref, muscle, obstacle):
+    names = [m["name"] for m in ref["muscles"]]
+    return np.array([obstacle in e[names.index(muscle)] for e in ref["postures"]["wraps_engaged"]])
+
+
+def test_coordinates_bodies_and_gravity_come_from_the_file(arm, ref):
+    assert arm.joint_names == [c["name"] for c in ref["coordinates"]]
+    lo, hi = arm.pinocchio_model.lowerPositionLimit, arm.pinocchio_model.upperPositionLimit
+    np.testing.assert_allclose(np.column_stack([lo, hi]), [c["range"] for c in ref["coordinates"]], rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(arm.gravity_vector, ref["gravity_m_s2"])  # wall 3: gravity in the file
+    np.testing.assert_array_equal(arm.passive_torque(np.ones(2), np.ones(2)), 0.0)  # wall 4: never by name
+    assert arm.path_names == [m["name"] for m in ref["muscles"]]
+    assert all(p.role is None for p in arm.muscle_paths)  # wall 5: role optional
+
+
+def test_inverse_dynamics_equals_opensim(arm, ref):
+    ID = ref["inverse_dynamics"]
+    tau = arm.inverse_dynamics(np.array(ID["q_rad"]), np.array(ID["u_rad_s"]), np.array(ID["udot_rad_s2"]))
+    expected = np.array(ID["tau"])
+    # 1e-6 relative to the largest torque (10 N m): the acceptance bound of the issue
+    assert np.abs(tau - expected).max() <= 1e-6 * np.abs(expected).max()
+    with pytest.warns(UserWarning, match="wrap objects left out"):
+        with_other_gravity = Hand.from_osim(ARM26, gravity=(0, 0, 0), unsupported_wraps="drop")
+    assert np.abs(with_other_gravity.inverse_dynamics(np.zeros(2), np.zeros(2), np.zeros(2))).max() == 0.0
+
+
+def test_lengths_equal_opensim_over_cylinders_and_no_obstacle(ref, evaluated):
+    _, l, _ = evaluated
+    L = np.array(ref["postures"]["lengths_m"])
+    names = [m["name"] for m in ref["muscles"]]
+    for name in EXACT:
+        i = names.index(name)
+        assert np.abs(l[:, i] - L[:, i]).max() <= LENGTH_TOL, name
+    # the cylinder is engaged at many postures and clear at many: both branches are checked
+    tri = engaged(ref, "TRIlat", "TRI")
+    assert 50 < tri.sum() < len(tri) - 50
+
+
+def test_moment_arms_are_minus_dl_dq_of_opensims_lengths(ref, evaluated):
+    _, _, J = evaluated
+    P = ref["postures"]
+    FD, MA, step = np.array(P["fd_minus_dl_dq_m"]), np.array(P["moment_arms_m"]), np.array(P["fd_step_check_m"])
+    names = [m["name"] for m in ref["muscles"]]
+    for name in EXACT:
+        i = names.index(name)
+        # central differences with h = 1e-6 rad: rounding eps * 0.3 m / 1e-6 ~ 6e-11 m; the
+        # JSON's |FD(h) - FD(10 h)| bounds the truncation and any kink the step straddles
+        tol = 1e-9 + step[:, i][:, None]
+        assert np.all(np.abs(J[:, i, :] - FD[:, i, :]) <= tol), name
+    # OpenSim's own computeMomentArm is not -dl/dq where TRIlat wraps: AD is, and is closer
+    i = names.index("TRIlat")
+    tri = engaged(ref, "TRIlat", "TRI")
+    assert np.abs(MA[tri, i] - FD[tri, i]).max() > 1e-5 > 1e3 * np.abs(J[tri, i] - FD[tri, i]).max()
+
+
+def test_the_ellipsoid_path_is_within_1e_4_m_of_opensims_and_never_longer_than_its_chords_allow(ref, evaluated):
+    _, l, _ = evaluated
+    i = [m["name"] for m in ref["muscles"]].index("BIClong")
+    on = engaged(ref, "BIClong", "BIClonghh")
+    L = np.array(ref["postures"]["lengths_m"])[:, i]
+    assert on.sum() > 100 and (~on).sum() > 20
+    assert np.abs(l[~on, i] - L[~on]).max() <= LENGTH_TOL  # straight where OpenSim does not wrap
+    diff = l[on, i] - L[on]
+    assert np.abs(diff).max() <= 1e-4  # the issue's bound for ellipsoids
+    # hand_ocp takes the shortest planar path; OpenSim a heuristic plane, measured with 1 mm
+    # chords that fall short of the arc by at most sum s^3 / (24 R^2): s = 1 mm, R >= 0.02 m,
+    # arc <= pi x 0.025 m, i.e. 79 chords x 1.04e-7 m = 8.2e-6 m
+    assert diff.max() <= 8.2e-6
+
+
+def test_a_sphere_gives_the_great_circle_path():
+    R = 0.02
+    P, S = np.array([-0.05, 0.004, 0.001]), np.array([0.045, 0.006, -0.002])
+    wraps, length = opensim_wrapping.ellipsoid_segment(ca.DM(P), ca.DM(S), [R, R, R])
+    rp, rs = np.linalg.norm(P), np.linalg.norm(S)
+    angle = math.acos(P @ S / (rp * rs)) - math.acos(R / rp) - math.acos(R / rs)
+    expected = math.sqrt(rp**2 - R**2) + math.sqrt(rs**2 - R**2) + R * angle
+    assert float(wraps) == 1
+    assert abs(float(length) - expected) <= 1e-12
+
+
+def test_a_constrained_quadrant_sends_the_path_round_the_other_side():
+    """The line passes +y of a sphere's centre: unconstrained, the path takes the short way (+y);
+    with quadrant -y, OpenSim's flip sends it round the -y side: the long great-circle way."""
+    R = 0.02
+    P, S = np.array([-0.05, 0.006, 0.0]), np.array([0.05, 0.004, 0.0])
+    rp, rs = np.linalg.norm(P), np.linalg.norm(S)
+    between, tangents = math.acos(P @ S / (rp * rs)), math.acos(R / rp) + math.acos(R / rs)
+    straight = math.sqrt(rp**2 - R**2) + math.sqrt(rs**2 - R**2)
+    short = float(opensim_wrapping.ellipsoid_segment(ca.DM(P), ca.DM(S), [R, R, R])[1])
+    long_ = float(opensim_wrapping.ellipsoid_segment(ca.DM(P), ca.DM(S), [R, R, R], quadrant=(1, -1))[1])
+    assert abs(short - (straight + R * (between - tangents))) <= 1e-12
+    assert abs(long_ - (straight + R * (2 * math.pi - between - tangents))) <= 1e-9
+
+
+def test_an_ellipse_section_by_symmetry_matches_a_fine_polyline():
+    """P and S in the x-y principal plane of a prolate ellipsoid: by symmetry the shortest
+    planar path lies in that plane; it is checked with an independent construction."""
+    a, b, c = 0.03, 0.015, 0.02
+    P, S = np.array([-0.05, 0.002, 0.0]), np.array([0.06, 0.004, 0.0])
+    length = float(opensim_wrapping.ellipsoid_segment(ca.DM(P), ca.DM(S), [a, b, c])[1])
+    t = np.linspace(-np.pi, np.pi, 400_001)
+    E = np.column_stack([a * np.cos(t), b * np.sin(t)])
+    normal = np.column_stack([np.cos(t) / a, np.sin(t) / b])
+
+    def tangent(X):  # the ellipse point where X - E is tangent, on the +y side
+        along = np.einsum("ij,ij->i", X[:2] - E, normal)
+        k = np.where((np.sign(along[:-1]) != np.sign(along[1:])) & (E[:-1, 1] > 0))[0][0]
+        return k
+
+    k1, k2 = sorted([tangent(P), tangent(S)])
+    arc = np.linalg.norm(np.diff(E[k1 : k2 + 1], axis=0), axis=1).sum()
+    expected = np.linalg.norm(P[:2] - E[tangent(P)]) + arc + np.linalg.norm(S[:2] - E[tangent(S)])
+    # grid step 1.6e-5 rad: tangent points within ~a x step = 5e-7 m, length error second order
+    assert abs(length - expected) <= 1e-8
+
+
+def test_a_planar_cylinder_wrap_is_tangents_plus_arc():
+    r = 0.01
+    P, S = np.array([-0.04, 0.005, 0.002]), np.array([0.03, 0.006, 0.002])
+    wraps, length, Q, T = opensim_wrapping.cylinder_segment(ca.DM(P), ca.DM(S), r, 0.05)
+    rp, rs = np.linalg.norm(P[:2]), np.linalg.norm(S[:2])
+    between = math.acos(P[:2] @ S[:2] / (rp * rs))
+    expected = math.sqrt(rp**2 - r**2) + math.sqrt(rs**2 - r**2) + r * (between - math.acos(r / rp) - math.acos(r / rs))
+    assert float(wraps) == 1 and abs(float(length) - expected) <= 1e-12
+    assert abs(float(Q[2]) - 0.002) <= 1e-15 and abs(float(T[2]) - 0.002) <= 1e-15
+    clear = opensim_wrapping.cylinder_segment(ca.DM(P + [0, 0.03, 0]), ca.DM(S + [0, 0.03, 0]), r, 0.05)[0]
+    assert float(clear) == 0  # an unconstrained cylinder wraps only a segment that would cut it
+    # the line cuts the cylinder, the segment stops short of it (either direction): no wrap
+    A, B = np.array([-0.04, 0.005, 0.0]), np.array([-0.015, 0.005, 0.0])
+    for X, Y in ((A, B), (B, A)):
+        assert float(opensim_wrapping.cylinder_segment(ca.DM(X), ca.DM(Y), r, 0.05)[0]) == 0
+
+
+def test_imported_muscles_keep_the_files_parameters(arm, ref):
+    hp = arm.hill_parameters
+    for k, m in enumerate(ref["muscles"]):
+        assert hp.max_isometric_force[k] == m["max_isometric_force"]  # wall 6
+        assert hp.tendon_slack_length[k] == m["tendon_slack_length"]  # wall 8: slack as data
+        assert hp.optimal_fiber_length[k] == m["optimal_fiber_length"]
+        assert arm.muscle_paths[k].hill["pennation_angle"] == m["pennation_angle_at_optimal"]
+    report = {(kind, name): status for kind, name, status, _ in arm.import_report}
+    assert report[("Thelen2003Muscle", "TRIlong")] == "approximated"
+    assert report[("PathWrap", "TRIlong/TRIlongglen")] == "dropped"
+    assert report[("PathWrap", "BIClong/BIClonghh")] == "mapped"
+    assert arm.with_gravity((0, 0, -9.81)).import_report == arm.import_report
+
+
+def test_the_arm_holds_a_posture_against_gravity_with_its_muscles(arm):
+    q = np.array([0.3, math.pi / 2])
+    t = np.linspace(0, 0.1, 6)
+    res = arm.estimate_activations(t, np.tile(q, (6, 1)), np.zeros((6, 2)), np.zeros((6, 2)))
+    assert res.success.all()
+    tau = arm.joint_torque(q, np.zeros(2), np.zeros(2))
+    F = arm.muscle_force(res.u[0], q, np.zeros(2))
+    # the torque balance J^T F = tau without reserves, to IPOPT's tolerance on N m
+    assert np.abs(arm.moment_arms(q).T @ F - tau).max() <= 1e-6
+    # arm26 has no deltoid: only BIClong flexes the shoulder, so the triceps must balance it at
+    # the elbow (u about 0.7-0.8 at this posture); still without reserves
+    assert np.abs(res.reserve).max() <= 1e-6 and 0 < res.u.max() <= 0.95
+
+
+def _edited(tmp_path, old, new):
+    """arm26 with ``old`` replaced by ``new``; an element renamed (``<A name=...>`` to ``<B ...``)
+    gets its closing tag renamed too."""
+    text = ARM26.read_text()
+    assert old in text
+    at = text.index(old)
+    head, tail = text[:at], text[at + len(old) :]
+    old_tag, new_tag = old[1:].split()[0], new[1:].split()[0]
+    if old_tag != new_tag and old_tag.isalpha():
+        tail = tail.replace(f"</{old_tag}>", f"</{new_tag}>", 1)
+    path = tmp_path / "edited.osim"
+    path.write_text(head + new + tail)
+    return path
+
+
+@pytest.mark.parametrize(
+    "old, new, message",
+    [
+        ("<WeldJoint name=\"offset\">", "<BallJoint name=\"offset\">", "BallJoint offset: BallJoint not supported yet"),
+        ("<coefficients> 1 0</coefficients>", "<coefficients> 2 0</coefficients>", "r_shoulder rotation1: only LinearFunction"),
+        ("<PathPoint name=\"TRIlat-P2\">", "<ConditionalPathPoint name=\"TRIlat-P2\">", "TRIlat: ConditionalPathPoint TRIlat-P2 not supported yet"),
+        ("<quadrant>all</quadrant>", "<quadrant>q</quadrant>", "WrapCylinder TRI: quadrant 'q'"),
+        ("<radius>0.016</radius>", "<radius>-0.016</radius>", "WrapCylinder TRI: radius and length must be > 0"),
+        ("<tendon_slack_length>0.098000000000000004</tendon_slack_length>", "<tendon_slack_length>nan</tendon_slack_length>", "TRIlat: <tendon_slack_length> needs 1 finite"),
+        ("<ConstraintSet name=\"constraintset\">", "<ConstraintSet name=\"constraintset\"><objects><CoordinateCouplerConstraint name=\"c\"/></objects>", "CoordinateCouplerConstraint c: constraints are not supported yet"),
+    ],
+)
+def test_what_cannot_be_imported_is_refused_by_name(tmp_path, old, new, message):
+    path = _edited(tmp_path, old, new)
+    with pytest.raises(OsimError, match=message.replace("(", r"\(")):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            osim.read(path, unsupported_wraps="drop")
+
+
+def test_an_unsupported_wrap_is_an_error_unless_dropped_and_bad_files_are_one_line_errors(tmp_path):
+    with pytest.raises(OsimError, match="TRIlong: wrap object TRIlonghh: a path with several wrap objects not supported yet"):
+        Hand.from_osim(ARM26)
+    with pytest.raises(OsimError, match="cannot read"):
+        osim.read(tmp_path / "missing.osim")
+    (tmp_path / "bad.osim").write_text("<OpenSimDocument><Model>")
+    with pytest.raises(OsimError, match="not well-formed XML"):
+        osim.read(tmp_path / "bad.osim")
+    (tmp_path / "urdf.osim").write_text("<robot name='r'/>")
+    with pytest.raises(OsimError, match="not an OpenSim model"):
+        osim.read(tmp_path / "urdf.osim")
+    with pytest.raises(ValueError, match="unsupported_wraps"):
+        osim.read(ARM26, unsupported_wraps="ignore")
+
+
+def _reexpressed(tmp_path, body, R, p):
+    """arm26 with ``body``'s frame moved to B' (B' = B G, G = (R, p)): everything fixed in the
+    body re-expressed in B', which changes nothing physical (an independent invariance)."""
+    import xml.etree.ElementTree as ET
+
+    from scipy.spatial.transform import Rotation
+
+    def vec(el, tag, value):
+        el.find(tag).text = " ".join(repr(float(x)) for x in value)
+
+    def num(el, tag):
+        return np.array([float(x) for x in el.find(tag).text.split()])
+
+    tree = ET.parse(ARM26)
+    model = tree.getroot().find("Model")
+    b = next(x for x in model.find("BodySet/objects") if x.get("name") == body)
+    vec(b, "mass_center", R.T @ (num(b, "mass_center") - p))
+    Ixx, Iyy, Izz, Ixy, Ixz, Iyz = num(b, "inertia")
+    I = R.T @ np.array([[Ixx, Ixy, Ixz], [Ixy, Iyy, Iyz], [Ixz, Iyz, Izz]]) @ R
+    vec(b, "inertia", [I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]])
+    for w in b.find("WrapObjectSet/objects"):
+        Rw = Rotation.from_euler("XYZ", num(w, "xyz_body_rotation")).as_matrix()
+        vec(w, "xyz_body_rotation", Rotation.from_matrix(R.T @ Rw).as_euler("XYZ"))
+        vec(w, "translation", R.T @ (num(w, "translation") - p))
+    for f in model.iter("PhysicalOffsetFrame"):
+        if f.find("socket_parent").text.endswith(body):
+            Rf = Rotation.from_euler("XYZ", num(f, "orientation")).as_matrix()
+            vec(f, "orientation", Rotation.from_matrix(R.T @ Rf).as_euler("XYZ"))
+            vec(f, "translation", R.T @ (num(f, "translation") - p))
+    for pp in model.iter("PathPoint"):
+        if pp.find("socket_parent_frame").text.endswith(body):
+            vec(pp, "location", R.T @ (num(pp, "location") - p))
+    out = tmp_path / f"{body}_moved.osim"
+    tree.write(out)
+    return out
+
+
+@pytest.mark.parametrize("body", ["r_humerus", "r_ulna_radius_hand"])
+def test_moving_a_bodys_frame_changes_nothing(tmp_path, arm, ref, body):
+    from scipy.spatial.transform import Rotation
+
+    R = Rotation.from_euler("XYZ", [0.4, -0.7, 1.1]).as_matrix()
+    moved = _reexpressed(tmp_path, body, R, np.array([0.01, -0.05, 0.02]))
+    with pytest.warns(UserWarning, match="wrap objects left out"):
+        other = Hand.from_osim(moved, unsupported_wraps="drop")
+    q = np.array(ref["postures"]["q_rad"])[:40]
+    assert np.abs(other.musculotendon_length(q) - arm.musculotendon_length(q)).max() <= LENGTH_TOL
+    ID = ref["inverse_dynamics"]
+    args = [np.array(ID[k]) for k in ("q_rad", "u_rad_s", "udot_rad_s2")]
+    assert np.abs(other.inverse_dynamics(*args) - arm.inverse_dynamics(*args)).max() <= 1e-12 * np.abs(ID["tau"]).max()
+
+
+def test_the_docs_example_runs_as_written(tmp_path, monkeypatch):
+    import re
+
+    doc = Path(__file__).resolve().parents[1] / "docs" / "osim.md"
+    blocks = re.findall(r"```python\n(.*?)```", doc.read_text(), flags=re.S)
+    assert blocks
+    monkeypatch.chdir(tmp_path)
+    with pytest.warns(UserWarning, match="wrap objects left out"):
+        for code in blocks:
+            exec(compile(code, str(doc), "exec"), {})
