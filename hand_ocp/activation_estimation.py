@@ -49,6 +49,7 @@ import casadi as ca
 import numpy as np
 
 from hand_ocp import capacity, checks, external_loads, musculotendon_dynamics, smoothing_spline
+from hand_ocp import reserves as reserves_model
 from hand_ocp.musculotendon_paths import length_rate
 from hand_ocp.names import IPOPT_SUCCESS
 from hand_ocp.symbolic import iterations
@@ -118,12 +119,14 @@ class ActivationResult:
         return self.path_names
 
 
-def derivatives_from_spline(t, q, spline_lambda=None, names=None):
+def derivatives_from_spline(t, q, spline_lambda=None, names=None, method="gcv"):
     """``(v, a)`` from a quintic smoothing spline of each joint angle, smoothing by GCV.
 
     :func:`hand_ocp.smoothing_spline.derivatives`; its notes (a clip too short for GCV, noise
     that needs more smoothing than the spline holds at this rate, an acceleration the sampling
-    does not resolve) become one ``RuntimeWarning`` each.
+    does not resolve) become one ``RuntimeWarning`` each. ``method="opensim"`` does what
+    OpenSim's Static Optimization does instead (:func:`hand_ocp.smoothing_spline.opensim_derivatives`):
+    ``v`` from an interpolating quintic spline of ``q``, ``a`` from another of ``v``.
 
     Parameters
     ----------
@@ -135,6 +138,7 @@ def derivatives_from_spline(t, q, spline_lambda=None, names=None):
         log10 of the smoothing parameter in sample units; default GCV.
     names : sequence of str, optional
         Joint names for the warnings.
+    method : {"gcv", "opensim"}
 
     Returns
     -------
@@ -143,6 +147,10 @@ def derivatives_from_spline(t, q, spline_lambda=None, names=None):
     a : numpy.ndarray, shape (T, nq)
         rad/s².
     """
+    if method == "opensim":
+        return smoothing_spline.opensim_derivatives(t, q)
+    if method != "gcv":
+        raise ValueError(f"derivatives must be 'gcv' (the default) or 'opensim', got {method!r}")
     fit = smoothing_spline.derivatives(t, q, log10_lambda=spline_lambda, names=names)
     for note in fit.notes:
         warnings.warn(f"v and a: {note}", RuntimeWarning, stacklevel=2)
@@ -161,7 +169,7 @@ def _check_options(mode, dofs, model, exponent, weights, reserve_weight, tau_act
         w = np.asarray(weights, float)
         if w.shape != (n_paths,) or not np.all(np.isfinite(w)) or np.any(w < 0):
             raise ValueError(f"weights must be {n_paths} finite non-negative numbers (one per path), got shape {w.shape}")
-    positive = {"exponent": exponent, "reserve_weight": reserve_weight, "tau_act": tau_act, "tau_deact": tau_deact, "tol": tol}
+    positive = {"exponent": exponent, "tau_act": tau_act, "tau_deact": tau_deact, "tol": tol}
     for name, value in positive.items():
         if not (np.isfinite(value) and value > 0):
             raise ValueError(f"{name} must be a positive number, got {value!r}")
@@ -171,7 +179,7 @@ def _check_options(mode, dofs, model, exponent, weights, reserve_weight, tau_act
         raise ValueError(f"max_iter must be a positive integer, got {max_iter!r}")
 
 
-def _check_inputs(hand, t, q, v, a):
+def _check_inputs(hand, t, q, v, a, derivatives="gcv"):
     t = np.asarray(t, dtype=float).ravel()
     q = np.atleast_2d(checks.states(q, hand.joint_names, "q"))
     if t.shape[0] != q.shape[0]:
@@ -181,7 +189,7 @@ def _check_inputs(hand, t, q, v, a):
     if t.size > 1 and np.any(np.diff(t) <= 0):
         raise ValueError("t must be strictly increasing")
     if v is None and a is None:
-        v, a = derivatives_from_spline(t, q, names=hand.joint_names)
+        v, a = derivatives_from_spline(t, q, names=hand.joint_names, method=derivatives)
     elif v is None or a is None:
         raise ValueError("give both v and a, or neither (they are then taken from a smoothing spline of q)")
     v, a = (np.atleast_2d(checks.states(x, hand.joint_names, n)) for x, n in ((v, "v"), (a, "a")))
@@ -217,10 +225,24 @@ class _Problem:
         p = ca.vertcat(tau, l, ld, Jnz)
         self.n_params = p.shape[0]
         # reserves are solved for in units of 1/sqrt(W_r) N·m, so their cost is r^2 (conditioning)
-        self.reserve_unit = 1.0 / np.sqrt(reserve_weight)
+        default, per_dof, bounds = reserve_weight
+        unknown = sorted(({d for d, _ in per_dof} | {d for d, _, _ in bounds}) - set(self.dofs))
+        if unknown:
+            raise ValueError(f"reserve settings name DoFs that are not balanced here: {', '.join(unknown)}")
+        per_dof = dict(per_dof)
+        self.reserve_unit = 1.0 / np.sqrt(np.array([per_dof.get(d, default) for d in self.dofs]))
+        self.reserve_bounds = {d: (lo, hi) for d, lo, hi in bounds}
         self.force = ca.Function("force", [u, p], [F])
-        self.constraint = ca.Function("torque_balance", [u, r, p], [ca.mtimes(J.T, F) + self.reserve_unit * r - tau])
+        self.constraint = ca.Function("torque_balance", [u, r, p], [ca.mtimes(J.T, F) + ca.DM(self.reserve_unit) * r - tau])
         self.cost = ca.Function("cost", [u, r], [ca.dot(ca.DM(weights), u**exponent) + ca.sumsqr(r)])
+
+    def reserve_box(self, reserves):
+        """Bounds of the scaled reserves (nd,), (nd,): 0 without reserves, else ``reserve_bounds``."""
+        if not reserves:
+            return np.zeros(self.nd), np.zeros(self.nd)
+        lo = np.array([self.reserve_bounds.get(d, (-np.inf, np.inf))[0] for d in self.dofs])
+        hi = np.array([self.reserve_bounds.get(d, (-np.inf, np.inf))[1] for d in self.dofs])
+        return lo / self.reserve_unit, hi / self.reserve_unit
 
     def frame_parameters(self, tau, l, ld, J):
         """(np, T) parameter matrix from per-frame numeric data."""
@@ -252,6 +274,8 @@ def estimate(
     weights=None,
     reserve_weight=1e6,
     reserves=True,
+    reserve_optimal_force=None,
+    reserve_bounds=None,
     activation_dynamics=False,
     tau_act=TAU_ACT,
     tau_deact=TAU_DEACT,
@@ -266,6 +290,7 @@ def estimate(
     external_forces=None,
     external_forces_in="base",
     diagnose=True,
+    derivatives="gcv",
 ):
     """Estimate activations over a motion (see the module docstring for the problem).
 
@@ -281,10 +306,16 @@ def estimate(
         DoFs whose torque balance is imposed; default all actuated DoFs (not thumb_ip_ps).
     model : {"hill", "ideal"}
     exponent, weights : the cost ``sum w_i u_i^exponent``.
-    reserve_weight : float
-        ``W_r``, per (N·m)² (default 1e6: a 1e-3 N·m reserve costs as much as one path at u = 1).
+    reserve_weight : float or dict
+        ``W_r``, per (N·m)² (default 1e6: a 1e-3 N·m reserve costs as much as one path at u = 1);
+        ``{dof: W}`` per DoF.
     reserves : bool
         False fixes every reserve at 0 (the muscles alone must balance the torque).
+    reserve_optimal_force : float or dict, optional
+        OpenSim's reserve actuators: optimal force ``f`` (N·m), cost ``(tau_r / f)^2``, i.e.
+        ``W = 1/f^2``; a number for every DoF or ``{dof: f}`` (see :func:`hand_ocp.reserves.settings`).
+    reserve_bounds : dict, optional
+        ``{dof: (lo, hi)}``, N·m: bounds of that DoF's reserve torque.
     activation_dynamics, tau_act, tau_deact, smoothness : trajectory-mode coupling options.
     convention : {"physical", "thesis"}
         Sign of the passive torques in ``tau`` (:meth:`Hand.joint_torque`).
@@ -306,17 +337,21 @@ def estimate(
     diagnose : bool
         When a reserve exceeds ``reserve_warning``, say why in ``result.diagnosis``
         (:func:`hand_ocp.capacity.diagnose`: dominant torque term, capacity, saturated paths).
+    derivatives : {"gcv", "opensim"}
+        How ``v`` and ``a`` are made when not given: a quintic spline of ``q`` smoothed by GCV
+        (the default), or as OpenSim's Static Optimization makes them (docs/derivatives.md).
 
     Returns
     -------
     ActivationResult
     """
     _check_options(mode, dofs, model, exponent, weights, reserve_weight, tau_act, tau_deact, smoothness, tol, max_iter, hand.n_paths)
+    reserve_weight = reserves_model.settings(reserve_weight, reserve_optimal_force, reserve_bounds)
     if moment_arm_method not in ("ad", "fd"):
         raise ValueError(f"moment_arm_method must be 'ad' or 'fd', got {moment_arm_method!r}")
     if mode == "frame" and (activation_dynamics or smoothness):
         raise ValueError("activation_dynamics and smoothness couple frames: use mode='trajectory'")
-    t, q, v, a = _check_inputs(hand, t, q, v, a)
+    t, q, v, a = _check_inputs(hand, t, q, v, a, derivatives)
     start = time.perf_counter()
     opts = _ipopt_options(hessian, tol, max_iter)
     prob = _cached(hand, ("problem", dofs, model, exponent, weights, reserve_weight), lambda: _Problem(hand, dofs, model, exponent, weights, reserve_weight))
@@ -410,9 +445,9 @@ def _frames(prob, P, solvers, reserves, progress, start):
     n, nd, T = prob.n, prob.nd, P.shape[1]
     solver, warm_solver = solvers
     timing = {"setup": time.perf_counter() - start}
-    r_bound = np.inf if reserves else 0.0
-    lbx = np.concatenate([np.zeros(n), np.full(nd, -r_bound)])
-    ubx = np.concatenate([np.ones(n), np.full(nd, r_bound)])
+    r_lo, r_hi = prob.reserve_box(reserves)
+    lbx = np.concatenate([np.zeros(n), r_lo])
+    ubx = np.concatenate([np.ones(n), r_hi])
     X = np.zeros((n + nd, T))
     status, iters, per_frame = [], np.zeros(T, int), np.zeros(T)
     x0, lam_x, lam_g = np.concatenate([np.full(n, 0.01), np.zeros(nd)]), None, None
@@ -519,8 +554,8 @@ def _trajectory(prob, t, P, opts, activation_dynamics, tau_act, tau_deact, smoot
     T, n, nd = t.size, prob.n, prob.nd
     cached = cached or (lambda key, build: build())
     solver, lbg, ubg = _trajectory_solver(prob, t, opts, activation_dynamics, tau_act, tau_deact, smoothness, progress, cached)
-    r_bound = np.inf if reserves else 0.0
-    lbx, ubx = [np.zeros(n * T), np.full(nd * T, -r_bound)], [np.ones(n * T), np.full(nd * T, r_bound)]
+    r_lo, r_hi = prob.reserve_box(reserves)
+    lbx, ubx = [np.zeros(n * T), np.tile(r_lo, T)], [np.ones(n * T), np.tile(r_hi, T)]
     if activation_dynamics:
         lbx.append(np.zeros(n * T))
         ubx.append(np.ones(n * T))

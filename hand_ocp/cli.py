@@ -74,13 +74,14 @@ def cmd_demo(args):
 def _muscle_hand(args):
     from hand_ocp import Hand
 
-    if getattr(args, "urdf", None):
-        if not args.muscles:
-            raise UserError("--urdf needs --muscles FILE")
-        return Hand.from_files(args.urdf, args.muscles, side=args.side)
-    if getattr(args, "muscles", None):
-        raise UserError("--muscles goes with --urdf (the generated hands have their own muscle file)")
-    return _hand(args)
+    urdf, muscles, model = (getattr(args, k, None) for k in ("urdf", "muscles", "osim"))
+    if model:
+        if urdf or muscles:
+            raise UserError("--osim is a whole model: it replaces --urdf and --muscles")
+        return Hand.from_osim(model, unsupported_wraps="drop" if args.drop_unsupported_wraps else "error")
+    if bool(urdf) != bool(muscles):
+        raise UserError("--muscles goes with --urdf and --urdf needs --muscles FILE (the generated hands have their own muscle file)")
+    return Hand.from_files(urdf, muscles, side=args.side) if urdf else _hand(args)
 
 
 def _read_motion(args, hand):
@@ -443,6 +444,8 @@ def _muscle_model_options(p):
     _model_options(p)
     p.add_argument("--urdf", help="a user URDF (with --muscles) instead of the generated hand")
     p.add_argument("--muscles", help="muscle file (TOML, format hand_ocp.muscles) for --urdf")
+    p.add_argument("--osim", metavar="MODEL.osim", help="an OpenSim model instead of the generated hand (docs/osim.md)")
+    p.add_argument("--drop-unsupported-wraps", action="store_true", help="with --osim: import paths without the wrap objects hand_ocp cannot compute yet")
 
 
 def _motion_options(p, required=True):
@@ -576,12 +579,9 @@ def main(argv=None):
     except Exception as exc:
         if hit:
             return _interrupted()
-        if isinstance(exc, OSError):
-            where = f"{exc.filename}: " if exc.filename else ""
-            print(f"hand-ocp: error: {where}{exc.strerror or exc}", file=sys.stderr)
-            return 2
-        if isinstance(exc, (UserError, ValueError)):
-            print(f"hand-ocp: error: {exc}", file=sys.stderr)
+        if isinstance(exc, (OSError, UserError, ValueError)):
+            where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
+            print(f"hand-ocp: error: {where}{getattr(exc, 'strerror', None) or exc}", file=sys.stderr)
             return 2
         raise
     finally:

@@ -10,27 +10,28 @@ In the cylinder frame {W} (axis ``z``, centred at the origin, radius ``r``, disp
 ``L``), for a straight segment from ``P`` to ``S``:
 
 1. *Inside.* If ``P`` or ``S`` lies within ``r`` of the (infinite) axis, no wrap.
-2. *Contact* (quadrant ``all``): the closest points of the infinite line ``PS`` and the
+2. *Contact*: the closest points of the infinite line ``PS`` and the
    axis are nearer than ``r`` and the one on ``PS`` lies strictly between ``P`` and ``S``.
    Otherwise no wrap. (Unlike Garner-Pandy, an unconstrained cylinder wraps only a path it
    would otherwise cut.)
 3. *Tangent candidates.* For each end, the two tangent points of its planar projection,
    at the end's own height ``z``; of the four pairs the one whose radial directions are
-   most nearly parallel is taken (the short way round).
+   most nearly parallel is taken (the short way round). A constrained cylinder (quadrant
+   ``+x``, ``-y``, ...) picks the pair by OpenSim's table of which candidates lie on the
+   active side, may wrap a segment that does not cut it, and may wrap the long way round.
 4. *Height of the tangent points.* Each is slid along the surface line through it onto the
-   plane through ``P``, ``S`` and an "apex" on the cylinder: the apex is the surface point
-   nearest to ``P + t (S - P)``, ``t = rho_P / (rho_P + rho_S)``, in the plane of ``P``,
-   ``S`` and the axis point at that height. A slid point is kept only if its height moves it
-   towards the other end's axial foot, as OpenSim's test does.
+   plane through ``P``, ``S`` and the axis point at the height of ``P + t (S - P)``,
+   ``t = rho_P / (rho_P + rho_S)`` (OpenSim's "apex" lies in that plane). A slid point is kept
+   only if its height moves it towards the other end's axial foot, as OpenSim's test does.
 5. If both tangent points lie beyond ``|z| > L / 2``: no wrap.
 6. The surface path is the helix ``sqrt((r theta)^2 + (z_T - z_Q)^2)``, ``theta`` the
    signed angle between the tangent points' radial vectors; the segment's length is
    ``|PQ| + helix + |TS|``.
 
 For a path with one wrap object (OpenSim's ``singleWrap``) the first segment in the wrap's
-point range that makes contact is wrapped; a path with several wrap objects, whose tangent
-points OpenSim refines iteratively, and constrained quadrants (``+x``, ``-y``, ...) are
-refused by :mod:`hand_ocp.osim` (not yet implemented).
+point range that cuts the object is wrapped, else the constrained wrap that lengthens the
+path least; a path with several wrap objects, whose tangent points OpenSim refines
+iteratively, is refused by :mod:`hand_ocp.osim` (not yet implemented).
 
 The lengths are piecewise smooth; the moment arms ``-dl/dq`` are exact AD derivatives of
 them. OpenSim's own ``computeMomentArm`` is not the derivative of its length where a path
@@ -67,6 +68,8 @@ class Cylinder:
         m, > 0.
     length : float
         m: OpenSim's display length; tangent points both beyond ``L/2`` mean no wrap.
+    quadrant : tuple of (int, int) or None
+        ``(axis, sign)`` of a constrained cylinder (``+x`` is ``(0, 1)``), None for ``all``.
     """
 
     name: str
@@ -75,14 +78,15 @@ class Cylinder:
     translation: np.ndarray
     radius: float
     length: float
+    quadrant: tuple = None
 
     def __post_init__(self):
         object.__setattr__(self, "rotation", readonly(self.rotation))
         object.__setattr__(self, "translation", readonly(self.translation))
 
     def segment(self, P, S):
-        """``(wraps, wrapped_length)`` of the segment P -> S given in {W}; see :func:`cylinder_segment`."""
-        return cylinder_segment(P, S, self.radius, self.length)[:2]
+        """``(code, wrapped_length)`` of the segment P -> S given in {W}; see :func:`cylinder_segment`."""
+        return cylinder_segment(P, S, self.radius, self.length, self.quadrant)[:2]
 
 
 @dataclass(frozen=True)
@@ -134,8 +138,34 @@ def _slide(R, foot_other, foot_own, n, d):
     return ca.if_else(keep, Rp, R)
 
 
-def cylinder_segment(P, S, radius, length):
-    """OpenSim's wrap of the segment ``P -> S`` over an unconstrained cylinder.
+def _constrained_pair(P, S, r1a, r1b, r2a, r2b, contact, quadrant):
+    """OpenSim's choice of tangent points on a cylinder constrained to one side (step 3').
+
+    Returns ``(code, Q, T, long_wrap)``: code 2 where the segment cuts the cylinder,
+    1 where it may wrap (OpenSim's ``wrapped``: the shortest such wrap of the path is taken),
+    0 where it cannot.
+    """
+    axis, sign = quadrant
+
+    def on(x):  # OpenSim's DSIGN(x) == sign, DSIGN(0) = +1
+        return x >= 0 if sign > 0 else x < 0
+
+    fP, fS = ca.vertcat(0, 0, P[2]), ca.vertcat(0, 0, S[2])
+    near_side = ca.logic_or(on(P[axis]), on(S[axis]))
+    straddles = ca.logic_and(on(P[axis]) != on(S[axis]), ca.logic_not(on(contact[1][axis])))
+    code = ca.if_else(near_side, ca.if_else(contact[0], 2, ca.if_else(straddles, 1, 0)), 1)
+    alpha = ca.acos(ca.dot(r1a - fP, r2b - fS) / (ca.norm_2(r1a - fP) * ca.norm_2(r2b - fS)))
+    beta = ca.acos(ca.dot(r1b - fP, r2a - fS) / (ca.norm_2(r1b - fP) * ca.norm_2(r2a - fS)))
+    a_on, b_on, a2_on = on(r1a[axis]), on(r1b[axis]), on(r2a[axis])
+    # (r1b, r2a) or (r1a, r2b), by the table of WrapCylinder::wrapLine
+    use_b = ca.if_else(ca.logic_and(a_on, b_on), a2_on, ca.if_else(a_on, 0, ca.if_else(b_on, 1, ca.if_else(a2_on, 1, ca.if_else(on(r2b[axis]), 0, alpha <= beta)))))
+    Q, T = ca.if_else(use_b, r1b, r1a), ca.if_else(use_b, r2a, r2b)
+    long_wrap = ca.dot((Q - fP) + (T - fS), (Q - P) + (T - S)) < 0
+    return code, Q, T, long_wrap
+
+
+def cylinder_segment(P, S, radius, length, quadrant=None):
+    """OpenSim's wrap of the segment ``P -> S`` over a cylinder.
 
     Parameters
     ----------
@@ -143,13 +173,16 @@ def cylinder_segment(P, S, radius, length):
         The segment's ends in the cylinder frame {W}, m.
     radius, length : float
         m.
+    quadrant : tuple of (int, int) or None
+        ``(axis, sign)`` of a constrained cylinder (OpenSim's ``+x`` is ``(0, 1)``).
 
     Returns
     -------
-    wraps : casadi.SX
-        1 where the segment wraps (OpenSim's ``mandatoryWrap``), else 0.
+    code : casadi.SX
+        2 where the segment cuts the cylinder (OpenSim's ``mandatoryWrap``), 1 where a
+        constrained cylinder may wrap it (``wrapped``), 0 where it does not wrap.
     wrapped_length : casadi.SX
-        ``|PQ| + helix + |TS|``, m (meaningful where ``wraps``).
+        ``|PQ| + helix + |TS|``, m (meaningful where ``code > 0``).
     Q, T : casadi.SX, shape (3, 1)
         The tangent points, {W}, m.
     """
@@ -169,38 +202,40 @@ def cylinder_segment(P, S, radius, length):
     near12, near00 = P + s_line * w, start + t_axis * e
     contact = ca.logic_and(ca.sumsqr(near12 - near00) < r**2, ca.logic_and(s_line > 0, s_line < mag))
     contact = ca.logic_and(contact, denom > 1e-24)
-    # tangent candidates and the short-way pair (step 3)
+    # tangent candidates (step 3)
     r1a, r1b, rhoP = _tangent_candidates(P, r)
     r2a, r2b, rhoS = _tangent_candidates(S, r)
     fP, fS = ca.vertcat(0, 0, P[2]), ca.vertcat(0, 0, S[2])
-    na, nb, ma, mb = _unit(r1a - fP), _unit(r1b - fP), _unit(r2a - fS), _unit(r2b - fS)
-    d1, d2, d3, d4 = ca.dot(na, ma), ca.dot(na, mb), ca.dot(nb, ma), ca.dot(nb, mb)
-    first = ca.logic_and(d1 > d2, ca.logic_and(d1 > d3, d1 > d4))
-    second = ca.logic_and(d2 > d3, d2 > d4)
-    third = d3 > d4
-    Q = _pick(first, r1a, _pick(second, r1a, _pick(third, r1b, r1b)))
-    T = _pick(first, r2a, _pick(second, r2b, _pick(third, r2a, r2b)))
-    # apex and the plane through P, S, apex (step 4)
+    if quadrant is None:  # the short-way pair: the radial directions most nearly parallel
+        na, nb, ma, mb = _unit(r1a - fP), _unit(r1b - fP), _unit(r2a - fS), _unit(r2b - fS)
+        d1, d2, d3, d4 = ca.dot(na, ma), ca.dot(na, mb), ca.dot(nb, ma), ca.dot(nb, mb)
+        first = ca.logic_and(d1 > d2, ca.logic_and(d1 > d3, d1 > d4))
+        second = ca.logic_and(d2 > d3, d2 > d4)
+        third = d3 > d4
+        Q = _pick(first, r1a, _pick(second, r1a, _pick(third, r1b, r1b)))
+        T = _pick(first, r2a, _pick(second, r2b, _pick(third, r2a, r2b)))
+        code, long_wrap = ca.if_else(contact, 2, 0), 0
+    else:
+        code, Q, T, long_wrap = _constrained_pair(P, S, r1a, r1b, r2a, r2b, (contact, near12), quadrant)
+    # the plane through P, S and OpenSim's apex (step 4). Either apex candidate lies in the
+    # plane of P, S and the axis point at the apex's height, so it is that plane, whichever
+    # candidate OpenSim's "far side" flag picks.
     t = rhoP / (rhoP + rhoS)
-    mpt = P + t * (S - P)
-    axispt = ca.vertcat(0, 0, mpt[2])
-    normal = _unit(ca.cross(_unit(P - axispt), _unit(S - axispt)))
-    vert = _unit(ca.cross(e, normal))
-    apex1, apex2 = axispt + r * vert, axispt - r * vert
-    apex = _pick(ca.sumsqr(mpt - apex1) < ca.sumsqr(mpt - apex2), apex1, apex2)
-    n2 = _unit(ca.cross(_unit(P - apex), _unit(S - apex)))
+    axispt = ca.vertcat(0, 0, (P + t * (S - P))[2])
+    n2 = _unit(ca.cross(_unit(P - axispt), _unit(S - axispt)))
     d = -ca.dot(P, n2)
     Q = _slide(Q, S[2], P[2], n2, d)
     T = _slide(T, P[2], S[2], n2, d)
     half = 0.5 * length
     beyond = ca.logic_and(ca.logic_or(Q[2] < -half, Q[2] > half), ca.logic_or(T[2] < -half, T[2] > half))
-    # the helix (step 6)
+    # the helix (step 6), the long way round where OpenSim's long_wrap says so
     uQ, uT = ca.vertcat(Q[0], Q[1], 0), ca.vertcat(T[0], T[1], 0)
     theta = ca.atan2(ca.dot(ca.cross(uQ, uT), e), ca.dot(uQ, uT))
+    theta = ca.if_else(long_wrap, 2 * np.pi - theta, theta)
     helix = ca.sqrt((r * theta) ** 2 + (T[2] - Q[2]) ** 2)
     wrapped_length = ca.norm_2(P - Q) + helix + ca.norm_2(T - S)
-    wraps = ca.logic_and(outside, ca.logic_and(contact, ca.logic_not(beyond)))
-    return ca.if_else(wraps, 1, 0), wrapped_length, Q, T
+    code = ca.if_else(ca.logic_and(outside, ca.logic_not(beyond)), code, 0)
+    return code, wrapped_length, Q, T
 
 
 def in_wrap_frame(obstacle, placements, X):
@@ -212,8 +247,10 @@ def in_wrap_frame(obstacle, placements, X):
 def path_length(X, wrap):
     """Length of a path through world points ``X`` (list of SX (3, 1)) with at most one wrap.
 
-    ``wrap`` is ``None`` or ``(PathWrap, placements)``. The first segment in the wrap's
-    range that makes contact is wrapped (OpenSim's first ``mandatoryWrap``).
+    ``wrap`` is ``None`` or ``(PathWrap, placements)``. As OpenSim's ``applyWrapObjects``
+    does for one wrap object: of the segments in the wrap's range, the first that must wrap
+    (code 2) is wrapped; failing that, of those that may (code 1), the one whose wrap lengthens
+    the path least.
 
     Returns
     -------
@@ -227,12 +264,16 @@ def path_length(X, wrap):
     if wrap is None:
         return total, ca.SX(0)
     pw, placements = wrap
-    length, flag = total, ca.SX(0)
-    for n in reversed(range(pw.start, pw.end)):
+    length, flag, best, done = total, ca.SX(0), ca.SX(np.inf), ca.SX(0)
+    for n in range(pw.start, pw.end):
         P, S = (in_wrap_frame(pw.obstacle, placements, X[k]) for k in (n, n + 1))
-        wraps, wrapped = pw.obstacle.segment(P, S)
-        length = ca.if_else(wraps, total - straight[n] + wrapped, length)
-        flag = ca.if_else(wraps, n + 1, flag)
+        code, wrapped = pw.obstacle.segment(P, S)
+        change = wrapped - straight[n]
+        take = ca.logic_and(ca.logic_not(done), ca.logic_or(code == 2, ca.logic_and(code == 1, change < best)))
+        length = ca.if_else(take, total + change, length)
+        flag = ca.if_else(take, n + 1, flag)
+        best = ca.if_else(take, change, best)
+        done = ca.logic_or(done, code == 2)
     return length, flag
 
 
@@ -273,7 +314,7 @@ class Ellipsoid:
             object.__setattr__(self, key, readonly(getattr(self, key)))
 
     def segment(self, P, S):
-        """``(wraps, wrapped_length)`` of the segment P -> S given in {W}; see :func:`ellipsoid_segment`."""
+        """``(code, wrapped_length)`` of the segment P -> S given in {W}; see :func:`ellipsoid_segment`."""
         return ellipsoid_segment(P, S, self.radii, self.quadrant)
 
 
@@ -334,7 +375,10 @@ def ellipsoid_segment(P, S, radii, quadrant=None):
 
     Returns
     -------
-    wraps, wrapped_length : casadi.SX
+    code : casadi.SX
+        2 where the segment wraps (OpenSim's ``mandatoryWrap``), else 0.
+    wrapped_length : casadi.SX
+        m.
     """
     D = np.asarray(radii, float)
     Dm = ca.DM(D)
@@ -366,4 +410,4 @@ def ellipsoid_segment(P, S, radii, quadrant=None):
         _, g, H = search(P, S, b1, b2, psi)
         step = ca.if_else(H > 0, g / H, 0.1 * ca.sign(g))
         psi = psi - ca.fmin(ca.fmax(step, -0.3), 0.3)
-    return ca.if_else(wraps, 1, 0), search(P, S, b1, b2, psi)[0]
+    return ca.if_else(wraps, 2, 0), search(P, S, b1, b2, psi)[0]

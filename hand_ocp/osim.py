@@ -11,23 +11,26 @@ libcasadi clashes with CasADi's). What is read, and how:
   rotates about); everything fixed in the body (inertia, path points, wrap objects) is
   re-expressed in that frame, so nothing moves.
 * **Joints**: ``WeldJoint`` (fixed), ``PinJoint`` (revolute about the joint frames' ``z``),
-  and ``CustomJoint`` whose ``SpatialTransform`` drives one rotation axis by one coordinate
-  through ``LinearFunction(1, 0)``, every other axis ``Constant(0)``. A locked coordinate
-  becomes a fixed joint at its default value. Generalised coordinates keep the file's names
-  and ``CoordinateSet`` order; ranges become joint limits.
+  and ``CustomJoint``: each of its six axes ``Constant(c)`` or ``LinearFunction(1, b)`` of its
+  own coordinate, as a chain of prismatic then revolute URDF joints (massless links between)
+  with the constants as fixed offsets. A locked coordinate is fixed at its default value.
+  Generalised coordinates keep the file's names and ``CoordinateSet`` order; ranges become
+  joint limits.
 * **Muscles** (``Thelen2003Muscle``, ``Millard2012EquilibriumMuscle``,
   ``DeGrooteFregly2016Muscle``, ``Schutte1993Muscle``): max isometric force, optimal fibre
   length, tendon slack length (used as given), pennation at optimal and max contraction
   velocity (recorded). hand_ocp's rigid-tendon Hill model of thesis §3.2.2 is used for every
   type: tendon compliance, pennation and each type's own curves are approximated by it (the
   import report says so per muscle).
-* **Paths**: ``PathPoint`` on bodies; ``WrapCylinder`` with quadrant ``all`` on paths with
-  one wrap object, by OpenSim's rules (:mod:`hand_ocp.opensim_wrapping`).
+* **Paths**: ``PathPoint`` on bodies; on paths with one wrap object, ``WrapCylinder`` (any
+  quadrant) by OpenSim's rules, and ``WrapEllipsoid`` (any quadrant) where OpenSim wraps, by
+  the shortest planar path (:mod:`hand_ocp.opensim_wrapping`; approximated).
 
 Refused, with a one-line :class:`OsimError` naming the element (not yet implemented):
-other joint types and transform functions, couplers and other constraints,
-``ConditionalPathPoint``, ``MovingPathPoint``, ``WrapEllipsoid``, ``WrapSphere``,
-``WrapTorus``, constrained cylinder quadrants and paths with several wrap objects. With
+other joint types and transform functions (a scaled, shared or nonlinear function of a
+coordinate), couplers and other constraints,
+``ConditionalPathPoint``, ``MovingPathPoint``, ``WrapSphere``, ``WrapTorus`` and paths with
+several wrap objects. With
 ``unsupported_wraps="drop"`` an unsupported wrap is left out of its path instead: the path is
 then straight where OpenSim would wrap it, a warning says so and the report lists it.
 Non-muscle forces (actuators, ligaments, contact) are not imported and are listed.
@@ -189,30 +192,46 @@ def _coordinates(joint_el, where):
 
 
 def _motion(joint_el, kind, coords, where):
-    """``(axis, coordinate)`` of the joint's one rotation, or ``None`` for a fixed joint."""
+    """The joint's transform ``X_FM(q)`` as steps in order: ``("fixed", T)``, or
+    ``("revolute" | "prismatic", axis, coordinate)``.
+
+    A ``CustomJoint`` is ``X_FM = [R1(theta1) R2(theta2) R3(theta3), sum_i t_i e_i]``: the
+    rotations compose in their order about their own (constant) axes, and the translations
+    act along axes of F (checked against OpenSim 4.6, tests/test_osim.py). So the translations
+    come first, then the rotations. Each axis' function must be ``Constant(c)`` or
+    ``LinearFunction(1, b)`` of one coordinate (``b`` becomes a fixed offset).
+    """
     if kind == "WeldJoint":
-        return None
+        return []
     if kind == "PinJoint":
-        return np.array([0.0, 0.0, 1.0]), coords[0]["name"]
+        return [("revolute", np.array([0.0, 0.0, 1.0]), coords[0]["name"])]
     if kind != "CustomJoint":
-        raise OsimError(f"{where}: {kind} {NOT_YET} (WeldJoint, PinJoint and one-rotation CustomJoints are)")
-    moving = []
-    for ax in _children(joint_el, "SpatialTransform"):
-        aw = f"{where} {ax.get('name')}"
-        kind_fn, value = _function(ax, aw)
-        names = _text(ax, "coordinates").split()
-        if kind_fn == "constant":
-            if value != 0.0:
-                raise OsimError(f"{aw}: a non-zero Constant transform {NOT_YET}")
+        raise OsimError(f"{where}: {kind} {NOT_YET} (WeldJoint, PinJoint and CustomJoint are)")
+    axes = {ax.get("name"): ax for ax in _children(joint_el, "SpatialTransform")}
+    steps, used = [], set()
+    for name in ("translation1", "translation2", "translation3", "rotation1", "rotation2", "rotation3"):
+        if name not in axes:
             continue
-        if not ax.get("name", "").startswith("rotation"):
-            raise OsimError(f"{aw}: a translation driven by a coordinate {NOT_YET}")
-        if len(names) != 1 or tuple(value) != (1.0, 0.0):
-            raise OsimError(f"{aw}: only LinearFunction(1, 0) of one coordinate is supported yet, got {value} of {names}")
-        moving.append((_numbers(ax, "axis", 3, aw), names[0]))
-    if len(moving) > 1:
-        raise OsimError(f"{where}: a CustomJoint with {len(moving)} rotations {NOT_YET} (one rotation per joint is)")
-    return moving[0] if moving else None
+        ax, aw = axes[name], f"{where} {name}"
+        kind_fn, value = _function(ax, aw)
+        axis = _numbers(ax, "axis", 3, aw)
+        if not np.linalg.norm(axis) > 0:
+            raise OsimError(f"{aw}: the axis must not be zero")
+        axis = axis / np.linalg.norm(axis)
+        moving = "prismatic" if name.startswith("translation") else "revolute"
+        offset = value if kind_fn == "constant" else value[1]
+        if offset != 0.0:
+            steps.append(("fixed", _pose(np.eye(3), offset * axis) if moving == "prismatic" else _pose(_axis_rotation(axis, offset), np.zeros(3))))
+        if kind_fn == "constant":
+            continue
+        names = _text(ax, "coordinates").split()
+        if len(names) != 1 or value[0] != 1.0:
+            raise OsimError(f"{aw}: only LinearFunction(1, b) of one coordinate is supported yet, got slope {value[0]} of {names} (a dependent or scaled angle {NOT_YET})")
+        if names[0] in used:
+            raise OsimError(f"{aw}: coordinate {names[0]} drives two axes ({NOT_YET})")
+        used.add(names[0])
+        steps.append((moving, axis, names[0]))
+    return steps
 
 
 def _joints(model_el):
@@ -223,8 +242,13 @@ def _joints(model_el):
         parent, X_parent = _frame(j, "socket_parent_frame", where)
         child, X_child = _frame(j, "socket_child_frame", where)
         motion = _motion(j, j.tag, coords, where)
-        if motion is not None and motion[1] not in [c["name"] for c in coords]:
-            raise OsimError(f"{where}: its transform uses coordinate {motion[1]}, which the joint does not own")
+        owned = {c["name"]: c for c in coords}
+        for step in motion:
+            if step[0] != "fixed" and step[2] not in owned:
+                raise OsimError(f"{where}: its transform uses coordinate {step[2]}, which the joint does not own")
+        # a locked coordinate holds its default value: a fixed step
+        motion = [("fixed", _pose(_axis_rotation(st[1], owned[st[2]]["default"]), np.zeros(3)) if st[0] == "revolute" else _pose(np.eye(3), owned[st[2]]["default"] * st[1]))
+                  if st[0] != "fixed" and owned[st[2]]["locked"] else st for st in motion]  # fmt: skip
         joints.append(dict(name=j.get("name"), type=j.tag, parent=parent, child=child, X_parent=X_parent, X_child=X_child, motion=motion, coordinates=coords))
     for c in _children(model_el, "ConstraintSet/objects"):
         raise OsimError(f"{c.tag} {c.get('name')}: constraints are {NOT_YET}")
@@ -252,6 +276,28 @@ def _origin(T):
     return f'<origin xyz="{" ".join(_f(x) for x in T[:3, 3])}" rpy="{" ".join(_f(x) for x in rpy)}"/>'
 
 
+def _joint_chain(j, origin):
+    """URDF joints (and massless links between them) for one OpenSim joint's steps."""
+    coords = {c["name"]: c for c in j["coordinates"]}
+    moving = [k for k, st in enumerate(j["motion"]) if st[0] != "fixed"]
+    lines, parent, pending = [], j["parent"], origin
+    for k, step in enumerate(j["motion"]):
+        if step[0] == "fixed":
+            pending = pending @ step[1]
+            continue
+        last = k == moving[-1] and all(st[0] == "fixed" and np.allclose(st[1], np.eye(4), atol=0) for st in j["motion"][k + 1 :])
+        child = j["child"] if last else f"{j['name']}_{step[2]}"
+        lo, hi = coords[step[2]]["range"]
+        lines += [f'  <joint name="{step[2]}" type="{step[0]}">', f"    {_origin(pending)}", f'    <parent link="{parent}"/><child link="{child}"/>',
+                  f'    <axis xyz="{" ".join(_f(x) for x in step[1])}"/><limit lower="{_f(lo)}" upper="{_f(hi)}" effort="0" velocity="0"/>', "  </joint>"]  # fmt: skip
+        if not last:
+            lines.append(f'  <link name="{child}"/>')
+        parent, pending = child, np.eye(4)
+    if parent != j["child"]:
+        lines += [f'  <joint name="{j["name"]}" type="fixed">', f"    {_origin(pending)}", f'    <parent link="{parent}"/><child link="{j["child"]}"/>', "  </joint>"]
+    return lines
+
+
 def _urdf(name, bodies, joints, link_from_body):
     """URDF text: one link per body, in link frames ``link_from_body`` (4x4 per body)."""
     lines = [f'<robot name="{name}">', '  <link name="ground"/>']
@@ -262,18 +308,7 @@ def _urdf(name, bodies, joints, link_from_body):
                   f'    <mass value="{_f(data["mass"])}"/><inertia ixx="{_f(I[0, 0])}" ixy="{_f(I[0, 1])}" ixz="{_f(I[0, 2])}" iyy="{_f(I[1, 1])}" iyz="{_f(I[1, 2])}" izz="{_f(I[2, 2])}"/>',
                   "  </inertial></link>"]  # fmt: skip
     for j in joints:
-        origin = link_from_body[j["parent"]] @ j["X_parent"]
-        motion, coords = j["motion"], {c["name"]: c for c in j["coordinates"]}
-        if motion is not None and coords[motion[1]]["locked"]:
-            origin = origin @ _pose(_axis_rotation(motion[0], coords[motion[1]]["default"]), np.zeros(3))
-            motion = None
-        head = f'  <joint name="{j["name"] if motion is None else motion[1]}" type="{"fixed" if motion is None else "revolute"}">'
-        body = [_origin(origin), f'<parent link="{j["parent"]}"/>', f'<child link="{j["child"]}"/>']
-        if motion is not None:
-            axis = motion[0] / np.linalg.norm(motion[0])
-            lo, hi = coords[motion[1]]["range"]
-            body += [f'<axis xyz="{" ".join(_f(x) for x in axis)}"/>', f'<limit lower="{_f(lo)}" upper="{_f(hi)}" effort="0" velocity="0"/>']
-        lines += [head, *("    " + x for x in body), "  </joint>"]
+        lines += _joint_chain(j, link_from_body[j["parent"]] @ j["X_parent"])
     return "\n".join(lines + ["</robot>", ""])
 
 
@@ -302,12 +337,10 @@ def _wrap_object(el, body, link_from_body, where):
         if not np.all(radii > 0):
             raise OsimError(f"{where}: dimensions must be > 0 m, got {radii}")
         return Ellipsoid(el.get("name"), body, R, t, radii, quadrant)
-    if quadrant is not None:
-        return f"a WrapCylinder with quadrant {_text(el, 'quadrant')!r} {NOT_YET} (quadrant 'all' is)"
     radius, length = _number(el, "radius", where), _number(el, "length", where, 1.0)
     if not radius > 0 or not length > 0:
         raise OsimError(f"{where}: radius and length must be > 0 m, got {radius}, {length}")
-    return Cylinder(el.get("name"), body, R, t, radius, length)
+    return Cylinder(el.get("name"), body, R, t, radius, length, quadrant)
 
 
 def _hill(m, where, source):
@@ -361,7 +394,11 @@ def _muscle(m, bodies, wrap_objects, link_from_body, unsupported_wraps, source, 
         if not 0 <= start < end < len(points):
             raise OsimError(f"{where}: PathWrap {pw.get('name')} range {lo} {hi} is outside its {len(points)} points")
         wraps.append(PathWrap(cyl, start, end))
-        report.append(("PathWrap", f"{m.get('name')}/{name}", "mapped", f"{el.tag} over points {start + 1}-{end + 1}" + (", OpenSim's single-wrap rules" if el.tag == "WrapCylinder" else ", shortest planar path (OpenSim's engagement)")))
+        if el.tag == "WrapCylinder":
+            report.append(("PathWrap", f"{m.get('name')}/{name}", "mapped", f"WrapCylinder over points {start + 1}-{end + 1}, OpenSim's single-wrap rules"))
+        else:
+            report.append(("PathWrap", f"{m.get('name')}/{name}", "approximated", f"WrapEllipsoid over points {start + 1}-{end + 1}: where OpenSim wraps, "
+                           "the shortest planar path, not OpenSim's heuristic plane (docs/osim.md: 1e-4 m to a few mm)"))  # fmt: skip
     hill = _hill(m, where, source)
     report.append((m.tag, m.get("name"), "approximated", f"rigid-tendon Hill model of thesis §3.2.2 in place of {APPROXIMATED[m.tag]}; "
                    f"pennation {hill['pennation_angle']:.3f} rad and max contraction velocity {hill['max_contraction_velocity']:g} l_m,o/s recorded, not used"))  # fmt: skip
@@ -408,7 +445,8 @@ def read(path, unsupported_wraps="error"):
             raise OsimError(f"{j['type']} {j['name']}: child {j['child']!r} is ground, unknown or already has a parent joint (closed loops are {NOT_YET})")
         X = j["X_child"]
         link_from_body[j["child"]] = _pose(X[:3, :3].T, -X[:3, :3].T @ X[:3, 3])
-        report.append((j["type"], j["name"], "mapped", "fixed" if j["motion"] is None else f"revolute about {np.round(j['motion'][0], 6).tolist()}, coordinate {j['motion'][1]}"))
+        steps = [f"{st[0]} {st[2]} about {np.round(st[1], 6).tolist()}" for st in j["motion"] if st[0] != "fixed"]
+        report.append((j["type"], j["name"], "mapped", "; ".join(steps) or "fixed"))
     missing = [b for b in bodies if b not in link_from_body]
     if missing:
         raise OsimError(f"Body {missing[0]}: no joint connects it to the model")
@@ -425,6 +463,7 @@ def read(path, unsupported_wraps="error"):
     dropped = [r[1] for r in report if r[2] == "dropped"]
     if dropped:
         warnings.warn(f"{path.name}: wrap objects left out ({', '.join(dropped)}); those paths are straight where OpenSim wraps them", stacklevel=2)
-    coords = tuple(c["name"] for j in joints for c in j["coordinates"] if not c["locked"] and j["motion"] is not None)
+    driven = {st[2] for j in joints for st in j["motion"] if st[0] != "fixed"}
+    coords = tuple(c["name"] for j in joints for c in j["coordinates"] if c["name"] in driven)
     urdf_text = _urdf(model.get("name") or path.stem, bodies, joints, link_from_body)
     return Imported(model.get("name") or path.stem, urdf_text, tuple(paths), gravity, coords, tuple(report))

@@ -346,6 +346,38 @@ def derivatives(t, q, log10_lambda=None, names=None, order=PENALTY_ORDER):
     return SplineDerivatives(v, a, log_lam, dof, tuple(notes))
 
 
+#: log10 of the smoothing (sample units) that stands for interpolation in :func:`opensim_derivatives`.
+OPENSIM_LOG10_LAMBDA = -12.0
+
+
+def opensim_derivatives(t, q):
+    """``(v, a)`` as OpenSim's Static Optimization makes them from sampled coordinates.
+
+    OpenSim (``SimbodyEngine::formCompleteStorages``, then ``StaticOptimization``) fits
+    ``GCVSplineSet(5, q)`` with error variance 0, an interpolating quintic natural spline, and
+    takes ``u = dq/dt`` from it; then fits a second ``GCVSplineSet(5, ...)`` to the sampled
+    ``u`` and takes ``udot`` from that one. Here both splines are this module's quintic
+    (``m = 3``, the same penalty and natural end conditions) at ``log10 lambda = -12`` in sample
+    units: it departs from the interpolating natural quintic by a part in 1e9 of the peak
+    (the departure is linear in lambda; tests/test_osim.py checks it against SciPy's). Any low-pass filtering OpenSim's tool applies
+    (``lowpass_cutoff_frequency_for_coordinates``) is the caller's to apply first.
+
+    Parameters
+    ----------
+    t : numpy.ndarray, shape (T,)
+        s, strictly increasing, T >= 5.
+    q : numpy.ndarray, shape (T, nq)
+        rad.
+
+    Returns
+    -------
+    v, a : numpy.ndarray, shape (T, nq)
+        rad/s and rad/s².
+    """
+    v = derivatives(t, q, log10_lambda=OPENSIM_LOG10_LAMBDA).v
+    return v, derivatives(t, v, log10_lambda=OPENSIM_LOG10_LAMBDA).v
+
+
 def _notes(fitted, a, h, top, moving, names, clip_limited):
     """Sentences naming the columns whose derivatives the data do not support."""
     why = ("GCV found no motion above the noise: the fit is the least-squares quadratic of the clip, v linear and a constant" if clip_limited

@@ -3,6 +3,7 @@
 import copy
 import functools
 import tomllib
+from pathlib import Path
 
 import pytest
 
@@ -94,3 +95,23 @@ def test_default_file_regenerates_without_a_loadable_default(monkeypatch, tmp_pa
     monkeypatch.setattr(muscle_file, "load", broken)
     path = muscle_design.write_default_file(tmp_path / "muscles.toml")
     assert path.read_text() == muscle_design.DEFAULT_FILE.read_text()
+
+
+def test_the_format_page_example_loads_and_means_what_it_says(tmp_path):
+    """docs/muscle_file.md's complete example (a URDF and a muscle file) loads as written: the
+    flexor shortens as the hinge flexes, the extensor lengthens, the cylinder is wrapped."""
+    import re
+
+    import numpy as np
+
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "muscle_file.md").read_text()
+    (tmp_path / "hinge.urdf").write_text(re.findall(r"```xml\n(.*?)```", doc, flags=re.S)[0])
+    (tmp_path / "muscles.toml").write_text(re.findall(r"```toml\n(.*?)```", doc, flags=re.S)[0])
+    model = Hand.from_files(tmp_path / "hinge.urdf", tmp_path / "muscles.toml", passive="none")
+    assert model.path_names == ["flexor", "extensor"]
+    J = model.moment_arms(np.zeros(1))[:, 0]
+    assert model.wrapping(np.zeros(1)).tolist() == [1]
+    assert abs(J[0] - 0.006) <= 1e-12  # m: wrapped on a cylinder about the joint axis, the radius
+    assert J[1] < -0.005  # the extensor, on the other side
+    assert model.wrapping(np.array([0.5])).tolist() == [0]  # flexed, the flexor clears it
+    assert model.hill_parameters.max_isometric_force.tolist() == [35.0, 28.000000000000004]

@@ -120,7 +120,7 @@ def test_a_sphere_gives_the_great_circle_path():
     rp, rs = np.linalg.norm(P), np.linalg.norm(S)
     angle = math.acos(P @ S / (rp * rs)) - math.acos(R / rp) - math.acos(R / rs)
     expected = math.sqrt(rp**2 - R**2) + math.sqrt(rs**2 - R**2) + R * angle
-    assert float(wraps) == 1
+    assert float(wraps) == 2  # mandatory: the segment cuts the sphere
     assert abs(float(length) - expected) <= 1e-12
 
 
@@ -167,7 +167,7 @@ def test_a_planar_cylinder_wrap_is_tangents_plus_arc():
     rp, rs = np.linalg.norm(P[:2]), np.linalg.norm(S[:2])
     between = math.acos(P[:2] @ S[:2] / (rp * rs))
     expected = math.sqrt(rp**2 - r**2) + math.sqrt(rs**2 - r**2) + r * (between - math.acos(r / rp) - math.acos(r / rs))
-    assert float(wraps) == 1 and abs(float(length) - expected) <= 1e-12
+    assert float(wraps) == 2 and abs(float(length) - expected) <= 1e-12
     assert abs(float(Q[2]) - 0.002) <= 1e-15 and abs(float(T[2]) - 0.002) <= 1e-15
     clear = opensim_wrapping.cylinder_segment(ca.DM(P + [0, 0.03, 0]), ca.DM(S + [0, 0.03, 0]), r, 0.05)[0]
     assert float(clear) == 0  # an unconstrained cylinder wraps only a segment that would cut it
@@ -187,7 +187,8 @@ def test_imported_muscles_keep_the_files_parameters(arm, ref):
     report = {(kind, name): status for kind, name, status, _ in arm.import_report}
     assert report[("Thelen2003Muscle", "TRIlong")] == "approximated"
     assert report[("PathWrap", "TRIlong/TRIlongglen")] == "dropped"
-    assert report[("PathWrap", "BIClong/BIClonghh")] == "mapped"
+    assert report[("PathWrap", "BIClong/BIClonghh")] == "approximated"
+    assert report[("PathWrap", "BRA/TRI")] == "mapped"
     assert arm.with_gravity((0, 0, -9.81)).import_report == arm.import_report
 
 
@@ -317,3 +318,154 @@ def test_the_docs_example_runs_as_written(tmp_path, monkeypatch):
     with pytest.warns(UserWarning, match="wrap objects left out"):
         for code in blocks:
             exec(compile(code, str(doc), "exec"), {})
+
+
+def test_every_muscle_command_takes_an_osim_model(tmp_path, arm, capsys):
+    from hand_ocp import io
+    from hand_ocp.cli import main
+
+    t = np.linspace(0, 1, 21)
+    q = np.column_stack([0.2 + 0.8 * t, 0.3 + 1.5 * t])
+    motion = io.write_storage(tmp_path / "reach.mot", t, {"r_shoulder_elev": np.degrees(q[:, 0]), "r_elbow_flex": np.degrees(q[:, 1])}, in_degrees=True)
+    out = tmp_path / "arms"
+    with pytest.warns(UserWarning, match="wrap objects left out"):
+        assert main(["moment-arms", "--osim", str(ARM26), "--drop-unsupported-wraps", "--motion", str(motion), "--out", str(out)]) == 0
+    saved = np.load(f"{out}.npz")
+    _, q_file, _ = io.read_motion(motion, arm.joint_names)  # the angles as the file stores them
+    np.testing.assert_allclose(saved["J"], arm.moment_arms(q_file), rtol=0, atol=1e-12)
+    capsys.readouterr()
+    assert main(["moment-arms", "--osim", str(ARM26), "--motion", str(motion), "--out", str(tmp_path / "refused")]) == 2
+    assert "TRIlong: wrap object TRIlonghh" in capsys.readouterr().err
+    assert main(["moment-arms", "--osim", str(ARM26), "--urdf", "x.urdf", "--motion", str(motion), "--out", str(out)]) == 2
+
+
+SINGLE = Path(__file__).parent / "data" / "osim"
+
+
+@pytest.fixture(scope="module")
+def single_wraps():
+    """arm26 with each wrap object alone on a path, and OpenSim 4.6's lengths for it
+    (``tests/data/osim/make_single_wraps_reference.py``, run with OpenSim in its own process)."""
+    ref = json.loads((SINGLE / "arm26_single_wraps_reference.json").read_text())
+    model = Hand.from_osim(SINGLE / "arm26_single_wraps.osim")
+    q = np.array(ref["q_rad"])
+    assert model.path_names == ref["muscles"]
+    return ref, q, model.musculotendon_length(q), model.moment_arms(q)
+
+
+def test_a_constrained_cylinder_alone_equals_opensim(single_wraps):
+    ref, q, l, J = single_wraps
+    i = ref["muscles"].index("TRIlong")  # only TRIlongglen, quadrant x
+    L, FD = np.array(ref["lengths_m"])[:, i], np.array(ref["fd_minus_dl_dq_m"])[:, i]
+    straight = Hand.from_osim(SINGLE / "arm26_single_wraps.osim").musculotendon_length(q)[:, ref["muscles"].index("TRIlong_hh")]
+    assert np.abs(l[:, i] - L).max() <= LENGTH_TOL
+    assert np.abs(J[:, i] - FD).max() <= 1e-9  # h = 1e-6 rad: rounding ~6e-11 m
+    assert (np.abs(L - straight) > 1e-4).sum() > 30  # it does wrap at many postures
+
+
+def test_a_constrained_ellipsoid_alone_is_the_shortest_planar_path(single_wraps):
+    ref, q, l, _ = single_wraps
+    i = ref["muscles"].index("TRIlong_hh")  # only TRIlonghh, quadrant z
+    diff = l[:, i] - np.array(ref["lengths_m"])[:, i]
+    assert diff.max() <= 8.2e-6  # never longer than OpenSim's chords allow (see the BIClong test)
+    # up to 120 deg of shoulder elevation OpenSim's heuristic plane is within 1e-4 m of the
+    # shortest; beyond, it departs by up to 2.3 mm (docs/osim.md)
+    assert np.abs(diff[q[:, 0] < 2.1]).max() <= 1e-4
+    assert np.abs(diff).max() <= 2.3e-3
+
+
+@pytest.fixture(scope="module")
+def sweep():
+    """A full turn of one pin joint past six cylinders and two ellipsoids, with OpenSim 4.6's
+    lengths (``tests/data/osim/make_wrap_sweep.py``, run with OpenSim in its own process)."""
+    ref = json.loads((SINGLE / "wrap_sweep_reference.json").read_text())
+    model = Hand.from_osim(SINGLE / "wrap_sweep.osim")
+    q = np.array(ref["theta_rad"])[:, None]
+    assert model.path_names == ref["muscles"]
+    placements = model.body_placements(q)
+    straight = []
+    for p in model.muscle_paths:
+        X = [np.einsum("tij,j->ti", placements[pt.body][:, :3, :3], pt.position) + placements[pt.body][:, :3, 3] for pt in p.points]
+        straight.append(np.linalg.norm(X[1] - X[0], axis=1))
+    return ref, np.array(ref["lengths_m"], dtype=float), model.musculotendon_length(q), model.moment_arms(q)[:, :, 0], np.array(straight).T
+
+
+def test_every_cylinder_case_of_a_full_turn_equals_opensim(sweep):
+    ref, L, l, J, straight = sweep
+    FD = np.array(ref["fd_minus_dl_dq_m"])
+    for name in ("cyl_all", "cyl_py", "cyl_mx", "cyl_my_short", "cyl_px", "cyl_py_below"):
+        i = ref["muscles"].index(name)
+        assert np.abs(l[:, i] - L[:, i]).max() <= LENGTH_TOL, name
+        # h = 1e-6 rad: rounding ~4e-11 m; a difference straddling a wrap onset (where the
+        # length is only C1) errs by ~h x the jump in curvature, ~1e-9 m
+        assert np.abs(J[:, i] - FD[:, i]).max() <= 1e-8, name
+        wraps = L[:, i] - straight[:, i] > 1e-9
+        assert wraps.sum() > 50, name
+        if name in ("cyl_all", "cyl_py", "cyl_mx"):
+            assert (~wraps).sum() > 50, name  # clear too (cyl_px, its origin on the inactive side, always wraps)
+
+
+def test_ellipsoids_wrap_where_opensim_does_and_stay_finite_where_opensim_fails(sweep):
+    ref, L, l, _, straight = sweep
+    for name in ("ell_all", "ell_py"):
+        i = ref["muscles"].index(name)
+        ok = np.isfinite(L[:, i])
+        assert np.isfinite(l[:, i]).all()
+        np.testing.assert_array_equal(L[ok, i] - straight[ok, i] > 1e-9, l[ok, i] - straight[ok, i] > 1e-9)
+    assert (~np.isfinite(L[:, ref["muscles"].index("ell_py")])).sum() == 3  # OpenSim 4.6 returns NaN there
+    i = ref["muscles"].index("ell_all")
+    diff = l[:, i] - L[:, i]
+    assert diff.max() <= 8.2e-6 and np.abs(diff).max() <= 1.1e-3  # measured 1.1e-3 m, ours the shorter
+
+
+def test_opensim_derivatives_are_interpolating_quintics_of_q_then_of_v(arm):
+    """OpenSim's Static Optimization takes u from an interpolating quintic GCV spline of q and
+    udot from another of u; SciPy's natural quintic interpolant is the independent check."""
+    from scipy.interpolate import make_interp_spline
+
+    from hand_ocp import smoothing_spline
+
+    t = np.linspace(0, 1, 101)
+    rng = np.random.default_rng(5)
+    q = np.column_stack([0.4 + 0.3 * np.sin(2 * np.pi * 1.3 * t), 1.0 + 0.3 * np.cos(5 * t) + 0.01 * rng.normal(size=t.size)])
+    v, a = smoothing_spline.opensim_derivatives(t, q)
+    natural = ([(3, 0.0), (4, 0.0)], [(3, 0.0), (4, 0.0)])  # GCVSPL's natural ends for m = 3
+    v_ref = make_interp_spline(t, q, k=5, bc_type=natural).derivative(1)(t)
+    a_ref = make_interp_spline(t, v_ref, k=5, bc_type=natural).derivative(1)(t)
+    # lambda = 1e-12 (sample units) departs from interpolation by ~5e-10 of the peak (linear in lambda)
+    assert np.abs(v - v_ref).max() <= 1e-8 * np.abs(v_ref).max()
+    assert np.abs(a - a_ref).max() <= 1e-8 * np.abs(a_ref).max()
+    quiet = dict(diagnose=False, reserve_warning=1e3)  # this test is about v and a, not reserves
+    res = arm.estimate_activations(t, q, derivatives="opensim", **quiet)
+    np.testing.assert_allclose(res.tau, arm.joint_torque(q, v, a), rtol=0, atol=1e-12)
+    gcv = arm.estimate_activations(t, q, **quiet)
+    assert np.abs(gcv.tau - res.tau).max() > 1e-3  # the noise: GCV smooths it, OpenSim's splines pass it on
+    with pytest.raises(ValueError, match="derivatives must be 'gcv'"):
+        arm.estimate_activations(t, q, derivatives="quintic")
+
+
+def test_reserves_take_opensims_optimal_force_and_bounds_per_dof(arm):
+    """One DoF, ideal actuators, cost sum u^2 + (r / f)^2: by Lagrange, r = tau f^2 / (S + f^2)
+    with S = sum over the flexors of (J_i F_max,i)^2 (the extensors rest at u = 0)."""
+    q = np.array([[0.3, math.pi / 2]] * 3)
+    t, zero = np.array([0.0, 0.01, 0.02]), np.zeros((3, 2))
+    f = 30.0  # N m, the elbow reserve's optimal force
+    opts = dict(dofs=["r_elbow_flex"], model="ideal", diagnose=False, reserve_warning=1e3)
+    res = arm.estimate_activations(t, q, zero, zero, reserve_optimal_force={"r_elbow_flex": f}, **opts)
+    J = arm.moment_arms(q[0])[:, 1]
+    Fmax = arm.hill_parameters.max_isometric_force
+    S = np.sum(np.where(J > 0, J * Fmax, 0.0) ** 2)
+    tau = arm.joint_torque(q[0], zero[0], zero[0])[1]
+    expected = tau * f**2 / (S + f**2)
+    assert 0.5 < expected < tau  # the reserve carries a real share here
+    assert np.abs(res.reserve[:, 0] - expected).max() <= 1e-7  # N m; IPOPT tol 1e-10 on a unit-scaled problem
+    same = arm.estimate_activations(t, q, zero, zero, reserve_weight={"r_elbow_flex": 1 / f**2}, mode="trajectory", **opts)
+    assert np.abs(same.reserve - res.reserve).max() <= 1e-7
+    bounded = arm.estimate_activations(t, q, zero, zero, reserve_optimal_force=f, reserve_bounds={"r_elbow_flex": (-0.1, 0.1)}, **opts)
+    assert np.abs(bounded.reserve - 0.1).max() <= 1e-8 and np.abs(bounded.tau_mt + bounded.reserve - bounded.tau).max() <= 1e-8
+    with pytest.raises(ValueError, match="not balanced here: r_shoulder_elev"):
+        arm.estimate_activations(t, q, zero, zero, reserve_optimal_force={"r_shoulder_elev": 1.0}, **opts)
+    with pytest.raises(ValueError, match="reserve_optimal_force\\['r_elbow_flex'\\] must be a positive number"):
+        arm.estimate_activations(t, q, zero, zero, reserve_optimal_force={"r_elbow_flex": -1.0}, **opts)
+    with pytest.raises(ValueError, match="lo <= hi"):
+        arm.estimate_activations(t, q, zero, zero, reserve_bounds={"r_elbow_flex": (1.0, -1.0)}, **opts)
