@@ -229,6 +229,8 @@ def _motion(joint_el, kind, coords, where):
             raise OsimError(f"{aw}: only LinearFunction(1, b) of one coordinate is supported yet, got slope {value[0]} of {names} (a dependent or scaled angle {NOT_YET})")
         if names[0] in used:
             raise OsimError(f"{aw}: coordinate {names[0]} drives two axes ({NOT_YET})")
+        if moving == "revolute" and any(st[0] == "prismatic" for st in steps):
+            raise OsimError(f"{where}: a coordinate-driven translation beside driven rotations {NOT_YET} (OpenSim orders its coordinate after the rotations', the chain before)")
         used.add(names[0])
         steps.append((moving, axis, names[0]))
     return steps
@@ -343,16 +345,20 @@ def _wrap_object(el, body, link_from_body, where):
     return Cylinder(el.get("name"), body, R, t, radius, length, quadrant)
 
 
+#: OpenSim's ``Muscle`` defaults, which ``printToXML`` leaves out of a file (m, N, rad, l_m,o/s).
+MUSCLE_DEFAULTS = {"max_isometric_force": 1000.0, "optimal_fiber_length": 0.1, "tendon_slack_length": 0.2, "pennation_angle": 0.0, "max_contraction_velocity": 10.0}
+
+
 def _hill(m, where, source):
-    def value(*tags):
-        for tag in tags:
+    def value(key, *tags):
+        for tag in tags or (key,):
             if m.find(tag) is not None:
                 return _number(m, tag, where)
-        raise OsimError(f"{where}: missing <{tags[0]}>")
+        return MUSCLE_DEFAULTS[key]  # OpenSim's default: the file omits default values
 
-    hill = dict(max_isometric_force=value("max_isometric_force"), optimal_fiber_length=value("optimal_fiber_length"),
-                tendon_slack_length=value("tendon_slack_length"), pennation_angle=value("pennation_angle_at_optimal", "pennation_angle"),
-                max_contraction_velocity=value("max_contraction_velocity"), source=f"OpenSim {m.tag} in {source}")  # fmt: skip
+    hill = {key: value(key, *tags) for key, tags in (("max_isometric_force", ()), ("optimal_fiber_length", ()), ("tendon_slack_length", ()),
+                                                     ("pennation_angle", ("pennation_angle_at_optimal", "pennation_angle")), ("max_contraction_velocity", ()))}  # fmt: skip
+    hill["source"] = f"OpenSim {m.tag} in {source}"
     for key in ("max_isometric_force", "optimal_fiber_length", "tendon_slack_length"):
         if not hill[key] > 0:
             raise OsimError(f"{where}: {key} must be > 0, got {hill[key]}")

@@ -469,3 +469,30 @@ def test_reserves_take_opensims_optimal_force_and_bounds_per_dof(arm):
         arm.estimate_activations(t, q, zero, zero, reserve_optimal_force={"r_elbow_flex": -1.0}, **opts)
     with pytest.raises(ValueError, match="lo <= hi"):
         arm.estimate_activations(t, q, zero, zero, reserve_bounds={"r_elbow_flex": (1.0, -1.0)}, **opts)
+
+
+def test_a_multi_axis_custom_joint_written_by_opensim_equals_opensim():
+    """custom_joints.osim, written by OpenSim's printToXML (tests/data/osim/make_custom_joints.py):
+    a CustomJoint with two rotations (one with an intercept), a constant twist and constant
+    translations, offset frames, a PinJoint, a locked PinJoint, default muscle values omitted."""
+    ref = json.loads((SINGLE / "custom_joints_reference.json").read_text())
+    model = Hand.from_osim(SINGLE / "custom_joints.osim")
+    assert model.joint_names == ref["coordinates"] == ["mcp_flex", "mcp_abd", "pip_coord_0"]  # dip is locked
+    q = np.array(ref["q_rad"])
+    assert np.abs(model.musculotendon_length(q) - np.array(ref["lengths_m"])).max() <= LENGTH_TOL
+    assert np.abs(model.moment_arms(q) - np.array(ref["fd_minus_dl_dq_m"])).max() <= 1e-9  # h = 1e-6 rad
+    ID = ref["inverse_dynamics"]
+    tau = model.inverse_dynamics(np.array(ID["q_rad"]), np.array(ID["u_rad_s"]), np.array(ID["udot_rad_s2"]))
+    assert np.abs(tau - np.array(ID["tau"])).max() <= 1e-6 * np.abs(ID["tau"]).max()
+    assert model.hill_parameters.max_isometric_force.tolist() == [80.0] * 3
+    assert all(p.hill["max_contraction_velocity"] == 10.0 for p in model.muscle_paths)  # OpenSim's default, omitted by the file
+
+
+def test_a_coordinate_driving_two_axes_is_refused(tmp_path):
+    text = (SINGLE / "custom_joints.osim").read_text()
+    head, tail = text.split('<TransformAxis name="translation1">')
+    tail = tail.replace("<coordinates></coordinates>", "<coordinates>mcp_flex</coordinates>", 1)
+    tail = tail.replace('<Constant name="function">', '<LinearFunction name="function"><coefficients>1 0</coefficients></LinearFunction><Constant name="unused">', 1)
+    (tmp_path / "slide.osim").write_text(head + '<TransformAxis name="translation1">' + tail)
+    with pytest.raises(OsimError, match="CustomJoint mcp rotation1: coordinate mcp_flex drives two axes"):
+        osim.read(tmp_path / "slide.osim")
