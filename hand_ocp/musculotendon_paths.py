@@ -110,12 +110,16 @@ class Point:
         AD through the polynomial).
     coefficients : numpy.ndarray, shape (K, 3)
         m / rad^k, k = 1 .. K <= ``MAX_MOVING_DEGREE``; empty for a fixed point.
+    active : tuple of (str, float, float) or None
+        ``(joint, lo, hi)`` of OpenSim's ``ConditionalPathPoint``: the point is on the path only
+        while ``lo - 1e-5 <= theta <= hi + 1e-5`` (rad), as OpenSim has it; None: always.
     """
 
     body: str
     position: np.ndarray
     coordinate: str = None
     coefficients: np.ndarray = ()
+    active: tuple = None
 
     def __post_init__(self):
         object.__setattr__(self, "position", readonly(self.position))
@@ -349,13 +353,22 @@ def check_coordinates(paths, joint_names):
         for pt in path.points:
             if pt.coordinate is not None and pt.coordinate not in joint_names:
                 raise ValueError(f"path {path.name}: a point moves with '{pt.coordinate}', which is not a joint of this model")
+            if pt.active is not None and pt.active[0] not in joint_names:
+                raise ValueError(f"path {path.name}: a point is on the path by the angle of '{pt.active[0]}', which is not a joint of this model")
     return paths
+
+
+def _within(theta, lo, hi):
+    return ca.logic_and(theta >= lo - 1e-5, theta <= hi + 1e-5)
 
 
 def path_length(path, placements, angle=None):
     """Musculotendon length ``l_mt,i(q)`` of one path (Eq 3.1), SX, m (``angle``: see
     :func:`point_in_world`)."""
     X = [point_in_world(pt, placements, angle) for pt in path.points]
+    if any(pt.active is not None for pt in path.points):
+        on = [ca.SX(1) if pt.active is None else _within(angle(pt.active[0]), *pt.active[1:]) for pt in path.points]
+        return opensim_wrapping.conditional_length(X, on)
     if path.wraps:
         return opensim_wrapping.path_length(X, (path.wraps[0], placements))[0]
     return sum(segment_length(X[n], X[n + 1], path.obstacles.get(n), placements) for n in range(len(X) - 1))

@@ -277,6 +277,22 @@ def path_length(X, wrap):
     return length, flag
 
 
+def conditional_length(X, on):
+    """Length of the polyline through the active points only (OpenSim's ``ConditionalPathPoint``).
+
+    ``on[i]`` is 1 where point ``i`` is on the path. The segment ``i -> j`` (i < j) is present
+    when both ends are on and every point between is off; summing the indicator times
+    ``|X_j - X_i|`` over all pairs gives the length, smooth in q between switches.
+    """
+    total = 0
+    for i in range(len(X)):
+        off_between = ca.SX(1)
+        for j in range(i + 1, len(X)):
+            total += on[i] * on[j] * off_between * ca.norm_2(X[j] - X[i])
+            off_between = off_between * (1 - on[j])
+    return total
+
+
 # -- ellipsoids -------------------------------------------------------------------------
 #: Gauss-Legendre nodes for the arc length along a plane section of an ellipsoid.
 ARC_NODES = 16

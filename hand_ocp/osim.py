@@ -22,15 +22,17 @@ libcasadi clashes with CasADi's). What is read, and how:
   velocity (recorded). hand_ocp's rigid-tendon Hill model of thesis §3.2.2 is used for every
   type: tendon compliance, pennation and each type's own curves are approximated by it (the
   import report says so per muscle).
-* **Paths**: ``PathPoint`` on bodies; on paths with one wrap object, ``WrapCylinder`` (any
-  quadrant) by OpenSim's rules, and ``WrapEllipsoid`` (any quadrant) where OpenSim wraps, by
-  the shortest planar path (:mod:`hand_ocp.opensim_wrapping`; approximated).
+* **Paths**: ``PathPoint`` and ``ConditionalPathPoint`` (on while its coordinate is in range,
+  OpenSim's 1e-5 rad margin included) on bodies; on paths with one wrap object, ``WrapCylinder`` (any
+  quadrant) and ``WrapSphere`` (quadrant ``all``: the great circle) by OpenSim's rules, and
+  ``WrapEllipsoid`` (any quadrant) where OpenSim wraps, by the shortest planar path
+  (:mod:`hand_ocp.opensim_wrapping`; approximated).
 
 Refused, with a one-line :class:`OsimError` naming the element (not yet implemented):
 other joint types and transform functions (a scaled, shared or nonlinear function of a
 coordinate), couplers and other constraints,
-``ConditionalPathPoint``, ``MovingPathPoint``, ``WrapSphere``, ``WrapTorus`` and paths with
-several wrap objects. With
+``MovingPathPoint``, a wrap object on a path with a ``ConditionalPathPoint``, a constrained ``WrapSphere``, ``WrapTorus``
+and paths with several wrap objects. With
 ``unsupported_wraps="drop"`` an unsupported wrap is left out of its path instead: the path is
 then straight where OpenSim would wrap it, a warning says so and the report lists it.
 Non-muscle forces (actuators, ligaments, contact) are not imported and are listed.
@@ -328,12 +330,19 @@ def _quadrant(text, where):
 
 def _wrap_object(el, body, link_from_body, where):
     """A :class:`Cylinder` or :class:`Ellipsoid` in link coordinates, or the reason it is not supported."""
-    if el.tag not in ("WrapCylinder", "WrapEllipsoid"):
+    if el.tag not in ("WrapCylinder", "WrapEllipsoid", "WrapSphere"):
         return f"{el.tag} {NOT_YET}"
     quadrant = _quadrant(_text(el, "quadrant", "all"), where)
     L = link_from_body[body]
     R = L[:3, :3] @ body_fixed_xyz(_numbers(el, "xyz_body_rotation", 3, where, [0, 0, 0]))
     t = L[:3, :3] @ _numbers(el, "translation", 3, where, [0, 0, 0]) + L[:3, 3]
+    if el.tag == "WrapSphere":  # OpenSim's sphere path is the great circle: the ellipsoid's, radii equal
+        if quadrant is not None:
+            return f"a WrapSphere with quadrant {_text(el, 'quadrant')!r} {NOT_YET} (quadrant 'all' is)"
+        radius = _number(el, "radius", where)
+        if not radius > 0:
+            raise OsimError(f"{where}: radius must be > 0 m, got {radius}")
+        return Ellipsoid(el.get("name"), body, R, t, np.full(3, radius), None)
     if el.tag == "WrapEllipsoid":
         radii = _numbers(el, "dimensions", 3, where)
         if not np.all(radii > 0):
@@ -365,17 +374,32 @@ def _hill(m, where, source):
     return hill
 
 
-def _muscle(m, bodies, wrap_objects, link_from_body, unsupported_wraps, source, report):
+def _condition(pp, coordinates, where):
+    """``(coordinate, lo, hi)`` of a ``ConditionalPathPoint``; ``True``/``False`` when its
+    coordinate is locked (always on / never on at the default value)."""
+    name = _body_of(_text(pp, "socket_coordinate") or _text(pp, "coordinate"))
+    if name not in coordinates:
+        raise OsimError(f"{where}: its coordinate {name!r} is not a coordinate of the model")
+    lo, hi = _numbers(pp, "range", 2, where)
+    locked, default = coordinates[name]
+    if locked:
+        return bool(lo - 1e-5 <= default <= hi + 1e-5)
+    return name, float(lo), float(hi)
+
+
+def _muscle(m, bodies, wrap_objects, link_from_body, unsupported_wraps, source, report, coordinates):
     where = f"{m.tag} {m.get('name')}"
     points = []
     for pp in _children(m, "GeometryPath/PathPointSet/objects"):
-        if pp.tag != "PathPoint":
-            raise OsimError(f"{where}: {pp.tag} {pp.get('name')} {NOT_YET} (PathPoint is)")
+        if pp.tag not in ("PathPoint", "ConditionalPathPoint"):
+            raise OsimError(f"{where}: {pp.tag} {pp.get('name')} {NOT_YET} (PathPoint and ConditionalPathPoint are)")
         body = _body_of(_text(pp, "socket_parent_frame") or _text(pp, "body"))
         if body not in link_from_body:
             raise OsimError(f"{where}: path point {pp.get('name')} is on {body!r}, which is not a body of the model ({NOT_YET} for offset frames)")
         L = link_from_body[body]
-        points.append(Point(body, L[:3, :3] @ _numbers(pp, "location", 3, where) + L[:3, 3]))
+        active = _condition(pp, coordinates, f"{where} {pp.tag} {pp.get('name')}") if pp.tag == "ConditionalPathPoint" else None
+        if active is not False:
+            points.append(Point(body, L[:3, :3] @ _numbers(pp, "location", 3, where) + L[:3, 3], active=active or None))
     if len(points) < 2:
         raise OsimError(f"{where}: a path needs at least 2 path points, got {len(points)}")
     wraps = []
@@ -395,13 +419,15 @@ def _muscle(m, bodies, wrap_objects, link_from_body, unsupported_wraps, source, 
                 raise OsimError(f"{where}: wrap object {name}: {cyl}; Hand.from_osim(..., unsupported_wraps='drop') leaves it out")
             report.append(("PathWrap", f"{m.get('name')}/{name}", "dropped", f"{cyl}: the path is straight where OpenSim wraps it"))
             continue
+        if any(p.active for p in points):
+            raise OsimError(f"{where}: wrap object {name} on a path with a ConditionalPathPoint {NOT_YET}")
         lo, hi = (int(x) for x in _numbers(pw, "range", 2, where, [-1, -1]))
         start, end = (lo - 1 if lo >= 1 else 0), (hi - 1 if hi >= 1 else len(points) - 1)
         if not 0 <= start < end < len(points):
             raise OsimError(f"{where}: PathWrap {pw.get('name')} range {lo} {hi} is outside its {len(points)} points")
         wraps.append(PathWrap(cyl, start, end))
-        if el.tag == "WrapCylinder":
-            report.append(("PathWrap", f"{m.get('name')}/{name}", "mapped", f"WrapCylinder over points {start + 1}-{end + 1}, OpenSim's single-wrap rules"))
+        if el.tag in ("WrapCylinder", "WrapSphere"):
+            report.append(("PathWrap", f"{m.get('name')}/{name}", "mapped", f"{el.tag} over points {start + 1}-{end + 1}, OpenSim's single-wrap rules"))
         else:
             report.append(("PathWrap", f"{m.get('name')}/{name}", "approximated", f"WrapEllipsoid over points {start + 1}-{end + 1}: where OpenSim wraps, "
                            "the shortest planar path, not OpenSim's heuristic plane (docs/osim.md: 1e-4 m to a few mm)"))  # fmt: skip
@@ -460,10 +486,11 @@ def read(path, unsupported_wraps="error"):
     if unordered:
         raise OsimError(f"{unordered[0]['type']} {unordered[0]['name']}: parent {unordered[0]['parent']!r} is not a body of the model")
     wrap_objects = {el.get("name"): (el, b) for b, data in bodies.items() for el in data["wraps"]}
+    coordinate_info = {c["name"]: (c["locked"], c["default"]) for j in joints for c in j["coordinates"]}
     paths = []
     for f in _children(model, "ForceSet/objects"):
         if f.tag in MUSCLE_TYPES:
-            paths.append(_muscle(f, bodies, wrap_objects, link_from_body, unsupported_wraps, path.name, report))
+            paths.append(_muscle(f, bodies, wrap_objects, link_from_body, unsupported_wraps, path.name, report, coordinate_info))
         else:
             report.append((f.tag, f.get("name"), "not imported", "not a muscle"))
     dropped = [r[1] for r in report if r[2] == "dropped"]

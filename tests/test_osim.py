@@ -226,7 +226,8 @@ def _edited(tmp_path, old, new):
     [
         ("<WeldJoint name=\"offset\">", "<BallJoint name=\"offset\">", "BallJoint offset: BallJoint not supported yet"),
         ("<coefficients> 1 0</coefficients>", "<coefficients> 2 0</coefficients>", "r_shoulder rotation1: only LinearFunction"),
-        ("<PathPoint name=\"TRIlat-P2\">", "<ConditionalPathPoint name=\"TRIlat-P2\">", "TRIlat: ConditionalPathPoint TRIlat-P2 not supported yet"),
+        ("<PathPoint name=\"TRIlat-P2\">", "<MovingPathPoint name=\"TRIlat-P2\">", "TRIlat: MovingPathPoint TRIlat-P2 not supported yet"),
+        ("<PathPoint name=\"TRIlat-P2\">", "<ConditionalPathPoint name=\"TRIlat-P2\">", "TRIlat ConditionalPathPoint TRIlat-P2: its coordinate '' is not a coordinate"),
         ("<quadrant>all</quadrant>", "<quadrant>q</quadrant>", "WrapCylinder TRI: quadrant 'q'"),
         ("<radius>0.016</radius>", "<radius>-0.016</radius>", "WrapCylinder TRI: radius and length must be > 0"),
         ("<tendon_slack_length>0.098000000000000004</tendon_slack_length>", "<tendon_slack_length>nan</tendon_slack_length>", "TRIlat: <tendon_slack_length> needs 1 finite"),
@@ -376,7 +377,7 @@ def test_a_constrained_ellipsoid_alone_is_the_shortest_planar_path(single_wraps)
 
 @pytest.fixture(scope="module")
 def sweep():
-    """A full turn of one pin joint past six cylinders and two ellipsoids, with OpenSim 4.6's
+    """A full turn of one pin joint past six cylinders, a sphere and two ellipsoids, with OpenSim 4.6's
     lengths (``tests/data/osim/make_wrap_sweep.py``, run with OpenSim in its own process)."""
     ref = json.loads((SINGLE / "wrap_sweep_reference.json").read_text())
     model = Hand.from_osim(SINGLE / "wrap_sweep.osim")
@@ -390,10 +391,10 @@ def sweep():
     return ref, np.array(ref["lengths_m"], dtype=float), model.musculotendon_length(q), model.moment_arms(q)[:, :, 0], np.array(straight).T
 
 
-def test_every_cylinder_case_of_a_full_turn_equals_opensim(sweep):
+def test_every_cylinder_and_sphere_case_of_a_full_turn_equals_opensim(sweep):
     ref, L, l, J, straight = sweep
     FD = np.array(ref["fd_minus_dl_dq_m"])
-    for name in ("cyl_all", "cyl_py", "cyl_mx", "cyl_my_short", "cyl_px", "cyl_py_below"):
+    for name in ("cyl_all", "cyl_py", "cyl_mx", "cyl_my_short", "cyl_px", "cyl_py_below", "sph_all"):
         i = ref["muscles"].index(name)
         assert np.abs(l[:, i] - L[:, i]).max() <= LENGTH_TOL, name
         # h = 1e-6 rad: rounding ~4e-11 m; a difference straddling a wrap onset (where the
@@ -486,13 +487,36 @@ def test_a_multi_axis_custom_joint_written_by_opensim_equals_opensim():
     assert np.abs(tau - np.array(ID["tau"])).max() <= 1e-6 * np.abs(ID["tau"]).max()
     assert model.hill_parameters.max_isometric_force.tolist() == [80.0] * 3
     assert all(p.hill["max_contraction_velocity"] == 10.0 for p in model.muscle_paths)  # OpenSim's default, omitted by the file
+    # the flexor's ConditionalPathPoint (PIP in [0.8, 1.8] rad) is on at many postures, off at many
+    assert 50 < (q[:, 2] > 0.8).sum() < 150
+
+
+def test_a_conditional_path_point_switches_in_at_its_angle_by_the_detour_it_makes():
+    """At OpenSim's switch (0.8 rad - 1e-5), the flexor's length jumps by exactly the detour
+    |A P| + |P B| - |A B| through the pulley P, A and B its neighbours on the path."""
+    model = Hand.from_osim(SINGLE / "custom_joints.osim")
+    flexor = model.muscle_paths[0]
+    k = next(i for i, p in enumerate(flexor.points) if p.active is not None)
+    assert flexor.points[k].active == ("pip_coord_0", 0.8, 1.8)
+    switch = 0.8 - 1e-5
+    q_off, q_on = np.array([0.3, 0.1, switch - 1e-9]), np.array([0.3, 0.1, switch + 1e-9])
+    T = model.body_placements(q_on)
+    A, P, B = (T[p.body][:3, :3] @ p.position + T[p.body][:3, 3] for p in flexor.points[k - 1 : k + 2])
+    detour = np.linalg.norm(P - A) + np.linalg.norm(B - P) - np.linalg.norm(B - A)
+    jump = model.musculotendon_length(q_on)[0] - model.musculotendon_length(q_off)[0]
+    assert detour > 1e-4
+    assert abs(jump - detour) <= 1e-10  # m: 2e-9 rad of motion moves the rest by ~2e-11 m
 
 
 def test_a_coordinate_driving_two_axes_is_refused(tmp_path):
-    text = (SINGLE / "custom_joints.osim").read_text()
-    head, tail = text.split('<TransformAxis name="translation1">')
-    tail = tail.replace("<coordinates></coordinates>", "<coordinates>mcp_flex</coordinates>", 1)
-    tail = tail.replace('<Constant name="function">', '<LinearFunction name="function"><coefficients>1 0</coefficients></LinearFunction><Constant name="unused">', 1)
-    (tmp_path / "slide.osim").write_text(head + '<TransformAxis name="translation1">' + tail)
+    import xml.etree.ElementTree as ET
+
+    tree = ET.parse(SINGLE / "custom_joints.osim")
+    axis = next(a for a in tree.getroot().iter("TransformAxis") if a.get("name") == "translation1")
+    axis.find("coordinates").text = "mcp_flex"
+    for child in [c for c in axis if c.tag not in ("coordinates", "axis")]:
+        axis.remove(child)
+    axis.append(ET.fromstring('<LinearFunction name="function"><coefficients>1 0</coefficients></LinearFunction>'))
+    tree.write(tmp_path / "slide.osim")
     with pytest.raises(OsimError, match="CustomJoint mcp rotation1: coordinate mcp_flex drives two axes"):
         osim.read(tmp_path / "slide.osim")

@@ -13,7 +13,8 @@ A finger-like chain written by OpenSim itself (``Model.printToXML``):
   (``LinearFunction(1, 0.05)``), a constant twist; offset parent and child frames;
 * ``pip`` (``PinJoint``, ``proximal`` to ``middle``), offset frames;
 * ``dip`` (``PinJoint``, ``middle`` to ``distal``), its coordinate locked at 0.3 rad;
-* three muscles over the chain, via points on every body.
+* three muscles over the chain, via points on every body; the flexor has a
+  ``ConditionalPathPoint`` on the proximal phalanx, on the path for PIP flexion in [0.8, 1.8] rad.
 
 The reference: lengths and ``-dl/dq`` (central differences, h = 1e-6) at 200 seeded postures,
 and inverse dynamics (gravity on, muscles off) at 5 seeded states.
@@ -85,9 +86,25 @@ def build():
     return m
 
 
+PULLEY = """<ConditionalPathPoint name="flexor-pulley"><socket_parent_frame>/bodyset/proximal</socket_parent_frame>
+<location>0.03 -0.004 0</location><socket_coordinate>/jointset/pip/pip_coord_0</socket_coordinate><range>0.8 1.8</range></ConditionalPathPoint>"""
+
+
+def add_pulley(path):
+    """The flexor's ConditionalPathPoint, written into the file (building it through the Python
+    API crashes OpenSim 4.6); OpenSim then reads it back like any model file."""
+    import xml.etree.ElementTree as ET
+
+    tree = ET.parse(path)
+    muscle = next(f for f in tree.getroot().iter("Thelen2003Muscle") if f.get("name") == "flexor")
+    muscle.find("GeometryPath/PathPointSet/objects").insert(3, ET.fromstring(PULLEY))
+    tree.write(path, xml_declaration=True, encoding="UTF-8")
+
+
 def main():
     path = HERE / "custom_joints.osim"
     build().printToXML(str(path))
+    add_pulley(path)
     model = osim.Model(str(path))
     state = model.initSystem()
     cs = model.getCoordinateSet()

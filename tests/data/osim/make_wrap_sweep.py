@@ -28,6 +28,7 @@ CASES = [
     ("cyl_my_short", '<WrapCylinder name="W"><xyz_body_rotation>0.2 0 0</xyz_body_rotation><translation>0 0.01 0</translation><quadrant>-y</quadrant><radius>0.03</radius><length>0.03</length></WrapCylinder>', (-0.1, 0.03, -0.04), (0.1, 0.0, 0.05)),
     ("cyl_px", '<WrapCylinder name="W"><xyz_body_rotation>0 0 0</xyz_body_rotation><translation>0 0 0</translation><quadrant>+x</quadrant><radius>0.03</radius><length>0.2</length></WrapCylinder>', (-0.1, 0.02, -0.02), (0.1, 0.0, 0.03)),
     ("cyl_py_below", '<WrapCylinder name="W"><xyz_body_rotation>0 0 0</xyz_body_rotation><translation>0 0 0</translation><quadrant>+y</quadrant><radius>0.03</radius><length>0.2</length></WrapCylinder>', (0.01, -0.1, 0.02), (0.1, 0.0, -0.03)),
+    ("sph_all", '<WrapSphere name="W"><xyz_body_rotation>0 0 0</xyz_body_rotation><translation>0.002 0.001 0</translation><quadrant>all</quadrant><radius>0.028</radius></WrapSphere>', (-0.1, 0.02, -0.02), (0.1, 0.0, 0.03)),
     ("ell_all", '<WrapEllipsoid name="W"><xyz_body_rotation>0.1 0.2 0.3</xyz_body_rotation><translation>0 0 0</translation><quadrant>all</quadrant><dimensions>0.035 0.025 0.03</dimensions></WrapEllipsoid>', (-0.1, 0.02, -0.02), (0.1, 0.0, 0.03)),
     ("ell_py", '<WrapEllipsoid name="W"><xyz_body_rotation>0 0 0</xyz_body_rotation><translation>0 0 0</translation><quadrant>+y</quadrant><dimensions>0.035 0.025 0.03</dimensions></WrapEllipsoid>', (-0.1, 0.02, -0.02), (0.1, 0.0, 0.03)),
 ]
