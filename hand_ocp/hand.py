@@ -16,7 +16,7 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 
-from hand_ocp import activation_estimation, capacity, checks, kinematics, musculotendon_dynamics, musculotendon_paths, osim, skeletal_dynamics, symbolic
+from hand_ocp import activation_estimation, capacity, checks, coordinate_map, kinematics, musculotendon_dynamics, musculotendon_paths, osim, skeletal_dynamics, symbolic
 from hand_ocp.frozen import readonly
 from hand_ocp.model import anthropometry, muscle_design, muscle_file, urdf
 from hand_ocp.symbolic import bridge
@@ -74,7 +74,7 @@ class Hand:
     """
 
     def __init__(self, urdf_text, *, urdf_path=None, dofs=None, gravity=DEFAULT_GRAVITY, side="right", description="", muscles=None,
-                 reference_lengths=None, geometry=None, passive="thesis", tendon_slack="flexor_range", muscle_paths=None, import_report=()):  # fmt: skip
+                 reference_lengths=None, geometry=None, passive="thesis", tendon_slack="flexor_range", muscle_paths=None, import_report=(), coordinate_map=None):  # fmt: skip
         d = self.__dict__
         d["side"] = checks.side(side)
         d["description"] = description
@@ -91,8 +91,9 @@ class Hand:
         if gravity.shape != (3,) or not np.all(np.isfinite(gravity)):
             raise ValueError(f"gravity must be 3 finite numbers (m/s²), got {gravity}")
         model.gravity.linear = gravity
-        d["pinocchio_model"], d["gravity_vector"], d["nq"] = model, readonly(gravity), model.nq
-        d["_joint_names"] = tuple(model.names[i] for i in range(1, model.njoints))
+        d["pinocchio_model"], d["gravity_vector"], d["coordinate_map"] = model, readonly(gravity), coordinate_map
+        d["_joint_names"] = tuple(model.names[i] for i in range(1, model.njoints)) if coordinate_map is None else coordinate_map.names
+        d["nq"] = len(self._joint_names)
         if dofs is not None and [j.name for j in dofs] != list(self._joint_names):
             raise ValueError("the DoF table does not match the joint order Pinocchio read from the URDF")
         d["dofs"] = None if dofs is None else tuple(dofs)
@@ -106,7 +107,7 @@ class Hand:
         d["muscle_file"] = None if muscles is None else Path(muscles)
         d["_init"] = dict(urdf_text=urdf_text, urdf_path=urdf_path, dofs=dofs, gravity=gravity, side=side, description=description,
                           muscles=muscles, reference_lengths=reference_lengths, geometry=geometry, passive=self.passive_parameters, tendon_slack=tendon_slack,
-                          muscle_paths=muscle_paths, import_report=import_report)  # fmt: skip
+                          muscle_paths=muscle_paths, import_report=import_report, coordinate_map=coordinate_map)  # fmt: skip
         d["import_report"] = tuple(import_report)
         paths = () if muscle_paths is None else tuple(muscle_paths)
         if muscles is not None:
@@ -151,8 +152,7 @@ class Hand:
             Across MCP2-MCP5, m; default 0.45 x hand length.
         """
         hand_length = anthropometry.check_hand_length(hand_length)
-        segments = anthropometry.scaled_segments(hand_length)
-        geometry = replace(urdf.HandGeometry.default(segments, hand_length, hand_breadth), side=checks.side(side))
+        geometry = replace(urdf.HandGeometry.default(anthropometry.scaled_segments(hand_length), hand_length, hand_breadth), side=checks.side(side))
         return cls.from_geometry(geometry, gravity=gravity, description=f"26-DoF {side} hand, HL = {hand_length * 1e3:.1f} mm", passive=passive)
 
     @classmethod
@@ -162,11 +162,8 @@ class Hand:
         The world frame is thorax-fixed (x anterior, y left, z up); gravity defaults to
         -z of that frame.
         """
-        if hand_length is None:
-            geometry = urdf.HandGeometry.default()
-        else:
-            hl = anthropometry.check_hand_length(hand_length)
-            geometry = urdf.HandGeometry.default(anthropometry.scaled_segments(hl), hl)
+        hl = None if hand_length is None else anthropometry.check_hand_length(hand_length)
+        geometry = urdf.HandGeometry.default() if hl is None else urdf.HandGeometry.default(anthropometry.scaled_segments(hl), hl)
         geometry = replace(geometry, side=checks.side(side))
         return cls.from_geometry(geometry, upper_limb=True, gravity=gravity, description=f"33-DoF {side} upper limb", passive=passive)
 
@@ -198,7 +195,7 @@ class Hand:
         :attr:`import_report` lists what was mapped, approximated or dropped."""
         imported = osim.read(path, unsupported_wraps=unsupported_wraps)
         hand = cls(imported.urdf_text, gravity=imported.gravity if gravity is None else gravity, description=f"OpenSim model {imported.name} ({Path(path).name})",
-                   passive=passive, tendon_slack="rest", muscle_paths=imported.paths, import_report=imported.report)  # fmt: skip
+                   passive=passive, tendon_slack="rest", muscle_paths=imported.paths, import_report=imported.report, coordinate_map=imported.coordinate_map)  # fmt: skip
         if hand.joint_names != list(imported.coordinates):
             raise osim.OsimError(f"{Path(path).name}: the kinematic tree orders the coordinates {hand.joint_names}, not as the file's {list(imported.coordinates)} ({osim.NOT_YET})")
         return hand
@@ -251,7 +248,7 @@ class Hand:
     def out_of_range(self, q, tolerance=1e-9):
         """Names of joints whose angle lies outside the range of motion in any row of ``q``."""
         q = np.atleast_2d(checks.states(q, self._joint_names, "q"))
-        lo, hi = self.pinocchio_model.lowerPositionLimit, self.pinocchio_model.upperPositionLimit
+        lo, hi = self.limits
         bad = ((q < lo - tolerance) | (q > hi + tolerance)).any(axis=0)
         return [n for n, b in zip(self._joint_names, bad) if b]
 
@@ -262,9 +259,14 @@ class Hand:
             raise ValueError("all inputs must be single states (nq,) or trajectories with the same number of rows (T, nq)")
         return evaluate(fun, *arrays, matrix=matrix)
 
+    limits = property(lambda self: (self.pinocchio_model.lowerPositionLimit, self.pinocchio_model.upperPositionLimit) if self.coordinate_map is None
+                      else (self.coordinate_map.lower, self.coordinate_map.upper), doc="``(lower, upper)`` of every coordinate, rad (or m), each (nq,).")  # fmt: skip
+
     def _pinocchio(self):
         if "pinocchio" not in self._derived:
-            self._derived["pinocchio"] = symbolic.load_functions(self.urdf_text, self.pinocchio_model, self.gravity_vector)
+            funs, names = symbolic.load_functions(self.urdf_text, self.pinocchio_model, self.gravity_vector)
+            cmap = self.coordinate_map
+            self._derived["pinocchio"] = (funs if cmap is None else coordinate_map.mapped_functions(funs, cmap)), names
         return self._derived["pinocchio"]
 
     def _symbols(self):

@@ -11,11 +11,14 @@ libcasadi clashes with CasADi's). What is read, and how:
   rotates about); everything fixed in the body (inertia, path points, wrap objects) is
   re-expressed in that frame, so nothing moves.
 * **Joints**: ``WeldJoint`` (fixed), ``PinJoint`` (revolute about the joint frames' ``z``),
-  and ``CustomJoint``: each of its six axes ``Constant(c)`` or ``LinearFunction(1, b)`` of its
-  own coordinate, as a chain of prismatic then revolute URDF joints (massless links between)
-  with the constants as fixed offsets. A locked coordinate is fixed at its default value.
-  Generalised coordinates keep the file's names and ``CoordinateSet`` order; ranges become
-  joint limits.
+  and ``CustomJoint`` as a chain of prismatic then revolute URDF joints (massless links
+  between), constants as fixed offsets. Where every axis is ``LinearFunction(1, b)`` of its
+  own coordinate the URDF joints are the coordinates; otherwise (``SimmSpline``, scaled
+  ``LinearFunction``, ``PolynomialFunction``, ``MultiplierFunction``, one coordinate on several
+  axes, ``CoordinateCouplerConstraint``) the joint angles are a ``casadi.Function`` of the
+  independent coordinates (:class:`hand_ocp.coordinate_map.CoordinateMap`). A locked coordinate
+  is fixed at its default value. Generalised coordinates keep the file's names and
+  ``CoordinateSet`` order (dependent and locked ones left out); ranges become their limits.
 * **Muscles** (``Thelen2003Muscle``, ``Millard2012EquilibriumMuscle``,
   ``DeGrooteFregly2016Muscle``, ``Schutte1993Muscle``): max isometric force, optimal fibre
   length, tendon slack length (used as given), pennation at optimal and max contraction
@@ -29,8 +32,8 @@ libcasadi clashes with CasADi's). What is read, and how:
   (:mod:`hand_ocp.opensim_wrapping`; approximated).
 
 Refused, with a one-line :class:`OsimError` naming the element (not yet implemented):
-other joint types and transform functions (a scaled, shared or nonlinear function of a
-coordinate), couplers and other constraints,
+other joint types, other functions and functions of several coordinates, constraints other
+than one-coordinate couplers,
 ``MovingPathPoint``, a wrap object on a path with a ``ConditionalPathPoint``, a constrained ``WrapSphere``, ``WrapTorus``
 and paths with several wrap objects. With
 ``unsupported_wraps="drop"`` an unsupported wrap is left out of its path instead: the path is
@@ -46,9 +49,11 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 
+import casadi as ca
 import numpy as np
 import pinocchio as pin
 
+from hand_ocp import coordinate_map
 from hand_ocp.musculotendon_paths import MusclePath, Point
 from hand_ocp.opensim_wrapping import Cylinder, Ellipsoid, PathWrap
 
@@ -87,6 +92,9 @@ class Imported:
     report : tuple of (str, str, str, str)
         (element type, name, ``mapped`` | ``approximated`` | ``dropped`` | ``not imported``,
         detail) for every element read.
+    coordinate_map : hand_ocp.coordinate_map.CoordinateMap or None
+        The tree's joint angles as functions of the coordinates, where they are not the
+        coordinates themselves.
     """
 
     name: str
@@ -95,6 +103,7 @@ class Imported:
     gravity: tuple
     coordinates: tuple
     report: tuple
+    coordinate_map: object = None
 
 
 # -- small parsers ----------------------------------------------------------------------
@@ -154,17 +163,34 @@ def _body_of(socket):
     return socket.strip().rstrip("/").split("/")[-1]
 
 
+def _spec(fn, where):
+    """An OpenSim function element as a :func:`hand_ocp.coordinate_map.function_expr` spec."""
+    if fn.tag == "Constant":
+        return ("constant", _number(fn, "value", where))
+    if fn.tag == "LinearFunction":
+        return ("linear", *(float(v) for v in _numbers(fn, "coefficients", 2, where)))
+    if fn.tag == "PolynomialFunction":
+        node = fn.find("coefficients")
+        return ("polynomial", tuple(float(v) for v in (node.text or "").split()) or (1.0,))
+    if fn.tag == "SimmSpline":
+        x, y = (np.array([float(v) for v in (fn.find(k).text or "").split()]) for k in ("x", "y"))
+        if x.size < 2 or x.size != y.size or np.any(np.diff(x) <= 0) or not np.all(np.isfinite(np.r_[x, y])):
+            raise OsimError(f"{where}: a SimmSpline needs at least 2 points with increasing, finite x")
+        return ("spline", tuple(x), tuple(y))
+    if fn.tag == "MultiplierFunction":
+        inner = [c for c in _children(fn, "function")]
+        if not inner:
+            raise OsimError(f"{where}: a MultiplierFunction without its function")
+        return ("multiplier", _number(fn, "scale", where, 1.0), _spec(inner[0], where))
+    raise OsimError(f"{where}: function {fn.tag} {NOT_YET} (Constant, LinearFunction, PolynomialFunction, SimmSpline, MultiplierFunction are)")
+
+
 def _function(axis_el, where):
-    """(kind, value): ``("constant", c)`` or ``("linear", (slope, intercept))``."""
+    """The spec of a TransformAxis' function."""
     children = [c for c in axis_el if c.tag not in ("coordinates", "axis")]
     if not children:
         raise OsimError(f"{where}: no transform function")
-    fn = children[0]
-    if fn.tag == "Constant":
-        return "constant", _number(fn, "value", where)
-    if fn.tag == "LinearFunction":
-        return "linear", tuple(_numbers(fn, "coefficients", 2, where))
-    raise OsimError(f"{where}: transform function {fn.tag} {NOT_YET} (Constant and LinearFunction(1, 0) are)")
+    return _spec(children[0], where)
 
 
 # -- bodies and joints ------------------------------------------------------------------
@@ -206,36 +232,34 @@ def _motion(joint_el, kind, coords, where):
     if kind == "WeldJoint":
         return []
     if kind == "PinJoint":
-        return [("revolute", np.array([0.0, 0.0, 1.0]), coords[0]["name"])]
+        return [("revolute", np.array([0.0, 0.0, 1.0]), coords[0]["name"], ("linear", 1.0, 0.0))]
     if kind != "CustomJoint":
         raise OsimError(f"{where}: {kind} {NOT_YET} (WeldJoint, PinJoint and CustomJoint are)")
     axes = {ax.get("name"): ax for ax in _children(joint_el, "SpatialTransform")}
-    steps, used = [], set()
+    steps = []
     for name in ("translation1", "translation2", "translation3", "rotation1", "rotation2", "rotation3"):
         if name not in axes:
             continue
         ax, aw = axes[name], f"{where} {name}"
-        kind_fn, value = _function(ax, aw)
+        spec = _function(ax, aw)
         axis = _numbers(ax, "axis", 3, aw)
         if not np.linalg.norm(axis) > 0:
             raise OsimError(f"{aw}: the axis must not be zero")
-        axis = axis / np.linalg.norm(axis)
-        moving = "prismatic" if name.startswith("translation") else "revolute"
-        offset = value if kind_fn == "constant" else value[1]
-        if offset != 0.0:
-            steps.append(("fixed", _pose(np.eye(3), offset * axis) if moving == "prismatic" else _pose(_axis_rotation(axis, offset), np.zeros(3))))
-        if kind_fn == "constant":
+        axis, moving = axis / np.linalg.norm(axis), "prismatic" if name.startswith("translation") else "revolute"
+        if spec[0] == "constant":
+            if spec[1] != 0.0:
+                steps.append(("fixed", _offset(moving, axis, spec[1])))
             continue
         names = _text(ax, "coordinates").split()
-        if len(names) != 1 or value[0] != 1.0:
-            raise OsimError(f"{aw}: only LinearFunction(1, b) of one coordinate is supported yet, got slope {value[0]} of {names} (a dependent or scaled angle {NOT_YET})")
-        if names[0] in used:
-            raise OsimError(f"{aw}: coordinate {names[0]} drives two axes ({NOT_YET})")
-        if moving == "revolute" and any(st[0] == "prismatic" for st in steps):
-            raise OsimError(f"{where}: a coordinate-driven translation beside driven rotations {NOT_YET} (OpenSim orders its coordinate after the rotations', the chain before)")
-        used.add(names[0])
-        steps.append((moving, axis, names[0]))
+        if len(names) != 1:
+            raise OsimError(f"{aw}: a function of {len(names)} coordinates {NOT_YET} (one is)")
+        steps.append((moving, axis, names[0], spec))
     return steps
+
+
+def _offset(moving, axis, value):
+    """The fixed transform of a revolute (prismatic) axis held at ``value`` rad (m)."""
+    return _pose(np.eye(3), value * axis) if moving == "prismatic" else _pose(_axis_rotation(axis, value), np.zeros(3))
 
 
 def _joints(model_el):
@@ -251,12 +275,22 @@ def _joints(model_el):
             if step[0] != "fixed" and step[2] not in owned:
                 raise OsimError(f"{where}: its transform uses coordinate {step[2]}, which the joint does not own")
         # a locked coordinate holds its default value: a fixed step
-        motion = [("fixed", _pose(_axis_rotation(st[1], owned[st[2]]["default"]), np.zeros(3)) if st[0] == "revolute" else _pose(np.eye(3), owned[st[2]]["default"] * st[1]))
-                  if st[0] != "fixed" and owned[st[2]]["locked"] else st for st in motion]  # fmt: skip
+        motion = [("fixed", _offset(st[0], st[1], float(coordinate_map.function_expr(st[3], ca.SX(owned[st[2]]["default"]))))) if st[0] != "fixed" and owned[st[2]]["locked"] else st
+                  for st in motion]  # fmt: skip
         joints.append(dict(name=j.get("name"), type=j.tag, parent=parent, child=child, X_parent=X_parent, X_child=X_child, motion=motion, coordinates=coords))
+    couplers = {}
     for c in _children(model_el, "ConstraintSet/objects"):
-        raise OsimError(f"{c.tag} {c.get('name')}: constraints are {NOT_YET}")
-    return joints
+        cw = f"{c.tag} {c.get('name')}"
+        if c.tag != "CoordinateCouplerConstraint":
+            raise OsimError(f"{cw}: constraints other than CoordinateCouplerConstraint are {NOT_YET}")
+        if _text(c, "isEnforced", "true").lower() == "false":
+            continue
+        independent, dependent = _text(c, "independent_coordinate_names").split(), _text(c, "dependent_coordinate_name")
+        fn = [x for x in _children(c, "coupled_coordinates_function")]
+        if len(independent) != 1 or not dependent or not fn:
+            raise OsimError(f"{cw}: one independent coordinate, a dependent one and a coupled_coordinates_function are needed ({NOT_YET} otherwise)")
+        couplers[dependent] = (independent[0], ("multiplier", _number(c, "scale_factor", cw, 1.0), _spec(fn[0], cw)))
+    return joints, couplers
 
 
 def _bodies(model_el):
@@ -280,18 +314,59 @@ def _origin(T):
     return f'<origin xyz="{" ".join(_f(x) for x in T[:3, 3])}" rpy="{" ".join(_f(x) for x in rpy)}"/>'
 
 
+def _plan(joints, couplers):
+    """Each joint's URDF ``chain`` (``("fixed", T)`` or ``(kind, axis, urdf joint, (lo, hi))``),
+    the generalised coordinates, and a :class:`~hand_ocp.coordinate_map.CoordinateMap` when
+    the tree's angles are not the coordinates themselves (None when they are)."""
+    info = {c["name"]: c for j in joints for c in j["coordinates"]}
+    for dep, (ind, _) in couplers.items():
+        if dep not in info or ind not in info:
+            raise OsimError(f"CoordinateCouplerConstraint: coordinate {dep if dep not in info else ind!r} is not in the model")
+    names = tuple(c for c in info if not info[c]["locked"] and c not in couplers)
+    steps = [st for j in joints for st in j["motion"] if st[0] != "fixed"]
+    driven = [st[2] for st in steps]
+    plain = (all(st[3][:2] == ("linear", 1.0) for st in steps) and len(set(driven)) == len(driven) and tuple(driven) == names)
+    thetas = []
+    for j in joints:
+        j["chain"] = []
+        for st in j["motion"]:
+            if st[0] == "fixed":
+                j["chain"].append(st)
+            elif plain:
+                j["chain"] += [("fixed", _offset(st[0], st[1], st[3][2]))] if st[3][2] else []
+                j["chain"].append((st[0], st[1], st[2], info[st[2]]["range"]))
+            else:
+                j["chain"].append((st[0], st[1], f"{j['name']}_{st[2]}_{len(thetas)}", (-1e3, 1e3)))
+                thetas.append(st)
+    if plain:
+        return names, None
+    q = ca.SX.sym("q", len(names))
+
+    def value(c, depth=0):
+        if c in names:
+            return q[names.index(c)]
+        if c in couplers and depth < len(couplers):
+            return coordinate_map.function_expr(couplers[c][1], value(couplers[c][0], depth + 1))
+        if info[c]["locked"]:
+            return ca.SX(info[c]["default"])
+        raise OsimError(f"coordinate {c}: its couplers form a loop ({NOT_YET})")
+
+    theta = ca.vertcat(*[coordinate_map.function_expr(st[3], value(st[2])) for st in thetas])
+    lo, hi = np.array([info[c]["range"] for c in names]).reshape(-1, 2).T
+    return names, coordinate_map.CoordinateMap(names, lo, hi, ca.Function("theta", [q], [theta], ["q"], ["theta"]))
+
+
 def _joint_chain(j, origin):
     """URDF joints (and massless links between them) for one OpenSim joint's steps."""
-    coords = {c["name"]: c for c in j["coordinates"]}
-    moving = [k for k, st in enumerate(j["motion"]) if st[0] != "fixed"]
+    moving = [k for k, st in enumerate(j["chain"]) if st[0] != "fixed"]
     lines, parent, pending = [], j["parent"], origin
-    for k, step in enumerate(j["motion"]):
+    for k, step in enumerate(j["chain"]):
         if step[0] == "fixed":
             pending = pending @ step[1]
             continue
-        last = k == moving[-1] and all(st[0] == "fixed" and np.allclose(st[1], np.eye(4), atol=0) for st in j["motion"][k + 1 :])
+        last = k == moving[-1] and all(st[0] == "fixed" and np.allclose(st[1], np.eye(4), atol=0) for st in j["chain"][k + 1 :])
         child = j["child"] if last else f"{j['name']}_{step[2]}"
-        lo, hi = coords[step[2]]["range"]
+        lo, hi = step[3]
         lines += [f'  <joint name="{step[2]}" type="{step[0]}">', f"    {_origin(pending)}", f'    <parent link="{parent}"/><child link="{child}"/>',
                   f'    <axis xyz="{" ".join(_f(x) for x in step[1])}"/><limit lower="{_f(lo)}" upper="{_f(hi)}" effort="0" velocity="0"/>', "  </joint>"]  # fmt: skip
         if not last:
@@ -469,7 +544,8 @@ def read(path, unsupported_wraps="error"):
         raise ValueError(f"unsupported_wraps must be 'error' or 'drop', got {unsupported_wraps!r}")
     path, model = _parse(path)
     gravity = tuple(float(g) for g in _numbers(model, "gravity", 3, "Model", [0, -9.80665, 0]))
-    bodies, joints = _bodies(model), _joints(model)
+    bodies, (joints, couplers) = _bodies(model), _joints(model)
+    coords, cmap = _plan(joints, couplers)
     link_from_body = {"ground": np.eye(4)}
     report = []
     for j in joints:
@@ -496,7 +572,12 @@ def read(path, unsupported_wraps="error"):
     dropped = [r[1] for r in report if r[2] == "dropped"]
     if dropped:
         warnings.warn(f"{path.name}: wrap objects left out ({', '.join(dropped)}); those paths are straight where OpenSim wraps them", stacklevel=2)
-    driven = {st[2] for j in joints for st in j["motion"] if st[0] != "fixed"}
-    coords = tuple(c["name"] for j in joints for c in j["coordinates"] if c["name"] in driven)
     urdf_text = _urdf(model.get("name") or path.stem, bodies, joints, link_from_body)
-    return Imported(model.get("name") or path.stem, urdf_text, tuple(paths), gravity, coords, tuple(report))
+    if cmap is not None:  # theta in the order Pinocchio reads the tree's joints
+        order = [n for n in pin.buildModelFromXML(urdf_text).names[1:]]
+        emitted = [st[2] for j in joints for st in j["chain"] if st[0] != "fixed"]
+        q = ca.SX.sym("q", len(coords))
+        theta = cmap.theta(q)[[emitted.index(n) for n in order]]
+        cmap = coordinate_map.CoordinateMap(cmap.names, cmap.lower, cmap.upper, ca.Function("theta", [q], [theta], ["q"], ["theta"]))
+        report.append(("CoordinateSet", "", "mapped", f"{len(order)} joint angles as functions of {len(coords)} coordinates (splines, scales, couplers)"))
+    return Imported(model.get("name") or path.stem, urdf_text, tuple(paths), gravity, coords, tuple(report), cmap)

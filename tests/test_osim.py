@@ -225,13 +225,14 @@ def _edited(tmp_path, old, new):
     "old, new, message",
     [
         ("<WeldJoint name=\"offset\">", "<BallJoint name=\"offset\">", "BallJoint offset: BallJoint not supported yet"),
-        ("<coefficients> 1 0</coefficients>", "<coefficients> 2 0</coefficients>", "r_shoulder rotation1: only LinearFunction"),
+        ("<LinearFunction name=\"function\">", "<NaturalCubicSpline name=\"function\">", "r_shoulder rotation1: function NaturalCubicSpline not supported yet"),
         ("<PathPoint name=\"TRIlat-P2\">", "<MovingPathPoint name=\"TRIlat-P2\">", "TRIlat: MovingPathPoint TRIlat-P2 not supported yet"),
         ("<PathPoint name=\"TRIlat-P2\">", "<ConditionalPathPoint name=\"TRIlat-P2\">", "TRIlat ConditionalPathPoint TRIlat-P2: its coordinate '' is not a coordinate"),
         ("<quadrant>all</quadrant>", "<quadrant>q</quadrant>", "WrapCylinder TRI: quadrant 'q'"),
         ("<radius>0.016</radius>", "<radius>-0.016</radius>", "WrapCylinder TRI: radius and length must be > 0"),
         ("<tendon_slack_length>0.098000000000000004</tendon_slack_length>", "<tendon_slack_length>nan</tendon_slack_length>", "TRIlat: <tendon_slack_length> needs 1 finite"),
-        ("<ConstraintSet name=\"constraintset\">", "<ConstraintSet name=\"constraintset\"><objects><CoordinateCouplerConstraint name=\"c\"/></objects>", "CoordinateCouplerConstraint c: constraints are not supported yet"),
+        ("<ConstraintSet name=\"constraintset\">", "<ConstraintSet name=\"constraintset\"><objects><CoordinateCouplerConstraint name=\"c\"/></objects>", "CoordinateCouplerConstraint c: one independent coordinate, a dependent one"),
+        ("<ConstraintSet name=\"constraintset\">", "<ConstraintSet name=\"constraintset\"><objects><PointConstraint name=\"p\"/></objects>", "PointConstraint p: constraints other than CoordinateCouplerConstraint are not supported yet"),
     ],
 )
 def test_what_cannot_be_imported_is_refused_by_name(tmp_path, old, new, message):
@@ -508,7 +509,10 @@ def test_a_conditional_path_point_switches_in_at_its_angle_by_the_detour_it_make
     assert abs(jump - detour) <= 1e-10  # m: 2e-9 rad of motion moves the rest by ~2e-11 m
 
 
-def test_a_coordinate_driving_two_axes_is_refused(tmp_path):
+def test_one_coordinate_may_drive_two_axes_through_the_coordinate_map(tmp_path):
+    """mcp_flex also drives translation1 (1 m/rad): the tree then has one joint angle more than
+    coordinates, and the coordinate map carries both; the translation's length change is
+    checked against its closed form (a point on the moved body shifts by 1 m/rad x dq)."""
     import xml.etree.ElementTree as ET
 
     tree = ET.parse(SINGLE / "custom_joints.osim")
@@ -516,7 +520,63 @@ def test_a_coordinate_driving_two_axes_is_refused(tmp_path):
     axis.find("coordinates").text = "mcp_flex"
     for child in [c for c in axis if c.tag not in ("coordinates", "axis")]:
         axis.remove(child)
-    axis.append(ET.fromstring('<LinearFunction name="function"><coefficients>1 0</coefficients></LinearFunction>'))
+    axis.append(ET.fromstring('<LinearFunction name="function"><coefficients>0.01 0.003</coefficients></LinearFunction>'))
     tree.write(tmp_path / "slide.osim")
-    with pytest.raises(OsimError, match="CustomJoint mcp rotation1: coordinate mcp_flex drives two axes"):
-        osim.read(tmp_path / "slide.osim")
+    model, plain = Hand.from_osim(tmp_path / "slide.osim"), Hand.from_osim(SINGLE / "custom_joints.osim")
+    assert model.joint_names == plain.joint_names and model.coordinate_map is not None and plain.coordinate_map is None
+    assert model.pinocchio_model.nq == plain.pinocchio_model.nq + 1
+    q = np.array([0.4, 0.1, 0.9])
+    # at q the offset is 0.003 + 0.01 x 0.4 m along F's x: the proximal body moves by 0.004 m
+    Tm, Tp = model.body_placements(q)["proximal"], plain.body_placements(q)["proximal"]
+    np.testing.assert_allclose(Tm[:3, :3], Tp[:3, :3], rtol=0, atol=1e-15)
+    shift = Tm[:3, 3] - Tp[:3, 3]
+    assert abs(np.linalg.norm(shift) - 0.004) <= 1e-15
+
+
+@pytest.fixture(scope="module")
+def dependent():
+    """dependent.osim: joint angles that are SimmSplines, a scaled LinearFunction, a
+    PolynomialFunction and a MultiplierFunction of the coordinates, and a DIP coupled to the
+    PIP by a CoordinateCouplerConstraint (tests/data/osim/make_dependent.py, OpenSim 4.6)."""
+    return json.loads((SINGLE / "dependent_reference.json").read_text()), Hand.from_osim(SINGLE / "dependent.osim")
+
+
+def test_dependent_joint_angles_and_a_coupler_give_opensims_lengths_and_total_derivatives(dependent):
+    ref, model = dependent
+    assert model.joint_names == ref["coordinates"] == ["mcp_flex", "mcp_abd", "pip_flex"]  # dip_flex is coupled
+    assert model.pinocchio_model.nq == 6  # four mcp axes move with two coordinates, pip, dip
+    q = np.array(ref["q_rad"])
+    assert np.abs(model.musculotendon_length(q) - np.array(ref["lengths_m"])).max() <= LENGTH_TOL
+    # -dl/dq is the total derivative: the coupled DIP moves with the PIP, in both
+    assert np.abs(model.moment_arms(q) - np.array(ref["fd_minus_dl_dq_m"])).max() <= 1e-9
+
+
+def test_the_coupler_spline_equals_opensims_simmspline_value_and_slope(dependent):
+    ref, model = dependent
+    ID = ref["inverse_dynamics"]
+    theta = model.coordinate_map.theta
+    names = list(model.pinocchio_model.names)[1:]
+    k = names.index(next(n for n in names if n.startswith("dip_")))
+    for q, (value, slope) in zip(ID["q_rad"], ID["dependent"]):
+        assert abs(float(theta(q)[k]) - value) <= 1e-14  # rad: OpenSim's SimmSpline.calcValue
+        jac = ca.Function("j", [x := ca.SX.sym("x", 3)], [ca.jacobian(theta(x)[k], x)])(q)
+        assert abs(float(jac[2]) - slope) <= 1e-13  # its calcDerivative
+
+
+def test_inverse_dynamics_with_dependent_angles_is_opensims_at_rest_and_lagranges_in_motion(dependent):
+    ref, model = dependent
+    ID = ref["inverse_dynamics"]
+    q, v, a = (np.array(ID[k]) for k in ("q_rad", "u_rad_s", "udot_rad_s2"))
+    tau_all, dep = np.array(ID["tau_all"]), np.array(ID["dependent"])
+    expected = tau_all[:, :3] + np.column_stack([np.zeros((5, 2)), dep[:, 1] * tau_all[:, 3]])  # virtual work of the coupled DIP
+    tau = model.inverse_dynamics(q, v, a)
+    rest = np.abs(v).sum(axis=1) == 0
+    assert rest.sum() == 3
+    assert np.abs(tau[rest] - expected[rest]).max() <= 1e-6 * np.abs(expected).max()
+    # moving: Lagrange's equations of T = v^T M(q) v / 2 with hand_ocp's own M (central
+    # differences, h = 1e-6; M ~ 1e-5 kg m^2, so rounding ~1e-15 N m)
+    h = 1e-6
+    for qk, vk, ak, tk in zip(q[~rest], v[~rest], a[~rest], tau[~rest]):
+        dM = sum(vi * (model.mass_matrix(qk + h * e) - model.mass_matrix(qk - h * e)) / (2 * h) for e, vi in zip(np.eye(3), vk))
+        grad = np.array([(vk @ model.mass_matrix(qk + h * e) @ vk - vk @ model.mass_matrix(qk - h * e) @ vk) / (2 * h) for e in np.eye(3)])
+        assert np.abs(tk - (model.mass_matrix(qk) @ ak + dM @ vk - grad / 2 + model.gravity(qk))).max() <= 1e-10
