@@ -7,7 +7,9 @@ Measured in one run:
 * the first ``lengths_and_moment_arms`` evaluation (the CasADi graph built on SX), one call;
 * lengths and moment arms at 301 postures (the OpenSim reference postures) and along a
   1000-frame reach (shoulder and elbow together, synthetic), per posture and per entry
-  (muscle x coordinate), with the default hand's per-entry cost beside them.
+  (muscle x coordinate), with the default hand's per-entry cost beside them;
+* ``dependent.osim`` (joint angles that are splines and polynomials of 3 coordinates, a
+  coupler): import, lengths and moment arms per entry, inverse dynamics per state.
 """
 
 from __future__ import annotations
@@ -62,6 +64,17 @@ def main(argv=None):
               f"(default hand: {1e9 * per_hand_entry:.0f} ns per entry, 47 x 26)")  # fmt: skip
         summary[f"arm26 lengths+moment arms, {name}"] = (f"{1e6 * per_posture:.1f} us/posture, {1e9 * per_entry:.0f} ns/entry", "")
     summary["default hand lengths+moment arms, per entry"] = (f"{1e9 * per_hand_entry:.0f} ns/entry", "")
+    dependent = Hand.from_osim(REFERENCE.parent / "dependent.osim")  # splines, polynomials, a coupler
+    q_dep = np.array(json.loads((REFERENCE.parent / "dependent_reference.json").read_text())["q_rad"])
+    build_dep, _ = median_time(lambda: Hand.from_osim(REFERENCE.parent / "dependent.osim"))
+    fun_dep = dependent.lengths_and_moment_arms_fun()
+    seconds, _ = median_time(lambda: fun_dep.map(len(q_dep))(q_dep.T))
+    per_entry = seconds / len(q_dep) / (dependent.n_paths * dependent.nq)
+    rnea, _ = median_time(lambda: dependent.inverse_dynamics(q_dep, q_dep, q_dep))
+    print(f"dependent.osim (joint angles as functions of 3 coordinates): from_osim {1e3 * build_dep:.1f} ms; lengths+moment arms "
+          f"{1e6 * seconds / len(q_dep):.1f} us per posture ({1e9 * per_entry:.0f} ns per entry); inverse dynamics {1e6 * rnea / len(q_dep):.1f} us per state")  # fmt: skip
+    summary["dependent.osim lengths+moment arms"] = (f"{1e9 * per_entry:.0f} ns/entry", "")
+    summary["dependent.osim inverse dynamics"] = (f"{1e6 * rnea / len(q_dep):.1f} us/state", "")
     return summary
 
 

@@ -180,8 +180,8 @@ class Hand:
             text = path.read_text(encoding="utf-8")
         except (OSError, UnicodeDecodeError) as exc:
             raise ValueError(f"cannot read URDF {path}: {getattr(exc, 'strerror', None) or 'not a UTF-8 text file'}") from exc
-        urdf.validate_urdf(text)
-        return cls(text, urdf_path=path, gravity=gravity, side=side, description=f"URDF {path.name}", muscles=muscles, passive=passive)
+        urdf.validate_urdf(full := urdf.complete_limits(text))  # a completed copy is cached, the file untouched
+        return cls(full, urdf_path=path if full == text else None, gravity=gravity, side=side, description=f"URDF {path.name}", muscles=muscles, passive=passive)
 
     @classmethod
     def from_files(cls, urdf_path, muscles, gravity=DEFAULT_GRAVITY, side="right", passive="thesis"):

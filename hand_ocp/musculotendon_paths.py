@@ -393,6 +393,9 @@ def path_polyline(path, placements, angle=None, samples=12):
         m, in the base frame, in path order.
     """
     X = [point_in_world(pt, placements, angle) for pt in path.points]
+    if path.wraps or any(pt.active is not None for pt in path.points):
+        on = [ca.SX(1) if pt.active is None else _within(angle(pt.active[0]), *pt.active[1:]) for pt in path.points]
+        return opensim_wrapping.path_polyline(X, on, (path.wraps[0], placements) if path.wraps else None, samples)
     cols = [X[0]]
     for n in range(len(X) - 1):
         ob = path.obstacles.get(n)

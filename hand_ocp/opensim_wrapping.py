@@ -88,6 +88,10 @@ class Cylinder:
         """``(code, wrapped_length)`` of the segment P -> S given in {W}; see :func:`cylinder_segment`."""
         return cylinder_segment(P, S, self.radius, self.length, self.quadrant)[:2]
 
+    def arc(self, P, S, samples):
+        """(3, samples) points of the wrapped path's surface part, {W}: the helix from Q to T."""
+        return cylinder_segment(P, S, self.radius, self.length, self.quadrant, samples)[1]
+
 
 @dataclass(frozen=True)
 class PathWrap:
@@ -164,7 +168,7 @@ def _constrained_pair(P, S, r1a, r1b, r2a, r2b, contact, quadrant):
     return code, Q, T, long_wrap
 
 
-def cylinder_segment(P, S, radius, length, quadrant=None):
+def cylinder_segment(P, S, radius, length, quadrant=None, samples=0):
     """OpenSim's wrap of the segment ``P -> S`` over a cylinder.
 
     Parameters
@@ -182,7 +186,8 @@ def cylinder_segment(P, S, radius, length, quadrant=None):
         2 where the segment cuts the cylinder (OpenSim's ``mandatoryWrap``), 1 where a
         constrained cylinder may wrap it (``wrapped``), 0 where it does not wrap.
     wrapped_length : casadi.SX
-        ``|PQ| + helix + |TS|``, m (meaningful where ``code > 0``).
+        ``|PQ| + helix + |TS|``, m (meaningful where ``code > 0``); with ``samples``, the
+        (3, samples) points of the helix instead (for drawing).
     Q, T : casadi.SX, shape (3, 1)
         The tangent points, {W}, m.
     """
@@ -234,6 +239,10 @@ def cylinder_segment(P, S, radius, length, quadrant=None):
     theta = ca.if_else(long_wrap, 2 * np.pi - theta, theta)
     helix = ca.sqrt((r * theta) ** 2 + (T[2] - Q[2]) ** 2)
     wrapped_length = ca.norm_2(P - Q) + helix + ca.norm_2(T - S)
+    if samples:  # the helix, for drawing: Q turned by s theta about z and raised by s (z_T - z_Q)
+        sense = ca.if_else(long_wrap, -1, 1)
+        turn = lambda a: ca.vertcat(ca.cos(a) * Q[0] - ca.sin(a) * Q[1], ca.sin(a) * Q[0] + ca.cos(a) * Q[1], 0)  # noqa: E731
+        wrapped_length = ca.horzcat(*[turn(sense * (k / (samples - 1)) * theta) + ca.vertcat(0, 0, Q[2] + k / (samples - 1) * (T[2] - Q[2])) for k in range(samples)])
     code = ca.if_else(ca.logic_and(outside, ca.logic_not(beyond)), code, 0)
     return code, wrapped_length, Q, T
 
@@ -275,6 +284,31 @@ def path_length(X, wrap):
         best = ca.if_else(take, change, best)
         done = ca.logic_or(done, code == 2)
     return length, flag
+
+
+def path_polyline(X, on, wrap, samples):
+    """Drawn points of a path (3, n_points + samples x wrap range): the active points, an
+    inactive ``ConditionalPathPoint`` drawn at the point before it (a zero-length piece), and
+    ``samples`` points of the wrap's surface path after each segment of its range (the wrapped
+    one; collapsed onto the segment's start on the others). ``wrap``: None or
+    ``(PathWrap, placements)``; ``on``: the points' indicators."""
+    drawn = [X[0]]
+    for k in range(1, len(X)):
+        drawn.append(ca.if_else(on[k], X[k], drawn[-1]))
+    if wrap is None:
+        return ca.horzcat(*drawn)
+    pw, placements = wrap
+    flag = path_length(drawn, wrap)[1]
+    p, R = placements[pw.obstacle.body]
+    RW, tW = ca.DM(pw.obstacle.rotation), ca.DM(pw.obstacle.translation)
+    cols = [drawn[0]]
+    for n in range(len(drawn) - 1):
+        if pw.start <= n < pw.end:
+            P, S = (in_wrap_frame(pw.obstacle, placements, drawn[k]) for k in (n, n + 1))
+            arc = ca.repmat(p, 1, samples) + ca.mtimes(R, ca.repmat(tW, 1, samples) + ca.mtimes(RW, pw.obstacle.arc(P, S, samples)))
+            cols.append(ca.if_else(flag == n + 1, arc, ca.repmat(drawn[n], 1, samples)))
+        cols.append(drawn[n + 1])
+    return ca.horzcat(*cols)
 
 
 def conditional_length(X, on):
@@ -333,10 +367,16 @@ class Ellipsoid:
         """``(code, wrapped_length)`` of the segment P -> S given in {W}; see :func:`ellipsoid_segment`."""
         return ellipsoid_segment(P, S, self.radii, self.quadrant)
 
+    def arc(self, P, S, samples):
+        """(3, samples) points of the wrapped path's surface part, {W}: the section's arc."""
+        return ellipsoid_segment(P, S, self.radii, self.quadrant, samples)[1]
 
-def _section_path(P, S, w, D):
+
+def _section_path(P, S, w, D, samples=0):
     """Length of the shortest path from P to S in the plane through P, S and direction ``w``,
     around the ellipsoid ``diag(D)`` on the ``w`` side: tangent, arc of the section, tangent.
+    With ``samples``, the ``(3, samples)`` points of the arc from the first tangent point to the
+    second instead (for drawing).
 
     In the coordinates ``y = x / D`` the ellipsoid is the unit sphere and the section a circle;
     affine maps keep tangency, so the tangent points are those of the circle, mapped back.
@@ -357,6 +397,9 @@ def _section_path(P, S, w, D):
 
     t1, t2 = tangent_angle(Pp), tangent_angle(Sp)
     span = ca.fmod(t1 - t2 + 4 * np.pi, 2 * np.pi)
+    if samples:
+        ts = [t1 - span * k / (samples - 1) for k in range(samples)]
+        return ca.horzcat(*[Dm * (y0 + rho * (ca.cos(t) * e1 + ca.sin(t) * e2)) for t in ts])
     nodes, weights = np.polynomial.legendre.leggauss(ARC_NODES)
     arc = 0
     for x, wk in zip(nodes, weights):
@@ -376,7 +419,7 @@ def _plane_search(D):
     return ca.Function("section_path", [P, S, b1, b2, psi], [L, g, ca.gradient(g, psi)])
 
 
-def ellipsoid_segment(P, S, radii, quadrant=None):
+def ellipsoid_segment(P, S, radii, quadrant=None, samples=0):
     """The wrap of the segment ``P -> S`` over an ellipsoid, hand_ocp's algorithm.
 
     Engagement follows OpenSim's ``WrapEllipsoid``: the segment wraps when neither end is
@@ -394,7 +437,7 @@ def ellipsoid_segment(P, S, radii, quadrant=None):
     code : casadi.SX
         2 where the segment wraps (OpenSim's ``mandatoryWrap``), else 0.
     wrapped_length : casadi.SX
-        m.
+        m; with ``samples``, the (3, samples) points of the arc instead (for drawing).
     """
     D = np.asarray(radii, float)
     Dm = ca.DM(D)
@@ -426,4 +469,6 @@ def ellipsoid_segment(P, S, radii, quadrant=None):
         _, g, H = search(P, S, b1, b2, psi)
         step = ca.if_else(H > 0, g / H, 0.1 * ca.sign(g))
         psi = psi - ca.fmin(ca.fmax(step, -0.3), 0.3)
+    if samples:
+        return ca.if_else(wraps, 2, 0), _section_path(P, S, ca.cos(psi) * b1 + ca.sin(psi) * b2, D, samples)
     return ca.if_else(wraps, 2, 0), search(P, S, b1, b2, psi)[0]

@@ -580,3 +580,39 @@ def test_inverse_dynamics_with_dependent_angles_is_opensims_at_rest_and_lagrange
         dM = sum(vi * (model.mass_matrix(qk + h * e) - model.mass_matrix(qk - h * e)) / (2 * h) for e, vi in zip(np.eye(3), vk))
         grad = np.array([(vk @ model.mass_matrix(qk + h * e) @ vk - vk @ model.mass_matrix(qk - h * e) @ vk) / (2 * h) for e in np.eye(3)])
         assert np.abs(tk - (model.mass_matrix(qk) @ ak + dM @ vk - grad / 2 + model.gravity(qk))).max() <= 1e-10
+
+
+def test_the_view_draws_opensim_paths_as_computed(sweep):
+    """The 3-D view's polylines of imported paths (cylinders of every quadrant, a sphere,
+    ellipsoids, a ConditionalPathPoint): their length is l_mt up to the chords of the arcs."""
+    from hand_ocp.viewer import scene
+
+    model = Hand.from_osim(SINGLE / "wrap_sweep.osim")
+    for theta in np.linspace(-3.0, 3.0, 13):
+        q = np.array([theta])
+        drawn = np.array([np.linalg.norm(np.diff(p, axis=0), axis=1).sum() for p in scene.path_polylines(model, q, 401)])
+        deficit = model.musculotendon_length(q) - drawn
+        # chords of 400 pieces fall short of an arc by r phi^3 / (24 n^2); OpenSim's long wraps
+        # turn by 2 pi - theta with theta signed, up to 9.3 rad here: <= 0.035 x 10^3 / 3.84e6 = 9.1e-6 m
+        assert np.all(deficit >= -1e-12) and np.all(deficit <= 9.1e-6), (theta, deficit)
+    fingers = Hand.from_osim(SINGLE / "custom_joints.osim")
+    for pip in (0.5, 1.2):  # the pulley off, then on: no arcs, the polyline is the path
+        q = np.array([0.3, 0.1, pip])
+        drawn = [np.linalg.norm(np.diff(p, axis=0), axis=1).sum() for p in scene.path_polylines(fingers, q)]
+        assert np.abs(np.array(drawn) - fingers.musculotendon_length(q)).max() <= 1e-12
+    built = scene.build(fingers, np.array([0.0, 0.1]), np.array([[0.3, 0.1, 0.5], [0.3, 0.1, 1.2]]))
+    assert built["markers"]["names"] == [] and len(built["paths"]) == 3
+
+
+def test_a_user_urdf_needs_no_actuator_limits(tmp_path):
+    """URDF demands effort and velocity on every <limit>; hand_ocp adds zeros in its own copy
+    (nothing uses them) and leaves the file as it was."""
+    from conftest import HINGE_URDF
+
+    text = HINGE_URDF.replace(" effort='1' velocity='1'", "")
+    assert "effort" not in text
+    path = tmp_path / "bare.urdf"
+    path.write_text(text)
+    model = Hand.from_urdf(path, passive="none")
+    assert model.joint_names == ["hinge_flex"] and path.read_text() == text
+    np.testing.assert_allclose(model.limits, ([-2.0], [2.0]), rtol=0, atol=0)

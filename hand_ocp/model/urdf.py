@@ -529,6 +529,11 @@ def validate_urdf(text):
     return urdf_validation.validate_urdf(text)
 
 
+def complete_limits(text):
+    """See :func:`hand_ocp.model.urdf_validation.complete_limits`."""
+    return urdf_validation.complete_limits(text)
+
+
 def write_urdf(text, path):
     """Validate and write URDF text atomically to ``path``."""
     validate_urdf(text)

@@ -56,6 +56,25 @@ def _check_tree(root):
             seen.add(link)
 
 
+def complete_limits(text):
+    """The URDF text with ``effort="0" velocity="0"`` added to every ``<limit>`` that lacks them.
+
+    URDF (and Pinocchio's parser) require both, but nothing in hand_ocp uses actuator limits:
+    a user's URDF need not invent them. The caller's file is not touched.
+    """
+    try:
+        root = ElementTree.fromstring(text)
+    except ElementTree.ParseError:
+        return text  # check_urdf_physics says what is wrong with it
+    missing = [lim for lim in root.iter("limit") if lim.get("effort") is None or lim.get("velocity") is None]
+    if not missing:
+        return text
+    for lim in missing:
+        lim.set("effort", lim.get("effort") or "0")
+        lim.set("velocity", lim.get("velocity") or "0")
+    return ElementTree.tostring(root, encoding="unicode")
+
+
 def check_urdf_physics(text):
     """Refuse, with the element named, what no hand model can be: a malformed XML file, a link
     tree that is not one tree (repeated names, missing links, two roots, loops), joints other

@@ -79,8 +79,9 @@ def path_polylines_fun(hand, samples=ARC_SAMPLES):
 
 
 def path_point_counts(hand, samples=ARC_SAMPLES):
-    """Number of drawn points of each path: its bounding points plus ``samples`` per obstacle."""
-    return [len(p.points) + samples * len(p.obstacles) for p in hand.muscle_paths]
+    """Number of drawn points of each path: its bounding points plus ``samples`` per obstacle
+    (per segment of an OpenSim wrap's range)."""
+    return [len(p.points) + samples * (len(p.obstacles) + sum(w.end - w.start for w in p.wraps)) for p in hand.muscle_paths]
 
 
 def path_polylines(hand, q, samples=ARC_SAMPLES):
@@ -114,17 +115,21 @@ def bones(hand):
                 break
             j = frames[j].parentFrame
         length = float(np.linalg.norm(data.oMf[j].translation - data.oMf[i].translation))
-        if j in body and j != i and length >= 1e-3:
+        if j in body and j != i and length >= 1e-3 and body[j] != "ground":  # an imported model's ground is no bone
             out.append((body[j], name, float(np.clip(0.05 * length, 1.5e-3, 3.5e-3))))
     return out
 
 
 def default_view(hand):
-    """Screen right and up in the base frame: fingers up (base to the mean fingertip), across the palm."""
+    """Screen right and up in the base frame: fingers up (base to the mean fingertip), across the
+    palm; against gravity where there is no fingertip to point at."""
     placements = hand.body_placements(np.zeros(hand.nq))
     tips = [n for n in hand.body_names if n.endswith("_tip")] or hand.body_names[-1:]
     up = np.mean([placements[n][:3, 3] for n in tips], axis=0) - placements[hand.body_names[0]][:3, 3]
-    up /= np.linalg.norm(up)
+    if np.linalg.norm(up) < 1e-9:  # no fingertips to point at (an imported model): against gravity
+        g = np.asarray(hand.gravity_vector, float)
+        up = -g if np.linalg.norm(g) > 0 else np.array([0.0, 0.0, 1.0])
+    up = up / np.linalg.norm(up)
     spread = [placements[n][:3, 3] for n in ("index_proximal", "little_proximal") if n in placements]
     across = spread[0] - spread[1] if len(spread) == 2 else np.cross(up, [0.0, 0.0, 1.0])
     across = across - across.dot(up) * up
@@ -182,7 +187,7 @@ def geometry(hand, q):
         "body_R": np.stack([body_T[n][:, :3, :3].reshape(-1, 9) for n in names], axis=1),
         "points": points,
         "obstacles": _obstacle_poses(body_T, _obstacles(hand)),
-        "markers": np.atleast_3d(hand.marker_positions(q)).reshape(q.shape[0], -1, 3),
+        "markers": np.atleast_3d(hand.marker_positions(q)).reshape(q.shape[0], -1, 3) if hand.geometry is not None else np.zeros((q.shape[0], 0, 3)),
     }
 
 
@@ -227,7 +232,7 @@ def build(hand, t, q, activations=None, forces=None, experimental_markers=None, 
             colours[key] = value
     pattern = np.argwhere(capacity.moment_arm_pattern(hand))
     J = np.asarray(hand.moment_arms(q)).reshape(t.size, hand.n_paths, hand.nq)
-    lo, hi = hand.pinocchio_model.lowerPositionLimit, hand.pinocchio_model.upperPositionLimit
+    lo, hi = hand.limits
     counts = path_point_counts(hand)
     starts = np.cumsum([0] + counts)[:-1]
     return {
@@ -245,7 +250,7 @@ def build(hand, t, q, activations=None, forces=None, experimental_markers=None, 
         "joints": hand.joint_names, "q_deg": pack(np.degrees(q)), "limits_deg": np.degrees(np.column_stack([lo, hi])).tolist(),
         "l_mt_mm": pack(hand.musculotendon_length(q).reshape(t.size, -1) * 1e3),
         "moment_arm_pattern": pattern.tolist(), "moment_arms_mm": pack(J[:, pattern[:, 0], pattern[:, 1]] * 1e3),
-        "markers": {"names": [m.name for m in hand.marker_set], "model": pack(g["markers"], "i2", scale),
+        "markers": {"names": [m.name for m in hand.marker_set] if hand.geometry is not None else [], "model": pack(g["markers"], "i2", scale),
                     "experimental": None if exp is None else pack(exp, "i2", scale)},
     }  # fmt: skip
 
