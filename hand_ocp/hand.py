@@ -547,7 +547,7 @@ class Hand:
         """``normalised_muscle_length(q) -> l_m / l_m,o`` (Eqs 3.19a, 3.24)."""
         hp = self.hill_parameters
         return self._function("normalised_muscle_length", "q", "l_m_norm",
-                              lambda q: (self._length_expr(q) - ca.DM(hp.tendon_slack_length)) / ca.DM(hp.optimal_fiber_length))  # fmt: skip
+                              lambda q: musculotendon_dynamics.normalised_fibre_length(self._length_expr(q), hp))  # fmt: skip
 
     def normalised_muscle_length(self, q):
         """``l_m / l_m,o`` of every path, shape (n_paths,) or (T, n_paths)."""

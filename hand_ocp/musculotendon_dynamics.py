@@ -3,7 +3,11 @@
 With a rigid tendon and zero pennation (Eq 3.19) ``l_m = l_mt - l_t,o`` and
 ``ldot_m = ldot_mt``; the force of one musculotendon path is (Eq 3.21)
 
-    F_mt = F_max (u f_l^ce(l_m) f_v^ce(u, ldot_m) + f_l^pe(l_m)),
+    F_mt = F_max (u f_l^ce(l_m) f_v^ce(u, ldot_m) + f_l^pe(l_m)).
+
+A path with a pennation angle ``alpha_o`` at ``l_m,o`` (an imported OpenSim muscle) keeps a
+constant thickness: ``l_m = sqrt((l_mt - l_t,o)^2 + (l_m,o sin alpha_o)^2)``,
+``ldot_m = ldot_mt cos alpha`` and ``F_mt = cos alpha F_max (...)`` (:func:`fibre_length_expr`).
 
 with ``F_max = S PCSA`` (Eq 3.22), the piecewise active force-length curve with sigmoid
 tails of Eq 3.23 (Hu 2016), the force-velocity curve of Eq 3.25 (Winters 1990) with the
@@ -80,14 +84,19 @@ class HillParameters:
         ``l_m,o``, m.
     tendon_slack_length : numpy.ndarray, shape (n,)
         ``l_t,o`` (Eq 3.28), m.
+    pennation_angle : numpy.ndarray, shape (n,)
+        ``alpha_o`` at ``l_m,o``, rad (0 for the thesis' paths, Eq 3.19): see :func:`fibre_length_expr`.
     """
 
     max_isometric_force: np.ndarray
     optimal_fiber_length: np.ndarray
     tendon_slack_length: np.ndarray
+    pennation_angle: np.ndarray = None
 
     def __post_init__(self):
-        for name in ("max_isometric_force", "optimal_fiber_length", "tendon_slack_length"):
+        if self.pennation_angle is None:
+            object.__setattr__(self, "pennation_angle", np.zeros(np.shape(self.optimal_fiber_length)))
+        for name in ("max_isometric_force", "optimal_fiber_length", "tendon_slack_length", "pennation_angle"):
             object.__setattr__(self, name, readonly(getattr(self, name)))
 
     @classmethod
@@ -112,11 +121,11 @@ class HillParameters:
         else:
             by_range = operating_range_slack_lengths(*l_mt_range, l_mt_rest, l_mo)[0]
             slack = by_range if ranged is None else np.where(ranged, by_range, tendon_slack_lengths(l_mt_rest, l_mo))
-        return cls(F, l_mo, np.where(np.isnan(given), slack, given))
+        return cls(F, l_mo, np.where(np.isnan(given), slack, given), np.array([p.hill.get("pennation_angle", 0.0) for p in paths]))
 
     def subset(self, index):
         """The parameters of the paths ``index`` (a list of path indices)."""
-        return HillParameters(self.max_isometric_force[index], self.optimal_fiber_length[index], self.tendon_slack_length[index])
+        return HillParameters(self.max_isometric_force[index], self.optimal_fiber_length[index], self.tendon_slack_length[index], self.pennation_angle[index])
 
 
 def check_activations(u, n_paths):
@@ -190,6 +199,32 @@ def tendon_slack_lengths(l_mt_rest, optimal_fiber_length):
     return np.asarray(l_mt_rest, float) - np.asarray(optimal_fiber_length, float)
 
 
+def fibre_length_expr(l_mt, params):
+    """Fibre lengths and the cosines of their pennation, ``(l_m, cos alpha)``, SX (n, 1) each.
+
+    Rigid tendon, constant muscle thickness ``h = l_m,o sin alpha_o`` (as OpenSim's rigid-tendon
+    muscles have it): ``l_m cos alpha = l_mt - l_t,o`` and ``l_m sin alpha = h``, so
+    ``l_m = sqrt((l_mt - l_t,o)^2 + h^2)``. With ``alpha_o = 0`` (the thesis, Eq 3.19a)
+    ``l_m = l_mt - l_t,o`` and ``cos alpha = 1`` exactly.
+    """
+    along = l_mt - ca.DM(params.tendon_slack_length)
+    lengths, cosines = [], []
+    for i, alpha in enumerate(np.asarray(params.pennation_angle, float)):
+        if alpha == 0.0:
+            lengths.append(along[i])
+            cosines.append(ca.SX(1))
+        else:
+            l_m = ca.sqrt(along[i] ** 2 + (params.optimal_fiber_length[i] * np.sin(alpha)) ** 2)
+            lengths.append(l_m)
+            cosines.append(along[i] / l_m)
+    return ca.vertcat(*lengths), ca.vertcat(*cosines)
+
+
+def normalised_fibre_length(l_mt, params):
+    """``l_m / l_m,o`` (Eqs 3.19a, 3.24; with pennation, :func:`fibre_length_expr`), SX."""
+    return fibre_length_expr(l_mt, params)[0] / ca.DM(params.optimal_fiber_length)
+
+
 def muscle_force_expr(u, l_mt, ldot_mt, params, model="hill"):
     """Musculotendon forces ``F_mt`` (Eq 3.21), N, as a CasADi expression.
 
@@ -209,12 +244,13 @@ def muscle_force_expr(u, l_mt, ldot_mt, params, model="hill"):
     if model != "hill":
         raise ValueError(f"model must be 'hill' or 'ideal', got {model!r}")
     l_mo = ca.DM(params.optimal_fiber_length)
-    l_norm = (l_mt - ca.DM(params.tendon_slack_length)) / l_mo  # Eqs 3.19a, 3.24
+    l_m, cosine = fibre_length_expr(l_mt, params)
+    l_norm = l_m / l_mo  # Eqs 3.19a, 3.24
     out = []
     for i in range(u.shape[0]):
         fl = active_force_length(l_norm[i])
-        fv = force_velocity(u[i], ldot_mt[i], l_mo[i])  # Eq 3.19b: ldot_m = ldot_mt
-        out.append(F_max[i] * (u[i] * fl * fv + passive_force_length(l_norm[i])))
+        fv = force_velocity(u[i], cosine[i] * ldot_mt[i], l_mo[i])  # Eq 3.19b: ldot_m = ldot_mt cos alpha
+        out.append(cosine[i] * F_max[i] * (u[i] * fl * fv + passive_force_length(l_norm[i])))
     return ca.vertcat(*out)
 
 

@@ -21,10 +21,10 @@ libcasadi clashes with CasADi's). What is read, and how:
   ``CoordinateSet`` order (dependent and locked ones left out); ranges become their limits.
 * **Muscles** (``Thelen2003Muscle``, ``Millard2012EquilibriumMuscle``,
   ``DeGrooteFregly2016Muscle``, ``Schutte1993Muscle``): max isometric force, optimal fibre
-  length, tendon slack length (used as given), pennation at optimal and max contraction
-  velocity (recorded). hand_ocp's rigid-tendon Hill model of thesis §3.2.2 is used for every
-  type: tendon compliance, pennation and each type's own curves are approximated by it (the
-  import report says so per muscle).
+  length, tendon slack length (used as given), pennation at optimal (used: constant
+  thickness) and max contraction velocity (recorded). hand_ocp's rigid-tendon Hill model of
+  thesis §3.2.2 is used for every type: tendon compliance and each type's own curves are
+  approximated by it (the import report says so per muscle).
 * **Paths**: ``PathPoint`` and ``ConditionalPathPoint`` (on while its coordinate is in range,
   OpenSim's 1e-5 rad margin included) on bodies; on paths with one wrap object, ``WrapCylinder`` (any
   quadrant) and ``WrapSphere`` (quadrant ``all``: the great circle) by OpenSim's rules, and
@@ -507,8 +507,8 @@ def _muscle(m, bodies, wrap_objects, link_from_body, unsupported_wraps, source, 
             report.append(("PathWrap", f"{m.get('name')}/{name}", "approximated", f"WrapEllipsoid over points {start + 1}-{end + 1}: where OpenSim wraps, "
                            "the shortest planar path, not OpenSim's heuristic plane (docs/osim.md: 1e-4 m to a few mm)"))  # fmt: skip
     hill = _hill(m, where, source)
-    report.append((m.tag, m.get("name"), "approximated", f"rigid-tendon Hill model of thesis §3.2.2 in place of {APPROXIMATED[m.tag]}; "
-                   f"pennation {hill['pennation_angle']:.3f} rad and max contraction velocity {hill['max_contraction_velocity']:g} l_m,o/s recorded, not used"))  # fmt: skip
+    report.append((m.tag, m.get("name"), "approximated", f"rigid-tendon Hill model of thesis §3.2.2 with pennation {hill['pennation_angle']:.3f} rad "
+                   f"(constant thickness) in place of {APPROXIMATED[m.tag]}; max contraction velocity {hill['max_contraction_velocity']:g} l_m,o/s recorded, not used"))  # fmt: skip
     return MusclePath(m.get("name"), m.get("name"), None, tuple(points), hill=hill, wraps=tuple(wraps))
 
 

@@ -616,3 +616,22 @@ def test_a_user_urdf_needs_no_actuator_limits(tmp_path):
     model = Hand.from_urdf(path, passive="none")
     assert model.joint_names == ["hinge_flex"] and path.read_text() == text
     np.testing.assert_allclose(model.limits, ([-2.0], [2.0]), rtol=0, atol=0)
+
+
+def test_an_imported_pennation_angle_keeps_the_muscle_thickness(arm):
+    """TRIlong has 0.209 rad at l_m,o: the fibre is the hypotenuse of (l_mt - l_t,o) and the
+    constant thickness l_m,o sin alpha_o, and only F_m cos alpha reaches the tendon."""
+    from hand_ocp import musculotendon_dynamics as md
+
+    i, q, u = arm.path_names.index("TRIlong"), np.array([0.4, 1.2]), np.full(arm.n_paths, 0.6)
+    hp = arm.hill_parameters
+    alpha0, l_mo, l_ts, F_max = hp.pennation_angle[i], hp.optimal_fiber_length[i], hp.tendon_slack_length[i], hp.max_isometric_force[i]
+    assert abs(alpha0 - 0.20943951) <= 1e-12
+    along = arm.musculotendon_length(q)[i] - l_ts
+    l_m = math.hypot(along, l_mo * math.sin(alpha0))
+    cos_alpha = along / l_m
+    assert abs(arm.normalised_muscle_length(q)[i] - l_m / l_mo) <= 1e-15
+    f_l, f_v, f_pe = (float(x) for x in (md.active_force_length(l_m / l_mo), md.force_velocity(0.6, 0.0, l_mo), md.passive_force_length(l_m / l_mo)))
+    expected = cos_alpha * F_max * (0.6 * f_l * f_v + f_pe)
+    assert abs(arm.muscle_force(u, q, np.zeros(2))[i] - expected) <= 1e-9 * F_max
+    assert 0.95 < cos_alpha < 0.99  # a real effect: 1-5 % of the force
