@@ -41,8 +41,7 @@ def cmd_model(args):
     from hand_ocp.model import urdf
 
     hand = _hand(args)
-    path = urdf.write_urdf(hand.urdf_text, args.out)
-    print(f"wrote {path}: {hand.description}, {hand.nq} DoF")
+    print(f"wrote {urdf.write_urdf(hand.urdf_text, args.out)}: {hand.description}, {hand.nq} DoF")
 
 
 def cmd_info(args):
@@ -52,14 +51,12 @@ def cmd_info(args):
     from hand_ocp import __version__, symbolic
     from hand_ocp.reports import markdown
 
-    print(f"hand_ocp {__version__}; pinocchio {pinocchio.__version__}; casadi {casadi.__version__}")
-    print(f"symbolic backend: {symbolic.backend_name()}")
-    hand = _hand(args)
-    print(f"model: {hand.description}, {hand.nq} DoF, URDF {hand.urdf_path}")
-    start = time.monotonic()
-    f = hand.inverse_dynamics_fun()  # builds (or loads) the symbolic Functions
-    print(f"symbolic functions ready in {time.monotonic() - start:.1f} s: {f.name()} with {f.n_instructions()} instructions")
-    print(markdown.format_dof_table(hand))
+    print(f"hand_ocp {__version__}; pinocchio {pinocchio.__version__}; casadi {casadi.__version__}\nsymbolic backend: {symbolic.backend_name()}")
+    hand = _muscle_hand(args)  # check: load and report, run nothing; info: also build the symbolic Functions
+    if args.command == "info":
+        start, f = time.monotonic(), hand.inverse_dynamics_fun()
+        print(f"model URDF {hand.urdf_path}; symbolic functions ready in {time.monotonic() - start:.1f} s: {f.name()} with {f.n_instructions()} instructions")
+    print("\n".join(markdown.model_summary(hand)))
 
 
 def cmd_demo(args):
@@ -471,7 +468,8 @@ COMMANDS = {
     "demo": (cmd_demo, "the default hand: thesis figures, then synthetic markers through the whole pipeline", (),
              [_arg("--out", default="demo_output", help=_OUT_DIR)]),
     "model": (cmd_model, "write a hand URDF", (_model_options,), [_arg("--out", required=True, help="output .urdf file")]),
-    "info": (cmd_info, "print versions, the symbolic backend and the DoF table", (_model_options,), []),
+    "info": (cmd_info, "print versions, the symbolic backend and the DoF table", (_muscle_model_options,), []),
+    "check": (cmd_info, "load a model (--urdf/--muscles, --osim or a generated hand) and say what it holds, running nothing", (_muscle_model_options,), []),
     "moment-arms": (cmd_moment_arms, "write l_mt, ldot_mt and J over a motion (CSV + NPZ)", (_muscle_model_options, _motion_options), [
         _arg("--out", required=True, help="output path; .csv and .npz are written"),
         _arg("--method", choices=("ad", "fd", "fd-central"), default="ad",

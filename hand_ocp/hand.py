@@ -168,13 +168,11 @@ class Hand:
         return cls.from_geometry(geometry, upper_limb=True, gravity=gravity, description=f"33-DoF {side} upper limb", passive=passive)
 
     @classmethod
-    def from_urdf(cls, path, gravity=DEFAULT_GRAVITY, side="right", muscles=None, passive="thesis"):
-        """Any URDF with revolute joints (and optionally a muscle file).
-
-        ``passive="thesis"`` applies Tables 2.6/2.8 to joints named as hand_ocp's;
-        ``"none"`` turns passive torques off. ``scaled`` muscle-file coordinates need the
-        file's ``[reference_lengths]`` table.
-        """
+    def from_urdf(cls, path, gravity=None, side="right", muscles=None, passive=None):
+        """Any URDF with revolute joints (and optionally a muscle file). ``gravity`` and ``passive``
+        (``"thesis"``: Tables 2.6/2.8 by joint name; ``"none"``; a file) default to a version-2
+        muscle file's, else to :data:`DEFAULT_GRAVITY` and ``"thesis"`` (docs/muscle_file.md)."""
+        gravity, passive = muscle_file.model_defaults(muscles, gravity, passive, DEFAULT_GRAVITY)
         path = Path(path)
         try:
             text = path.read_text(encoding="utf-8")
@@ -184,7 +182,7 @@ class Hand:
         return cls(full, urdf_path=path if full == text else None, gravity=gravity, side=side, description=f"URDF {path.name}", muscles=muscles, passive=passive)
 
     @classmethod
-    def from_files(cls, urdf_path, muscles, gravity=DEFAULT_GRAVITY, side="right", passive="thesis"):
+    def from_files(cls, urdf_path, muscles, gravity=None, side="right", passive=None):
         """A user model: a URDF and a muscle file (format of :mod:`hand_ocp.model.muscle_file`)."""
         return cls.from_urdf(urdf_path, gravity=gravity, side=side, muscles=muscles, passive=passive)
 

@@ -243,6 +243,8 @@ def muscle_force_expr(u, l_mt, ldot_mt, params, model="hill"):
         return F_max * u
     if model != "hill":
         raise ValueError(f"model must be 'hill' or 'ideal', got {model!r}")
+    if np.isnan(params.optimal_fiber_length).any():
+        raise ValueError("some paths have no optimal_fiber_length (a version-2 muscle file may leave it out): only model='ideal' applies")
     l_mo = ca.DM(params.optimal_fiber_length)
     l_m, cosine = fibre_length_expr(l_mt, params)
     l_norm = l_m / l_mo  # Eqs 3.19a, 3.24

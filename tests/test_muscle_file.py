@@ -115,3 +115,47 @@ def test_the_format_page_example_loads_and_means_what_it_says(tmp_path):
     assert J[1] < -0.005  # the extensor, on the other side
     assert model.wrapping(np.array([0.5])).tolist() == [0]  # flexed, the flexor clears it
     assert model.hill_parameters.max_isometric_force.tolist() == [35.0, 28.000000000000004]
+
+
+def test_version_2_carries_gravity_passive_torques_and_the_muscles_own_numbers(tmp_path):
+    """docs/muscle_file.md's version-2 example: gravity and passive torques from the file (never
+    by joint name), no roles, forces and slack lengths as data, pennation used, and a path with
+    no optimal fibre length that serves the ideal model only."""
+    import math
+    import re
+
+    import numpy as np
+
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "muscle_file.md").read_text()
+    (tmp_path / "hinge.urdf").write_text(re.findall(r"```xml\n(.*?)```", doc, flags=re.S)[0])
+    (tmp_path / "v2.toml").write_text(re.findall(r"```toml\n(.*?)```", doc, flags=re.S)[1])
+    model = Hand.from_files(tmp_path / "hinge.urdf", tmp_path / "v2.toml")
+    np.testing.assert_array_equal(model.gravity_vector, [0.0, -9.81, 0.0])
+    np.testing.assert_array_equal(model.passive_torque(np.ones(1), np.ones(1)), [0.0])
+    assert [p.role for p in model.muscle_paths] == [None, None]
+    hp = model.hill_parameters
+    assert hp.max_isometric_force.tolist() == [40.0, 30.0] and hp.tendon_slack_length[0] == 0.065
+    assert hp.pennation_angle.tolist() == [0.1, 0.0] and math.isnan(hp.optimal_fiber_length[1])
+    q, u = np.zeros(1), np.array([0.5, 0.5])
+    np.testing.assert_allclose(model.muscle_force(u, q, np.zeros(1), model="ideal"), [20.0, 15.0], rtol=0, atol=1e-12)
+    with pytest.raises(ValueError, match="no optimal_fiber_length .* only model='ideal'"):
+        model.muscle_force(u, q, np.zeros(1))
+    # the arguments still override the file
+    other = Hand.from_files(tmp_path / "hinge.urdf", tmp_path / "v2.toml", gravity=(0, 0, -9.81), passive="thesis")
+    np.testing.assert_array_equal(other.gravity_vector, [0.0, 0.0, -9.81])
+
+
+@pytest.mark.parametrize("edit, message", [
+    ({"max_isometric_force": -1.0}, "'max_isometric_force': must be positive"),
+    ({"pcsa": 1e-4}, "exactly one of 'max_isometric_force'"),
+    ({"pennation_angle": 2.0}, "'pennation_angle': must be in"),
+    ({"tendon_slack": 0.1}, "unknown field"),
+])
+def test_version_2_hill_tables_are_checked(tmp_path, edit, message):
+    import re
+
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "muscle_file.md").read_text()
+    data = tomllib.loads(re.findall(r"```toml\n(.*?)```", doc, flags=re.S)[1])
+    data["paths"][1]["hill"].update(edit)
+    with pytest.raises(muscle_file.MuscleFileError, match=message):
+        muscle_file.parse(data, {"base", "arm"}, source="v2.toml")

@@ -635,3 +635,20 @@ def test_an_imported_pennation_angle_keeps_the_muscle_thickness(arm):
     expected = cos_alpha * F_max * (0.6 * f_l * f_v + f_pe)
     assert abs(arm.muscle_force(u, q, np.zeros(2))[i] - expected) <= 1e-9 * F_max
     assert 0.95 < cos_alpha < 0.99  # a real effect: 1-5 % of the force
+
+
+def test_check_loads_a_model_and_says_what_it_holds_or_why_not(tmp_path, capsys):
+    from hand_ocp.cli import main
+
+    assert main(["check", "--osim", str(SINGLE / "dependent.osim")]) == 0
+    out = capsys.readouterr().out
+    assert "3 coordinates" in out and "mcp_flex" in out and "3 musculotendon paths" in out and "approximated: Thelen2003Muscle flexor" in out
+    assert main(["check", "--osim", str(ARM26)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "TRIlong: wrap object TRIlonghh" in err
+    (tmp_path / "bad.toml").write_text('format = "hand_ocp.muscles"\nversion = 2\n[[paths]]\nname = "m"\nmuscle = "m"\npoints = []\n')
+    from conftest import HINGE_URDF
+
+    (tmp_path / "hinge.urdf").write_text(HINGE_URDF)
+    assert main(["check", "--urdf", str(tmp_path / "hinge.urdf"), "--muscles", str(tmp_path / "bad.toml")]) == 2
+    assert "needs at least 2 points" in capsys.readouterr().err

@@ -53,6 +53,10 @@ from hand_ocp.musculotendon_paths import MAX_MOVING_DEGREE, MusclePath, Obstacle
 
 FORMAT = "hand_ocp.muscles"
 VERSION = 1
+#: Versions this hand_ocp reads: 1, and 2 (docs/muscle_file.md: gravity and passive torques in
+#: the file, ``role`` optional, ``max_isometric_force``, slack, pennation and maximum contraction
+#: velocity as data, Hill parameters optional for ``model="ideal"``).
+VERSIONS = (1, 2)
 ROLES = ("flexor", "extensor", "intrinsic")
 MIRROR = np.diag([1.0, -1.0, 1.0])
 #: m: a bounding point farther than this from its link's origin is an error (a humerus is ~0.3 m).
@@ -123,8 +127,9 @@ def parse(data, bodies, reference_lengths=None, side="right", source="muscle fil
     """
     if data.get("format") != FORMAT:
         raise MuscleFileError(f"{source}: 'format' must be \"{FORMAT}\", got {data.get('format')!r}")
-    if data.get("version") != VERSION:
-        raise MuscleFileError(f"{source}: unsupported 'version' {data.get('version')!r} (this hand_ocp reads {VERSION})")
+    if data.get("version") not in VERSIONS:
+        raise MuscleFileError(f"{source}: unsupported 'version' {data.get('version')!r} (this hand_ocp reads {', '.join(map(str, VERSIONS))})")
+    v2 = data["version"] == 2
     lengths = dict(reference_lengths or {})
     for body, value in data.get("reference_lengths", {}).items():
         lengths[body] = _scalar(value, f"{source}: reference_lengths.{body}")
@@ -143,15 +148,15 @@ def parse(data, bodies, reference_lengths=None, side="right", source="muscle fil
             raise MuscleFileError(f"{where}: duplicate path name")
         seen.add(name)
         muscle = _require(raw, "muscle", where)
-        role = _require(raw, "role", where)
-        if role not in ROLES:
+        role = raw.get("role") if v2 else _require(raw, "role", where)
+        if role not in ROLES and not (v2 and role is None):
             raise MuscleFileError(f"{where}, field 'role': must be one of {ROLES}, got {role!r}")
         raw_points = _require(raw, "points", where)
         if not isinstance(raw_points, list):
             raise MuscleFileError(f"{where}, field 'points': must be an array")
         points, index_map = _parse_points(ctx, raw_points, where)
         obstacles = _parse_obstacles(ctx, raw.get("obstacles", []), raw_points, index_map, where)
-        hill = _parse_hill(data, raw["hill"], f"{where}, hill", name, source) if "hill" in raw else None
+        hill = (_parse_hill_v2 if v2 else _parse_hill)(data, raw["hill"], f"{where}, hill", name, source) if "hill" in raw else None
         out.append(MusclePath(name, muscle, role, points, obstacles, hill))
     return out
 
@@ -262,6 +267,56 @@ def _parse_hill(data, rh, hw, name, source):
     if stress <= 0:
         raise MuscleFileError(f"{source}: max_stress must be positive, got {stress}")
     return {"pcsa": pcsa, "optimal_fiber_length": l_mo, "max_isometric_force": stress * pcsa, "source": str(rh.get("source", ""))}
+
+
+#: Optional numbers of a version-2 ``[paths.hill]`` table, with their ranges.
+HILL_V2 = {"optimal_fiber_length": (0.0, None), "tendon_slack_length": (0.0, None), "pennation_angle": (0.0, math.pi / 2), "max_contraction_velocity": (0.0, None)}
+
+
+def _parse_hill_v2(data, rh, hw, name, source):
+    """Version 2: ``max_isometric_force`` (N) or ``pcsa`` with ``max_stress``; the rest optional."""
+    if ("max_isometric_force" in rh) == ("pcsa" in rh):
+        raise MuscleFileError(f"{hw}: give exactly one of 'max_isometric_force' (N) or 'pcsa' (m², with a top-level max_stress)")
+    if "pcsa" in rh:
+        hill = _parse_hill(data, {"optimal_fiber_length": rh.get("optimal_fiber_length", 1.0), **rh}, hw, name, source)
+    else:
+        force = _scalar(rh["max_isometric_force"], f"{hw}, field 'max_isometric_force'")
+        if force <= 0:
+            raise MuscleFileError(f"{hw}, field 'max_isometric_force': must be positive, got {force}")
+        hill = {"max_isometric_force": force, "source": str(rh.get("source", ""))}
+    hill["optimal_fiber_length"] = math.nan  # model="ideal" needs none of these
+    for key, (lo, hi) in HILL_V2.items():
+        if key in rh:
+            value = _scalar(rh[key], f"{hw}, field '{key}'")
+            if not (value > lo or (key == "pennation_angle" and value == 0)) or (hi is not None and value >= hi):
+                raise MuscleFileError(f"{hw}, field '{key}': must be in {'[' if key == 'pennation_angle' else '('}{lo}, {hi if hi is not None else 'inf'}), got {value}")
+            hill[key] = value
+    unknown = sorted(set(rh) - set(HILL_V2) - {"max_isometric_force", "pcsa", "source"})
+    if unknown:
+        raise MuscleFileError(f"{hw}: unknown field(s) {', '.join(unknown)}")
+    return hill
+
+
+def model_defaults(path, gravity, passive, default_gravity):
+    """``(gravity, passive)`` for a model built with muscle file ``path``: the arguments where
+    given (not None), else a version-2 file's ``gravity`` (m/s²) and ``passive``
+    (``"thesis"``, ``"none"`` or a passive-parameter file, relative to the muscle file), else
+    ``default_gravity`` and, by version, ``"thesis"`` (1: by joint name, as before) or ``"none"`` (2)."""
+    data = {}
+    if path is not None and (gravity is None or passive is None):
+        try:
+            with open(path, "rb") as handle:
+                data = tomllib.load(handle)
+        except (OSError, tomllib.TOMLDecodeError):
+            data = {}  # load() reports what is wrong with the file
+    v2 = data.get("version") == 2
+    if gravity is None:
+        gravity = _vector(data["gravity"], f"{Path(path).name}: gravity") if v2 and "gravity" in data else default_gravity
+    if passive is None:
+        passive = data.get("passive", "none") if v2 else "thesis"
+        if passive not in ("thesis", "none"):
+            passive = str(Path(path).parent / passive)
+    return gravity, passive
 
 
 def load(path, bodies, reference_lengths=None, side="right", on_chain=None, rest_placements=None):

@@ -23,6 +23,19 @@ def format_dof_table(hand):
     return "\n".join(lines)
 
 
+def model_summary(hand):
+    """What a model holds, as text lines (``hand-ocp check``): the coordinates, gravity, passive
+    torques, paths and their wrap objects, Hill parameters, and what an import approximated."""
+    lines = [f"model: {hand.description}; {hand.nq} coordinates, {len(hand.body_names)} links; gravity {np.round(hand.gravity_vector, 6).tolist()} m/s²",
+             format_dof_table(hand)]  # fmt: skip
+    if hand.muscle_paths:
+        wraps = sum(len(p.obstacles) + len(p.wraps) for p in hand.muscle_paths)
+        hill = "Hill parameters for all" if all(p.hill for p in hand.muscle_paths) else "Hill parameters missing for some"
+        lines.append(f"{hand.n_paths} musculotendon paths of {len(hand.muscles)} muscles, {wraps} wrap objects; {hill}")
+    lines += [f"{status}: {kind} {name}: {detail}" for kind, name, status, detail in hand.import_report if status != "mapped"]
+    return lines
+
+
 def format_report(report, hand):
     """The comparison with thesis §2.3.2 as text."""
     g = hand.gravity_vector

@@ -101,15 +101,15 @@ def sweep(hand, n=181):
 def dof_table(hand):
     """Rows (index, name, label, lower °, upper °, passive, range source, passive torque) of the DoFs."""
     rows = []
-    model = hand.pinocchio_model
+    lower, upper = hand.limits
     for i, name in enumerate(hand.joint_names):
         dof = hand.dofs[i] if hand.dofs is not None else None
         rows.append({
             "q": i + 1,
             "name": name,
             "label": dof.label if dof else "",
-            "lower_deg": float(np.degrees(model.lowerPositionLimit[i])),
-            "upper_deg": float(np.degrees(model.upperPositionLimit[i])),
+            "lower_deg": float(np.degrees(lower[i])),
+            "upper_deg": float(np.degrees(upper[i])),
             "passive": bool(dof.passive) if dof else False,
             "range_source": dof.limit_source if dof else "URDF",
             "passive_torque": hand.passive_parameters.sources[i],
