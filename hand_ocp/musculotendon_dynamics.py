@@ -86,17 +86,24 @@ class HillParameters:
         ``l_t,o`` (Eq 3.28), m.
     pennation_angle : numpy.ndarray, shape (n,)
         ``alpha_o`` at ``l_m,o``, rad (0 for the thesis' paths, Eq 3.19): see :func:`fibre_length_expr`.
+    passive_fiber_force : numpy.ndarray of float, shape (n,)
+        1 where the passive fibre force of Eq 3.27 acts (the default), 0 where it is off
+        (OpenSim's ``ignore_passive_fiber_force``; a version-2 muscle file's ``passive_fiber_force = false``).
     """
 
     max_isometric_force: np.ndarray
     optimal_fiber_length: np.ndarray
     tendon_slack_length: np.ndarray
     pennation_angle: np.ndarray = None
+    passive_fiber_force: np.ndarray = None
 
     def __post_init__(self):
+        n = np.shape(self.optimal_fiber_length)
         if self.pennation_angle is None:
-            object.__setattr__(self, "pennation_angle", np.zeros(np.shape(self.optimal_fiber_length)))
-        for name in ("max_isometric_force", "optimal_fiber_length", "tendon_slack_length", "pennation_angle"):
+            object.__setattr__(self, "pennation_angle", np.zeros(n))
+        if self.passive_fiber_force is None:
+            object.__setattr__(self, "passive_fiber_force", np.ones(n))
+        for name in ("max_isometric_force", "optimal_fiber_length", "tendon_slack_length", "pennation_angle", "passive_fiber_force"):
             object.__setattr__(self, name, readonly(getattr(self, name)))
 
     @classmethod
@@ -121,11 +128,13 @@ class HillParameters:
         else:
             by_range = operating_range_slack_lengths(*l_mt_range, l_mt_rest, l_mo)[0]
             slack = by_range if ranged is None else np.where(ranged, by_range, tendon_slack_lengths(l_mt_rest, l_mo))
-        return cls(F, l_mo, np.where(np.isnan(given), slack, given), np.array([p.hill.get("pennation_angle", 0.0) for p in paths]))
+        return cls(F, l_mo, np.where(np.isnan(given), slack, given), np.array([p.hill.get("pennation_angle", 0.0) for p in paths]),
+                   np.array([float(p.hill.get("passive_fiber_force", True)) for p in paths]))  # fmt: skip
 
     def subset(self, index):
         """The parameters of the paths ``index`` (a list of path indices)."""
-        return HillParameters(self.max_isometric_force[index], self.optimal_fiber_length[index], self.tendon_slack_length[index], self.pennation_angle[index])
+        return HillParameters(self.max_isometric_force[index], self.optimal_fiber_length[index], self.tendon_slack_length[index], self.pennation_angle[index],
+                              self.passive_fiber_force[index])  # fmt: skip
 
 
 def check_activations(u, n_paths):
@@ -252,7 +261,8 @@ def muscle_force_expr(u, l_mt, ldot_mt, params, model="hill"):
     for i in range(u.shape[0]):
         fl = active_force_length(l_norm[i])
         fv = force_velocity(u[i], cosine[i] * ldot_mt[i], l_mo[i])  # Eq 3.19b: ldot_m = ldot_mt cos alpha
-        out.append(cosine[i] * F_max[i] * (u[i] * fl * fv + passive_force_length(l_norm[i])))
+        passive = passive_force_length(l_norm[i]) if params.passive_fiber_force[i] else 0.0
+        out.append(cosine[i] * F_max[i] * (u[i] * fl * fv + passive))
     return ca.vertcat(*out)
 
 

@@ -443,6 +443,7 @@ def _hill(m, where, source):
     hill = {key: value(key, *tags) for key, tags in (("max_isometric_force", ()), ("optimal_fiber_length", ()), ("tendon_slack_length", ()),
                                                      ("pennation_angle", ("pennation_angle_at_optimal", "pennation_angle")), ("max_contraction_velocity", ()))}  # fmt: skip
     hill["source"] = f"OpenSim {m.tag} in {source}"
+    hill["passive_fiber_force"] = _text(m, "ignore_passive_fiber_force", "false").lower() != "true"
     for key in ("max_isometric_force", "optimal_fiber_length", "tendon_slack_length"):
         if not hill[key] > 0:
             raise OsimError(f"{where}: {key} must be > 0, got {hill[key]}")

@@ -140,6 +140,19 @@ def test_version_2_carries_gravity_passive_torques_and_the_muscles_own_numbers(t
     np.testing.assert_allclose(model.muscle_force(u, q, np.zeros(1), model="ideal"), [20.0, 15.0], rtol=0, atol=1e-12)
     with pytest.raises(ValueError, match="no optimal_fiber_length .* only model='ideal'"):
         model.muscle_force(u, q, np.zeros(1))
+    # no passive fibre force on the flexor, stretched past l_m,o in extension: u = 0 gives 0 N,
+    # where the same muscle with it on pulls
+    from dataclasses import replace
+
+    import casadi as ca
+
+    from hand_ocp import musculotendon_dynamics as md
+
+    assert hp.passive_fiber_force.tolist() == [0.0, 1.0]
+    flexor, l_mt = hp.subset([0]), ca.DM(model.musculotendon_length(np.array([-1.5]))[:1])
+    assert model.normalised_muscle_length(np.array([-1.5]))[0] > 1.2
+    assert float(md.muscle_force_expr(ca.DM([0.0]), l_mt, ca.DM([0.0]), flexor)) == 0.0
+    assert float(md.muscle_force_expr(ca.DM([0.0]), l_mt, ca.DM([0.0]), replace(flexor, passive_fiber_force=np.ones(1)))) > 1.0
     # the arguments still override the file
     other = Hand.from_files(tmp_path / "hinge.urdf", tmp_path / "v2.toml", gravity=(0, 0, -9.81), passive="thesis")
     np.testing.assert_array_equal(other.gravity_vector, [0.0, 0.0, -9.81])

@@ -291,7 +291,11 @@ def _parse_hill_v2(data, rh, hw, name, source):
             if not (value > lo or (key == "pennation_angle" and value == 0)) or (hi is not None and value >= hi):
                 raise MuscleFileError(f"{hw}, field '{key}': must be in {'[' if key == 'pennation_angle' else '('}{lo}, {hi if hi is not None else 'inf'}), got {value}")
             hill[key] = value
-    unknown = sorted(set(rh) - set(HILL_V2) - {"max_isometric_force", "pcsa", "source"})
+    if "passive_fiber_force" in rh:
+        if not isinstance(rh["passive_fiber_force"], bool):
+            raise MuscleFileError(f"{hw}, field 'passive_fiber_force': must be true or false, got {rh['passive_fiber_force']!r}")
+        hill["passive_fiber_force"] = rh["passive_fiber_force"]
+    unknown = sorted(set(rh) - set(HILL_V2) - {"max_isometric_force", "pcsa", "source", "passive_fiber_force"})
     if unknown:
         raise MuscleFileError(f"{hw}: unknown field(s) {', '.join(unknown)}")
     return hill
