@@ -113,6 +113,15 @@ def cmd_export_functions(args):
     print(f"wrote {args.out}: {', '.join(f.name() for f in funs)} as .casadi, C source and libhand_ocp_muscles.so")
 
 
+def cmd_import_osim(args):
+    from hand_ocp import osim
+    from hand_ocp.reports import export
+
+    imported = osim.read(args.model, unsupported_wraps="drop" if args.drop_unsupported_wraps else "error")
+    names = export.write_osim_import(imported, args.model, _check_out_folder(Path(args.out), "import-osim"))
+    print(f"wrote {args.out}: {', '.join(names)} ({len(imported.paths)} paths, {len(imported.coordinates)} coordinates); Hand.from_files(model.urdf, muscles.toml) loads them")
+
+
 def cmd_validate(args):
     from hand_ocp import io
     from hand_ocp.reports import figures, markdown, scenarios, validation
@@ -169,7 +178,7 @@ def cmd_activations(args):
     if args.mode == "trajectory":
         options.update(activation_dynamics=args.activation_dynamics, smoothness=args.smoothness)
     _stage(f"static optimisation ({args.mode} mode) over {len(t)} frames, v and a by smoothing spline first")
-    progress = _Progress(len(t) if args.mode == "frame" else None, "static optimisation")
+    progress = _progress(len(t) if args.mode == "frame" else None, "static optimisation")
     options["progress"] = progress
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -210,7 +219,7 @@ def cmd_feasibility(args):
     loads, loads_in = _read_loads(args, hand, t) if args.loads else (None, "base")
     dofs = args.dofs.split(",") if args.dofs else None
     _stage(f"feasibility over {len(t)} frames: activations, then the torque capacity of every DoF in every frame")
-    progress = _Progress(len(t), "static optimisation")
+    progress = _progress(len(t), "static optimisation")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         report = feasibility.analyse(hand, t, q, loads=loads, loads_in=loads_in, dofs=dofs, threshold=args.threshold, progress=progress)
@@ -271,7 +280,7 @@ def cmd_kinematics(args):
     if thickness and args.method != "thesis":
         raise UserError("--thickness is an input of the thesis method (--method thesis)")
     _stage(f"marker IK: {args.method} method ({args.mode}) over {X.shape[0]} frames")
-    bar = _Progress(X.shape[0] if args.mode == "frame" else None, "marker IK") if args.method == "optimal" else None
+    bar = _progress(X.shape[0] if args.mode == "frame" else None, "marker IK") if args.method == "optimal" else None
     options = {"progress": bar} if bar is not None else {}
     res = hand.markers_to_angles(MarkerData(names, X, rate, start), method=args.method, mode=args.mode, thickness=thickness, **options)
     if bar is not None:
@@ -320,7 +329,7 @@ def _pipeline_into(args, hand, out):
         t, q = _read_motion(args, hand)
     _need_frames(t, args.markers or args.motion)
     dofs = args.dofs.split(",") if args.dofs else None
-    bar = _Progress(len(t) if args.mode == "frame" else None, "activations")
+    bar = _progress(len(t) if args.mode == "frame" else None, "activations")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")  # every warning is printed below, once
         rows, res = pipeline.run(
@@ -357,7 +366,7 @@ def _marker_angles(args, hand):
     names, X, rate, start = io.read_markers(args.markers, units=args.units)
     method = getattr(args, "ik_method", "optimal")
     print(f"-> skeletal kinematics: {method} method over {X.shape[0]} frames", file=sys.stderr)
-    bar = _Progress(None, "marker IK") if method == "optimal" else None
+    bar = _progress(None, "marker IK") if method == "optimal" else None
     kin = hand.markers_to_angles(MarkerData(names, X, rate, start), method=method, **({"progress": bar} if bar else {}))
     if bar is not None:
         bar.close()
@@ -370,40 +379,16 @@ def _marker_angles(args, hand):
     return kin, names, X
 
 
+def _progress(total, what):
+    """Progress on stderr (:class:`hand_ocp.reports.runs.Progress`)."""
+    from hand_ocp.reports import runs
+
+    return runs.Progress(total, what)
+
+
 def _stage(name):
     """One line on stderr when a stage starts (also without a terminal)."""
     print(f"-> {name}", file=sys.stderr, flush=True)
-
-
-class _Progress:
-    """Progress on stderr: a tqdm bar on a terminal, else a line every 10 % of the frames.
-
-    With ``total=None`` it counts the IPOPT iterations of one NLP (trajectory mode), a line
-    every ``EVERY`` iterations off a terminal.
-    """
-
-    EVERY = 10
-
-    def __init__(self, total, what):
-        from tqdm import tqdm
-
-        self.total, self.what, self.next = total, what, 0.1
-        unit = "frame" if total is not None else "iteration"
-        self.bar = tqdm(total=total, unit=unit, desc=what, file=sys.stderr) if sys.stderr.isatty() else None
-
-    def __call__(self, k, n):
-        if self.bar is not None:
-            self.bar.update(1)
-        elif n is None:
-            if k % self.EVERY == 0:
-                print(f"{self.what}: IPOPT iteration {k}", file=sys.stderr, flush=True)
-        elif k / n >= self.next - 1e-12:
-            print(f"{self.what}: {k}/{n} frames", file=sys.stderr, flush=True)
-            self.next += 0.1
-
-    def close(self):
-        if self.bar is not None:
-            self.bar.close()
 
 
 def _options(args):
@@ -469,6 +454,9 @@ COMMANDS = {
              [_arg("--out", default="demo_output", help=_OUT_DIR)]),
     "model": (cmd_model, "write a hand URDF", (_model_options,), [_arg("--out", required=True, help="output .urdf file")]),
     "info": (cmd_info, "print versions, the symbolic backend and the DoF table", (_muscle_model_options,), []),
+    "import-osim": (cmd_import_osim, "write an OpenSim model as model.urdf + muscles.toml (version 2) + import_report.md", (), [
+        _arg("model", metavar="MODEL.osim"), _arg("--out", required=True, help="output folder"),
+        _arg("--drop-unsupported-wraps", action="store_true", help="write paths without the wrap objects hand_ocp cannot compute yet")]),
     "check": (cmd_info, "load a model (--urdf/--muscles, --osim or a generated hand) and say what it holds, running nothing", (_muscle_model_options,), []),
     "moment-arms": (cmd_moment_arms, "write l_mt, ldot_mt and J over a motion (CSV + NPZ)", (_muscle_model_options, _motion_options), [
         _arg("--out", required=True, help="output path; .csv and .npz are written"),

@@ -106,6 +106,22 @@ class PathWrap:
     end: int
 
 
+def parse_quadrant(text):
+    """OpenSim's quadrant name: None for ``all``, else ``(axis, sign)`` (``-y`` is ``(1, -1)``)."""
+    q = str(text).strip().lower()
+    if q in ("all", "unassigned", ""):
+        return None
+    sign, axis = (-1, q[1:]) if q.startswith("-") else (1, q.lstrip("+"))
+    if axis not in ("x", "y", "z"):
+        raise ValueError(f"quadrant {text!r} is not all, x, -x, y, -y, z or -z")
+    return "xyz".index(axis), sign
+
+
+def quadrant_name(quadrant):
+    """The inverse of :func:`parse_quadrant`."""
+    return "all" if quadrant is None else ("-" if quadrant[1] < 0 else "+") + "xyz"[quadrant[0]]
+
+
 def _unit(v):
     return v / ca.norm_2(v)
 

@@ -55,7 +55,7 @@ import pinocchio as pin
 
 from hand_ocp import coordinate_map
 from hand_ocp.musculotendon_paths import MusclePath, Point
-from hand_ocp.opensim_wrapping import Cylinder, Ellipsoid, PathWrap
+from hand_ocp.opensim_wrapping import Cylinder, Ellipsoid, PathWrap, parse_quadrant
 
 MUSCLE_TYPES = ("Thelen2003Muscle", "Millard2012EquilibriumMuscle", "DeGrooteFregly2016Muscle", "Schutte1993Muscle", "Schutte1993Muscle_Deprecated")
 #: What hand_ocp's rigid-tendon Hill model approximates, per OpenSim muscle type.
@@ -381,6 +381,9 @@ def _urdf(name, bodies, joints, link_from_body):
     """URDF text: one link per body, in link frames ``link_from_body`` (4x4 per body)."""
     lines = [f'<robot name="{name}">', '  <link name="ground"/>']
     for b, data in bodies.items():
+        if data["mass"] == 0 and not np.any(data["inertia"]):  # a massless body: a link without <inertial>
+            lines.append(f'  <link name="{b}"/>')
+            continue
         L = link_from_body[b]
         com, I = L[:3, :3] @ data["com"] + L[:3, 3], L[:3, :3] @ data["inertia"] @ L[:3, :3].T
         lines += [f'  <link name="{b}"><inertial><origin xyz="{" ".join(_f(x) for x in com)}" rpy="0 0 0"/>',
@@ -394,13 +397,10 @@ def _urdf(name, bodies, joints, link_from_body):
 # -- muscles ----------------------------------------------------------------------------
 def _quadrant(text, where):
     """OpenSim's quadrant: None for ``all``, else ``(axis, sign)``."""
-    q = text.strip().lower()
-    if q in ("all", "unassigned", ""):
-        return None
-    sign, axis = (-1, q[1:]) if q.startswith("-") else (1, q.lstrip("+"))
-    if axis not in ("x", "y", "z"):
-        raise OsimError(f"{where}: quadrant {text!r} is not all, x, -x, y, -y, z or -z")
-    return "xyz".index(axis), sign
+    try:
+        return parse_quadrant(text)
+    except ValueError as exc:
+        raise OsimError(f"{where}: {exc}") from None
 
 
 def _wrap_object(el, body, link_from_body, where):

@@ -652,3 +652,39 @@ def test_check_loads_a_model_and_says_what_it_holds_or_why_not(tmp_path, capsys)
     (tmp_path / "hinge.urdf").write_text(HINGE_URDF)
     assert main(["check", "--urdf", str(tmp_path / "hinge.urdf"), "--muscles", str(tmp_path / "bad.toml")]) == 2
     assert "needs at least 2 points" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("model, drop", [(ARM26, True), (SINGLE / "custom_joints.osim", False), (SINGLE / "wrap_sweep.osim", False)])
+def test_import_osim_writes_files_that_load_as_the_same_model(tmp_path, capsys, model, drop):
+    """import-osim's URDF + version-2 muscle file rebuild the imported model: lengths, moment
+    arms and inverse dynamics equal Hand.from_osim's; gravity and passive torques come along."""
+    from hand_ocp.cli import main
+
+    out = tmp_path / "imported"
+    argv = ["import-osim", str(model), "--out", str(out)] + (["--drop-unsupported-wraps"] if drop else [])
+    if drop:
+        with pytest.warns(UserWarning, match="wrap objects left out"):
+            assert main(argv) == 0
+            direct = Hand.from_osim(model, unsupported_wraps="drop")
+    else:
+        assert main(argv) == 0
+        direct = Hand.from_osim(model)
+    assert sorted(p.name for p in out.iterdir()) == ["import_report.md", "manifest.json", "model.urdf", "muscles.toml"]
+    files = Hand.from_files(out / "model.urdf", out / "muscles.toml")
+    assert files.joint_names == direct.joint_names and files.path_names == direct.path_names
+    np.testing.assert_array_equal(files.gravity_vector, direct.gravity_vector)
+    rng = np.random.default_rng(7)
+    lo, hi = direct.limits
+    q, v, a = rng.uniform(lo, hi, (20, direct.nq)), rng.normal(0, 1, (20, direct.nq)), rng.normal(0, 5, (20, direct.nq))
+    assert np.abs(files.musculotendon_length(q) - direct.musculotendon_length(q)).max() <= 1e-12
+    assert np.abs(files.moment_arms(q) - direct.moment_arms(q)).max() <= 1e-12
+    assert np.abs(files.joint_torque(q, v, a) - direct.joint_torque(q, v, a)).max() <= 1e-12
+    np.testing.assert_array_equal(files.hill_parameters.tendon_slack_length, direct.hill_parameters.tendon_slack_length)
+
+
+def test_import_osim_refuses_joint_angles_that_are_functions_of_the_coordinates(tmp_path, capsys):
+    from hand_ocp.cli import main
+
+    assert main(["import-osim", str(SINGLE / "dependent.osim"), "--out", str(tmp_path / "x")]) == 2
+    assert "a URDF and a muscle file cannot carry that" in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()

@@ -50,6 +50,7 @@ import numpy as np
 
 from hand_ocp.io.atomic import write_text
 from hand_ocp.musculotendon_paths import MAX_MOVING_DEGREE, MusclePath, Obstacle, Point, points_inside_obstacles
+from hand_ocp.opensim_wrapping import Cylinder, Ellipsoid, PathWrap, parse_quadrant, quadrant_name
 
 FORMAT = "hand_ocp.muscles"
 VERSION = 1
@@ -157,7 +158,14 @@ def parse(data, bodies, reference_lengths=None, side="right", source="muscle fil
         points, index_map = _parse_points(ctx, raw_points, where)
         obstacles = _parse_obstacles(ctx, raw.get("obstacles", []), raw_points, index_map, where)
         hill = (_parse_hill_v2 if v2 else _parse_hill)(data, raw["hill"], f"{where}, hill", name, source) if "hill" in raw else None
-        out.append(MusclePath(name, muscle, role, points, obstacles, hill))
+        if not v2 and any(p.active for p in points):
+            raise MuscleFileError(f"{where}: 'active' points need version 2")
+        wraps = ()
+        if "opensim_wrap" in raw:
+            if not v2 or obstacles or any(p.active for p in points) or len(points) != len(raw_points):
+                raise MuscleFileError(f"{where}: an opensim_wrap needs version 2, no obstacles, no active points and every point on the model")
+            wraps = (_parse_opensim_wrap(ctx, raw["opensim_wrap"], len(points), where),)
+        out.append(MusclePath(name, muscle, role, points, obstacles, hill, wraps))
     return out
 
 
@@ -194,11 +202,56 @@ def _parse_points(ctx, raw_points, where):
             raise MuscleFileError(f"{pw}: the point is {np.linalg.norm(pos):.3g} m from the origin of '{body}'; "
                                   f"no bounding point of a hand or arm lies more than {MAX_POINT_DISTANCE:g} m from its link (units?)")  # fmt: skip
         coordinate, coefficients = _parse_moving(ctx, rp.get("moving"), body, pw)
+        active = _parse_active(rp["active"], pw) if "active" in rp else None
         index_map[i] = len(points)
-        points.append(Point(body, ctx.flip @ pos, coordinate, [ctx.flip @ row for row in coefficients]))
+        points.append(Point(body, ctx.flip @ pos, coordinate, [ctx.flip @ row for row in coefficients], active))
     if len(points) < 2:
         raise MuscleFileError(f"{where}, field 'points': needs at least 2 points on links of this model, has {len(points)}")
     return points, index_map
+
+
+def _parse_active(raw, where):
+    """``(joint, lo, hi)`` of a point on the path only within a joint range (version 2)."""
+    aw = f"{where}, field 'active'"
+    if not isinstance(raw, dict) or not isinstance(raw.get("joint"), str):
+        raise MuscleFileError(f"{aw}: must be a table {{ joint = ..., range = [lo, hi] }} (rad)")
+    lo, hi = _vector(_require(raw, "range", aw), f"{aw}, field 'range'", 2)
+    if not lo <= hi:
+        raise MuscleFileError(f"{aw}, field 'range': lo must not exceed hi, got [{lo}, {hi}]")
+    return raw["joint"], float(lo), float(hi)
+
+
+def _parse_opensim_wrap(ctx, raw, n_points, where):
+    """A version-2 ``[paths.opensim_wrap]``: an OpenSim cylinder or ellipsoid by OpenSim's rules."""
+    ww = f"{where}, opensim_wrap"
+    if ctx.sense < 0:
+        raise MuscleFileError(f"{ww}: OpenSim wrap objects on a mirrored (left) model are not supported yet")
+    kind, body = _require(raw, "type", ww), _require(raw, "body", ww)
+    if body not in ctx.bodies:
+        raise MuscleFileError(f"{ww}, field 'body': unknown link '{body}'")
+    R = np.array([_vector(row, f"{ww}, field 'rotation'") for row in _require(raw, "rotation", ww)])
+    if R.shape != (3, 3) or not np.allclose(R.T @ R, np.eye(3), atol=1e-9):
+        raise MuscleFileError(f"{ww}, field 'rotation': must be a 3x3 rotation matrix (link <- wrap frame)")
+    t = _vector(_require(raw, "translation", ww), f"{ww}, field 'translation'")
+    try:
+        quadrant = parse_quadrant(raw.get("quadrant", "all"))
+    except ValueError as exc:
+        raise MuscleFileError(f"{ww}, field 'quadrant': {exc}") from None
+    start, end = _require(raw, "points", ww)
+    if not (isinstance(start, int) and isinstance(end, int) and 0 <= start < end < n_points):
+        raise MuscleFileError(f"{ww}, field 'points': [first, last] 0-based point indices of the path, got {[start, end]}")
+    name = str(raw.get("name", ""))
+    if kind == "cylinder":
+        radius, length = (_scalar(_require(raw, k, ww), f"{ww}, field '{k}'") for k in ("radius", "length"))
+        if not (radius > 0 and length > 0):
+            raise MuscleFileError(f"{ww}: radius and length must be positive (m)")
+        return PathWrap(Cylinder(name, body, R, t, radius, length, quadrant), start, end)
+    if kind == "ellipsoid":
+        radii = _vector(_require(raw, "radii", ww), f"{ww}, field 'radii'")
+        if not np.all(radii > 0):
+            raise MuscleFileError(f"{ww}, field 'radii': must be positive (m)")
+        return PathWrap(Ellipsoid(name, body, R, t, radii, quadrant), start, end)
+    raise MuscleFileError(f"{ww}, field 'type': 'cylinder' or 'ellipsoid', got {kind!r}")
 
 
 def _parse_moving(ctx, raw, body, where):
@@ -391,3 +444,34 @@ def dumps(paths, header="", reference_lengths=None, optional_bodies=(), max_stre
 def write(text, path):
     """Write muscle-file text atomically."""
     return write_text(path, text)
+
+
+def _exact(values):
+    return "[" + ", ".join(repr(float(v)) for v in values) + "]"
+
+
+def dumps_v2(paths, gravity, passive="none", header=""):
+    """Version-2 TOML of :class:`~hand_ocp.musculotendon_paths.MusclePath` objects (points with
+    ``active`` ranges, one ``opensim_wrap``, Hill numbers as data), for ``hand-ocp import-osim``."""
+    lines = [f"# {line}" if line else "#" for line in header.strip().splitlines()]
+    lines += [f'format = "{FORMAT}"', "version = 2", f"gravity = {_exact(gravity)}  # m/s², base frame", f'passive = "{passive}"']
+    for p in paths:
+        if p.obstacles or any(pt.coordinate for pt in p.points):
+            raise ValueError(f"path {p.name}: Garner-Pandy obstacles and moving points are written by dumps(), not dumps_v2()")
+        lines += ["", "[[paths]]", f'name = "{p.name}"', f'muscle = "{p.muscle}"'] + ([f'role = "{p.role}"'] if p.role else []) + ["points = ["]
+        for pt in p.points:
+            active = f', active = {{ joint = "{pt.active[0]}", range = {_exact(pt.active[1:])} }}' if pt.active else ""
+            lines.append(f'  {{ body = "{pt.body}", position = {_exact(pt.position)}{active} }},')
+        lines.append("]")
+        for w in p.wraps:
+            ob = w.obstacle
+            lines += ["[paths.opensim_wrap]", f'type = "{"cylinder" if isinstance(ob, Cylinder) else "ellipsoid"}"', f'name = "{ob.name}"', f'body = "{ob.body}"',
+                      "rotation = [" + ", ".join(_exact(row) for row in ob.rotation) + "]", f"translation = {_exact(ob.translation)}", f'quadrant = "{quadrant_name(ob.quadrant)}"']  # fmt: skip
+            lines += [f"radius = {float(ob.radius)!r}", f"length = {float(ob.length)!r}"] if isinstance(ob, Cylinder) else [f"radii = {_exact(ob.radii)}"]
+            lines.append(f"points = [{w.start}, {w.end}]")
+        if p.hill:
+            h = p.hill
+            lines += ["[paths.hill]", f"max_isometric_force = {float(h['max_isometric_force'])!r}"]
+            lines += [f"{k} = {float(h[k])!r}" for k in HILL_V2 if k in h and not math.isnan(h[k])]
+            lines += [f"passive_fiber_force = {'true' if h.get('passive_fiber_force', True) else 'false'}", f'source = "{h.get("source", "")}"']
+    return "\n".join(lines) + "\n"

@@ -1,5 +1,6 @@
-"""Exports: moment arms over a motion (CSV + NPZ) and the muscle Functions as CasADi files,
-C source and a shared library, each with what a user needs to load them."""
+"""Exports: moment arms over a motion (CSV + NPZ), the muscle Functions as CasADi files,
+C source and a shared library, each with what a user needs to load them, and an imported
+OpenSim model as URDF + muscle file."""
 
 from __future__ import annotations
 
@@ -12,7 +13,9 @@ import casadi as ca
 import numpy as np
 
 from hand_ocp import io
+from hand_ocp.model import muscle_file
 from hand_ocp.musculotendon_paths import length_rate
+from hand_ocp.reports import runs
 from hand_ocp.symbolic import codegen
 
 #: ``--method`` of ``hand-ocp moment-arms``: (scheme, step in rad) of the finite differences.
@@ -95,3 +98,25 @@ def export_functions(hand, out):
         manifest["sha256"] = {name: io.file_sha256(out / name) for name in sorted(manifest_files(funs))}
         io.write_text(out / "manifest.json", json.dumps(manifest, indent=2) + "\n")
     return funs
+
+
+def write_osim_import(imported, source, out):
+    """``hand-ocp import-osim``: ``model.urdf``, ``muscles.toml`` (version 2) and
+    ``import_report.md`` of an imported OpenSim model, written as one set into folder ``out``
+    (:func:`hand_ocp.io.atomic_directory`), with a manifest; returns the file names.
+
+    A model whose joint angles are functions of its coordinates has no URDF equivalent: a
+    ValueError says so (use ``Hand.from_osim`` or ``--osim`` directly).
+    """
+    if imported.coordinate_map is not None:
+        raise ValueError(f"{Path(source).name}: its joint angles are functions of its coordinates (splines, scaled functions, couplers); "
+                         "a URDF and a muscle file cannot carry that: use Hand.from_osim or --osim directly")  # fmt: skip
+    header = f"Imported from {Path(source).name} by hand-ocp import-osim (docs/osim.md).\nimport_report.md lists what was mapped, approximated or dropped."
+    rows = ["| element | name | status | detail |", "|---|---|---|---|"] + [f"| {k} | {n} | {st} | {d} |" for k, n, st, d in imported.report]
+    files = {"model.urdf": imported.urdf_text, "muscles.toml": muscle_file.dumps_v2(imported.paths, imported.gravity, header=header),
+             "import_report.md": f"# Import of {Path(source).name}\n\n" + "\n".join(rows) + "\n"}  # fmt: skip
+    with io.atomic_directory(out) as tmp:
+        for name, text in files.items():
+            (tmp / name).write_text(text, encoding="utf-8")
+        runs.write_manifest(tmp / "manifest.json", "import-osim", {"osim": str(source)}, {}, [tmp / n for n in files])
+    return list(files)

@@ -17,6 +17,7 @@ and a manifest last.
 from __future__ import annotations
 
 import json
+import sys
 import platform
 import time
 from importlib import metadata
@@ -100,3 +101,34 @@ def write_manifest(path, command, inputs, options, outputs, stages=(), frame_sta
         "complete": True,
     }
     return write_text(path, json.dumps(manifest, indent=1, default=str) + "\n")
+
+
+class Progress:
+    """Progress on stderr: a tqdm bar on a terminal, else a line every 10 % of the frames.
+
+    With ``total=None`` it counts the IPOPT iterations of one NLP (trajectory mode), a line
+    every ``EVERY`` iterations off a terminal.
+    """
+
+    EVERY = 10
+
+    def __init__(self, total, what):
+        from tqdm import tqdm
+
+        self.total, self.what, self.next = total, what, 0.1
+        unit = "frame" if total is not None else "iteration"
+        self.bar = tqdm(total=total, unit=unit, desc=what, file=sys.stderr) if sys.stderr.isatty() else None
+
+    def __call__(self, k, n):
+        if self.bar is not None:
+            self.bar.update(1)
+        elif n is None:
+            if k % self.EVERY == 0:
+                print(f"{self.what}: IPOPT iteration {k}", file=sys.stderr, flush=True)
+        elif k / n >= self.next - 1e-12:
+            print(f"{self.what}: {k}/{n} frames", file=sys.stderr, flush=True)
+            self.next += 0.1
+
+    def close(self):
+        if self.bar is not None:
+            self.bar.close()
