@@ -49,7 +49,7 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 
-from hand_ocp import opensim_wrapping
+from hand_ocp import opensim_functions, opensim_wrapping
 from hand_ocp.frozen import FrozenDict, freeze, readonly
 
 
@@ -113,6 +113,12 @@ class Point:
     active : tuple of (str, float, float) or None
         ``(joint, lo, hi)`` of OpenSim's ``ConditionalPathPoint``: the point is on the path only
         while ``lo - 1e-5 <= theta <= hi + 1e-5`` (rad), as OpenSim has it; None: always.
+    functions : tuple of 3 specs, or ()
+        OpenSim's ``MovingPathPoint``: the x, y, z of the point in its OpenSim body are these
+        :func:`hand_ocp.opensim_functions.function_expr` specs of ``theta``; in the link frame
+        the point is ``position + rotation @ (fx, fy, fz)`` (the body's frame in the link's).
+    rotation : numpy.ndarray, shape (3, 3) or None
+        Link <- OpenSim body, for ``functions``.
     """
 
     body: str
@@ -120,9 +126,18 @@ class Point:
     coordinate: str = None
     coefficients: np.ndarray = ()
     active: tuple = None
+    functions: tuple = ()
+    rotation: np.ndarray = None
 
     def __post_init__(self):
         object.__setattr__(self, "position", readonly(self.position))
+        object.__setattr__(self, "functions", tuple(self.functions))
+        if self.functions:
+            if self.coordinate is None or len(self.functions) != 3 or len(self.coefficients):
+                raise ValueError("a function-driven moving point needs a coordinate and x, y, z functions, and no polynomial coefficients")
+            object.__setattr__(self, "rotation", readonly(np.eye(3) if self.rotation is None else self.rotation))
+            object.__setattr__(self, "coefficients", readonly(np.zeros((0, 3))))
+            return
         coefficients = np.asarray(self.coefficients, float).reshape(-1, 3)
         if (self.coordinate is None) != (coefficients.shape[0] == 0):
             raise ValueError("a moving point needs both a coordinate and its coefficients (a fixed point neither)")
@@ -134,6 +149,11 @@ class Point:
         """Position in ``body`` at the joint angle ``theta`` (float or SX), m."""
         if self.coordinate is None:
             return self.position
+        if self.functions:
+            numeric = not isinstance(theta, (ca.SX, ca.MX))
+            X = ca.DM(theta) if numeric else theta
+            out = ca.DM(self.position) + ca.mtimes(ca.DM(self.rotation), ca.vertcat(*[opensim_functions.function_expr(f, X) for f in self.functions]))
+            return np.array(out).ravel() if numeric else out
         out, power = ca.DM(self.position) if isinstance(theta, (ca.SX, ca.MX)) else np.array(self.position, float), 1.0
         for row in self.coefficients:
             power = power * theta

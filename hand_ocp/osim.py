@@ -25,8 +25,9 @@ libcasadi clashes with CasADi's). What is read, and how:
   thickness) and max contraction velocity (recorded). hand_ocp's rigid-tendon Hill model of
   thesis §3.2.2 is used for every type: tendon compliance and each type's own curves are
   approximated by it (the import report says so per muscle).
-* **Paths**: ``PathPoint`` and ``ConditionalPathPoint`` (on while its coordinate is in range,
-  OpenSim's 1e-5 rad margin included) on bodies; on paths with one wrap object, ``WrapCylinder`` (any
+* **Paths**: ``PathPoint``, ``ConditionalPathPoint`` (on while its coordinate is in range,
+  OpenSim's 1e-5 rad margin included) and ``MovingPathPoint`` (x, y, z functions of one
+  coordinate) on bodies; on paths with one wrap object, ``WrapCylinder`` (any
   quadrant) and ``WrapSphere`` (quadrant ``all``: the great circle) by OpenSim's rules, and
   ``WrapEllipsoid`` (any quadrant) where OpenSim wraps, by the shortest planar path
   (:mod:`hand_ocp.opensim_wrapping`; approximated).
@@ -34,7 +35,8 @@ libcasadi clashes with CasADi's). What is read, and how:
 Refused, with a one-line :class:`OsimError` naming the element (not yet implemented):
 other joint types, other functions and functions of several coordinates, constraints other
 than one-coordinate couplers,
-``MovingPathPoint``, a wrap object on a path with a ``ConditionalPathPoint``, a constrained ``WrapSphere``, ``WrapTorus``
+a ``MovingPathPoint`` moved by a dependent coordinate or by several, a wrap object on a path
+with a ``ConditionalPathPoint``, a constrained ``WrapSphere``, ``WrapTorus``
 and paths with several wrap objects. With
 ``unsupported_wraps="drop"`` an unsupported wrap is left out of its path instead: the path is
 then straight where OpenSim would wrap it, a warning says so and the report lists it.
@@ -53,7 +55,7 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 
-from hand_ocp import coordinate_map
+from hand_ocp import coordinate_map, opensim_functions
 from hand_ocp.musculotendon_paths import MusclePath, Point
 from hand_ocp.opensim_wrapping import Cylinder, Ellipsoid, PathWrap, parse_quadrant
 
@@ -164,7 +166,7 @@ def _body_of(socket):
 
 
 def _spec(fn, where):
-    """An OpenSim function element as a :func:`hand_ocp.coordinate_map.function_expr` spec."""
+    """An OpenSim function element as a :func:`hand_ocp.opensim_functions.function_expr` spec."""
     if fn.tag == "Constant":
         return ("constant", _number(fn, "value", where))
     if fn.tag == "LinearFunction":
@@ -275,7 +277,7 @@ def _joints(model_el):
             if step[0] != "fixed" and step[2] not in owned:
                 raise OsimError(f"{where}: its transform uses coordinate {step[2]}, which the joint does not own")
         # a locked coordinate holds its default value: a fixed step
-        motion = [("fixed", _offset(st[0], st[1], float(coordinate_map.function_expr(st[3], ca.SX(owned[st[2]]["default"]))))) if st[0] != "fixed" and owned[st[2]]["locked"] else st
+        motion = [("fixed", _offset(st[0], st[1], float(opensim_functions.function_expr(st[3], ca.DM(owned[st[2]]["default"]))))) if st[0] != "fixed" and owned[st[2]]["locked"] else st
                   for st in motion]  # fmt: skip
         joints.append(dict(name=j.get("name"), type=j.tag, parent=parent, child=child, X_parent=X_parent, X_child=X_child, motion=motion, coordinates=coords))
     couplers = {}
@@ -346,12 +348,12 @@ def _plan(joints, couplers):
         if c in names:
             return q[names.index(c)]
         if c in couplers and depth < len(couplers):
-            return coordinate_map.function_expr(couplers[c][1], value(couplers[c][0], depth + 1))
+            return opensim_functions.function_expr(couplers[c][1], value(couplers[c][0], depth + 1))
         if info[c]["locked"]:
             return ca.SX(info[c]["default"])
         raise OsimError(f"coordinate {c}: its couplers form a loop ({NOT_YET})")
 
-    theta = ca.vertcat(*[coordinate_map.function_expr(st[3], value(st[2])) for st in thetas])
+    theta = ca.vertcat(*[opensim_functions.function_expr(st[3], value(st[2])) for st in thetas])
     lo, hi = np.array([info[c]["range"] for c in names]).reshape(-1, 2).T
     return names, coordinate_map.CoordinateMap(names, lo, hi, ca.Function("theta", [q], [theta], ["q"], ["theta"]))
 
@@ -450,6 +452,25 @@ def _hill(m, where, source):
     return hill
 
 
+def _moving_point(pp, body, L, coordinates, where):
+    """A ``MovingPathPoint``: x, y, z functions of one coordinate (constants where absent)."""
+    names, specs = set(), []
+    for k, axis in enumerate("xyz"):
+        fn = _children(pp, f"{axis}_location")
+        if not fn:
+            specs.append(("constant", 0.0))
+            continue
+        specs.append(_spec(fn[0], f"{where} {axis}_location"))
+        if specs[-1][0] != "constant":
+            names.add(_body_of(_text(pp, f"socket_{axis}_coordinate") or _text(pp, f"{axis}_coordinate")))
+    if len(names) != 1:
+        raise OsimError(f"{where}: its location must move with exactly one coordinate ({NOT_YET} for {len(names)})")
+    (name,) = names
+    if name not in coordinates or coordinates[name][0]:
+        raise OsimError(f"{where}: its coordinate {name!r} is not a free coordinate of the model")
+    return Point(body, L[:3, 3], name, functions=tuple(specs), rotation=L[:3, :3])
+
+
 def _condition(pp, coordinates, where):
     """``(coordinate, lo, hi)`` of a ``ConditionalPathPoint``; ``True``/``False`` when its
     coordinate is locked (always on / never on at the default value)."""
@@ -467,12 +488,15 @@ def _muscle(m, bodies, wrap_objects, link_from_body, unsupported_wraps, source, 
     where = f"{m.tag} {m.get('name')}"
     points = []
     for pp in _children(m, "GeometryPath/PathPointSet/objects"):
-        if pp.tag not in ("PathPoint", "ConditionalPathPoint"):
-            raise OsimError(f"{where}: {pp.tag} {pp.get('name')} {NOT_YET} (PathPoint and ConditionalPathPoint are)")
+        if pp.tag not in ("PathPoint", "ConditionalPathPoint", "MovingPathPoint"):
+            raise OsimError(f"{where}: {pp.tag} {pp.get('name')} {NOT_YET} (PathPoint, ConditionalPathPoint and MovingPathPoint are)")
         body = _body_of(_text(pp, "socket_parent_frame") or _text(pp, "body"))
         if body not in link_from_body:
             raise OsimError(f"{where}: path point {pp.get('name')} is on {body!r}, which is not a body of the model ({NOT_YET} for offset frames)")
         L = link_from_body[body]
+        if pp.tag == "MovingPathPoint":
+            points.append(_moving_point(pp, body, L, coordinates, f"{where} MovingPathPoint {pp.get('name')}"))
+            continue
         active = _condition(pp, coordinates, f"{where} {pp.tag} {pp.get('name')}") if pp.tag == "ConditionalPathPoint" else None
         if active is not False:
             points.append(Point(body, L[:3, :3] @ _numbers(pp, "location", 3, where) + L[:3, 3], active=active or None))

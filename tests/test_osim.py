@@ -226,7 +226,7 @@ def _edited(tmp_path, old, new):
     [
         ("<WeldJoint name=\"offset\">", "<BallJoint name=\"offset\">", "BallJoint offset: BallJoint not supported yet"),
         ("<LinearFunction name=\"function\">", "<NaturalCubicSpline name=\"function\">", "r_shoulder rotation1: function NaturalCubicSpline not supported yet"),
-        ("<PathPoint name=\"TRIlat-P2\">", "<MovingPathPoint name=\"TRIlat-P2\">", "TRIlat: MovingPathPoint TRIlat-P2 not supported yet"),
+        ("<PathPoint name=\"TRIlat-P2\">", "<MovingPathPoint name=\"TRIlat-P2\">", "TRIlat MovingPathPoint TRIlat-P2: its location must move with exactly one coordinate"),
         ("<PathPoint name=\"TRIlat-P2\">", "<ConditionalPathPoint name=\"TRIlat-P2\">", "TRIlat ConditionalPathPoint TRIlat-P2: its coordinate '' is not a coordinate"),
         ("<quadrant>all</quadrant>", "<quadrant>q</quadrant>", "WrapCylinder TRI: quadrant 'q'"),
         ("<radius>0.016</radius>", "<radius>-0.016</radius>", "WrapCylinder TRI: radius and length must be > 0"),
@@ -490,6 +490,10 @@ def test_a_multi_axis_custom_joint_written_by_opensim_equals_opensim():
     assert all(p.hill["max_contraction_velocity"] == 10.0 for p in model.muscle_paths)  # OpenSim's default, omitted by the file
     # the flexor's ConditionalPathPoint (PIP in [0.8, 1.8] rad) is on at many postures, off at many
     assert 50 < (q[:, 2] > 0.8).sum() < 150
+    # the extensor's MovingPathPoint moves with the PIP angle (a spline in x, a line in y):
+    # the lengths and -dl/dq above include its motion
+    moving = next(p for p in model.muscle_paths[1].points if p.functions)
+    assert moving.coordinate == "pip_coord_0" and np.linalg.norm(moving.local(1.2) - moving.local(0.0)) > 2e-3
 
 
 def test_a_conditional_path_point_switches_in_at_its_angle_by_the_detour_it_makes():

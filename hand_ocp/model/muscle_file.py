@@ -201,13 +201,48 @@ def _parse_points(ctx, raw_points, where):
         if np.linalg.norm(pos) > MAX_POINT_DISTANCE:
             raise MuscleFileError(f"{pw}: the point is {np.linalg.norm(pos):.3g} m from the origin of '{body}'; "
                                   f"no bounding point of a hand or arm lies more than {MAX_POINT_DISTANCE:g} m from its link (units?)")  # fmt: skip
-        coordinate, coefficients = _parse_moving(ctx, rp.get("moving"), body, pw)
         active = _parse_active(rp["active"], pw) if "active" in rp else None
         index_map[i] = len(points)
+        if isinstance(rp.get("moving"), dict) and "functions" in rp["moving"]:
+            points.append(_parse_function_point(ctx, rp, body, pos, pw))
+            continue
+        coordinate, coefficients = _parse_moving(ctx, rp.get("moving"), body, pw)
         points.append(Point(body, ctx.flip @ pos, coordinate, [ctx.flip @ row for row in coefficients], active))
     if len(points) < 2:
         raise MuscleFileError(f"{where}, field 'points': needs at least 2 points on links of this model, has {len(points)}")
     return points, index_map
+
+
+def _spec(raw, where):
+    """An OpenSim function written as an array: ``["constant", c]``, ``["linear", k, b]``,
+    ``["polynomial", [c_n, ..., c_0]]``, ``["spline", [x...], [y...]]``, ``["multiplier", s, function]``."""
+    if not isinstance(raw, list) or not raw or raw[0] not in ("constant", "linear", "polynomial", "spline", "multiplier"):
+        raise MuscleFileError(f"{where}: a function is [\"constant\", c], [\"linear\", k, b], [\"polynomial\", [...]], [\"spline\", [x], [y]] or [\"multiplier\", s, f]")
+    kind, args = raw[0], raw[1:]
+    try:
+        if kind == "multiplier":
+            return ("multiplier", float(args[0]), _spec(args[1], where))
+        if kind in ("polynomial", "spline"):
+            arrays = tuple(tuple(float(v) for v in a) for a in args)
+            if kind == "spline" and (len(arrays) != 2 or len(arrays[0]) < 2 or len(arrays[0]) != len(arrays[1]) or np.any(np.diff(arrays[0]) <= 0)):
+                raise ValueError
+            return (kind, *arrays)
+        return (kind, *(float(v) for v in args))
+    except (TypeError, ValueError, IndexError):
+        raise MuscleFileError(f"{where}: malformed {kind} function {raw!r}") from None
+
+
+def _parse_function_point(ctx, rp, body, pos, where):
+    """A point whose place in its OpenSim body is x, y, z functions of one joint (MovingPathPoint)."""
+    mw = f"{where}, field 'moving'"
+    if ctx.sense < 0:
+        raise MuscleFileError(f"{mw}: function-driven points on a mirrored (left) model are not supported yet")
+    mv = rp["moving"]
+    joint, functions = _require(mv, "joint", mw), _require(mv, "functions", mw)
+    if not isinstance(functions, list) or len(functions) != 3:
+        raise MuscleFileError(f"{mw}, field 'functions': three functions, of x, y and z")
+    R = np.array([_vector(row, f"{mw}, field 'rotation'") for row in mv.get("rotation", np.eye(3).tolist())])
+    return Point(body, pos, joint, functions=tuple(_spec(f, f"{mw}, functions[{k}]") for k, f in enumerate(functions)), rotation=R)
 
 
 def _parse_active(raw, where):
@@ -446,6 +481,12 @@ def write(text, path):
     return write_text(path, text)
 
 
+def _spec_text(spec):
+    """The TOML array of a function spec (the inverse of :func:`_spec`)."""
+    parts = [f'"{spec[0]}"'] + [_spec_text(a) if isinstance(a, tuple) and a and isinstance(a[0], str) else (_exact(a) if isinstance(a, tuple) else repr(float(a))) for a in spec[1:]]
+    return "[" + ", ".join(parts) + "]"
+
+
 def _exact(values):
     return "[" + ", ".join(repr(float(v)) for v in values) + "]"
 
@@ -456,11 +497,14 @@ def dumps_v2(paths, gravity, passive="none", header=""):
     lines = [f"# {line}" if line else "#" for line in header.strip().splitlines()]
     lines += [f'format = "{FORMAT}"', "version = 2", f"gravity = {_exact(gravity)}  # m/s², base frame", f'passive = "{passive}"']
     for p in paths:
-        if p.obstacles or any(pt.coordinate for pt in p.points):
-            raise ValueError(f"path {p.name}: Garner-Pandy obstacles and moving points are written by dumps(), not dumps_v2()")
+        if p.obstacles or any(pt.coordinate and not pt.functions for pt in p.points):
+            raise ValueError(f"path {p.name}: Garner-Pandy obstacles and polynomial moving points are written by dumps(), not dumps_v2()")
         lines += ["", "[[paths]]", f'name = "{p.name}"', f'muscle = "{p.muscle}"'] + ([f'role = "{p.role}"'] if p.role else []) + ["points = ["]
         for pt in p.points:
             active = f', active = {{ joint = "{pt.active[0]}", range = {_exact(pt.active[1:])} }}' if pt.active else ""
+            if pt.functions:
+                rows = ", ".join(_exact(r) for r in pt.rotation)
+                active += f', moving = {{ joint = "{pt.coordinate}", rotation = [{rows}], functions = [{", ".join(_spec_text(f) for f in pt.functions)}] }}'
             lines.append(f'  {{ body = "{pt.body}", position = {_exact(pt.position)}{active} }},')
         lines.append("]")
         for w in p.wraps:

@@ -90,6 +90,14 @@ PULLEY = """<ConditionalPathPoint name="flexor-pulley"><socket_parent_frame>/bod
 <location>0.03 -0.004 0</location><socket_coordinate>/jointset/pip/pip_coord_0</socket_coordinate><range>0.8 1.8</range></ConditionalPathPoint>"""
 
 
+MOVING = """<MovingPathPoint name="extensor-moving"><socket_parent_frame>/bodyset/middle</socket_parent_frame>
+<socket_x_coordinate>/jointset/pip/pip_coord_0</socket_x_coordinate><socket_y_coordinate>/jointset/pip/pip_coord_0</socket_y_coordinate>
+<socket_z_coordinate>/jointset/pip/pip_coord_0</socket_z_coordinate>
+<x_location><SimmSpline name="x_location"><x>0 0.6 1.2 1.8</x><y>0.002 0.004 0.0045 0.003</y></SimmSpline></x_location>
+<y_location><LinearFunction name="y_location"><coefficients>0.001 0.006</coefficients></LinearFunction></y_location>
+<z_location><Constant name="z_location"><value>0.0005</value></Constant></z_location></MovingPathPoint>"""
+
+
 def add_pulley(path):
     """The flexor's ConditionalPathPoint, written into the file (building it through the Python
     API crashes OpenSim 4.6); OpenSim then reads it back like any model file."""
@@ -98,6 +106,8 @@ def add_pulley(path):
     tree = ET.parse(path)
     muscle = next(f for f in tree.getroot().iter("Thelen2003Muscle") if f.get("name") == "flexor")
     muscle.find("GeometryPath/PathPointSet/objects").insert(3, ET.fromstring(PULLEY))
+    extensor = next(f for f in tree.getroot().iter("Thelen2003Muscle") if f.get("name") == "extensor")
+    extensor.find("GeometryPath/PathPointSet/objects").insert(2, ET.fromstring(MOVING))
     tree.write(path, xml_declaration=True, encoding="UTF-8")
 
 
