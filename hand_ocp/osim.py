@@ -1,46 +1,30 @@
-"""Reading OpenSim ``.osim`` models: ``read(path)`` gives the URDF, muscle paths and gravity
-that :meth:`hand_ocp.Hand.from_osim` builds a model from.
+"""Reading OpenSim ``.osim`` models: ``read(path)`` gives the URDF, muscle paths, gravity and
+coordinate map that :meth:`hand_ocp.Hand.from_osim` builds a model from (docs/osim.md has
+the full table of what is read, approximated and refused, and the checks against OpenSim).
 
 The XML is parsed with the standard library (``opensim`` is never imported: its bundled
-libcasadi clashes with CasADi's). What is read, and how:
+libcasadi clashes with CasADi's).
 
-* **Gravity** from ``<gravity>`` (m/s², ground frame). Ground becomes the URDF root link
-  ``ground``.
-* **Bodies**: mass, mass centre, inertia about the mass centre ``[Ixx Iyy Izz Ixy Ixz Iyz]``.
-  Each body's URDF link frame is its parent joint's child frame (the point the joint
-  rotates about); everything fixed in the body (inertia, path points, wrap objects) is
-  re-expressed in that frame, so nothing moves.
-* **Joints**: ``WeldJoint`` (fixed), ``PinJoint`` (revolute about the joint frames' ``z``),
-  and ``CustomJoint`` as a chain of prismatic then revolute URDF joints (massless links
-  between), constants as fixed offsets. Where every axis is ``LinearFunction(1, b)`` of its
-  own coordinate the URDF joints are the coordinates; otherwise (``SimmSpline``, scaled
-  ``LinearFunction``, ``PolynomialFunction``, ``MultiplierFunction``, one coordinate on several
-  axes, ``CoordinateCouplerConstraint``) the joint angles are a ``casadi.Function`` of the
-  independent coordinates (:class:`hand_ocp.coordinate_map.CoordinateMap`). A locked coordinate
-  is fixed at its default value. Generalised coordinates keep the file's names and
-  ``CoordinateSet`` order (dependent and locked ones left out); ranges become their limits.
-* **Muscles** (``Thelen2003Muscle``, ``Millard2012EquilibriumMuscle``,
-  ``DeGrooteFregly2016Muscle``, ``Schutte1993Muscle``): max isometric force, optimal fibre
-  length, tendon slack length (used as given), pennation at optimal (used: constant
-  thickness) and max contraction velocity (recorded). hand_ocp's rigid-tendon Hill model of
-  thesis §3.2.2 is used for every type: tendon compliance and each type's own curves are
-  approximated by it (the import report says so per muscle).
-* **Paths**: ``PathPoint``, ``ConditionalPathPoint`` (on while its coordinate is in range,
-  OpenSim's 1e-5 rad margin included) and ``MovingPathPoint`` (x, y, z functions of one
-  coordinate) on bodies; on paths with one wrap object, ``WrapCylinder`` (any
-  quadrant) and ``WrapSphere`` (quadrant ``all``: the great circle) by OpenSim's rules, and
-  ``WrapEllipsoid`` (any quadrant) where OpenSim wraps, by the shortest planar path
-  (:mod:`hand_ocp.opensim_wrapping`; approximated).
+* **Gravity** from ``<gravity>`` (m/s², ground frame); ground is the URDF root link ``ground``.
+* **Bodies**: mass, mass centre, inertia about the mass centre. Each body's link frame is its
+  parent joint's child frame; everything fixed in the body is re-expressed in it.
+* **Joints**: ``WeldJoint``, ``PinJoint``, and ``CustomJoint`` as a chain of prismatic then
+  revolute URDF joints, constants as fixed offsets. Where every axis is ``LinearFunction(1, b)``
+  of its own coordinate the URDF joints are the coordinates; otherwise (``SimmSpline``,
+  scaled ``LinearFunction``, ``PolynomialFunction``, ``MultiplierFunction``, a coordinate on
+  several axes, ``CoordinateCouplerConstraint``) the joint angles are a ``casadi.Function`` of
+  the independent coordinates (:class:`hand_ocp.coordinate_map.CoordinateMap`). Locked
+  coordinates are fixed at their default. The coordinates keep the file's names and order.
+* **Muscles** of the four common types: max isometric force, optimal fibre length, tendon
+  slack and pennation used as given, in hand_ocp's rigid-tendon Hill model (approximated:
+  the import report says so per muscle).
+* **Paths**: ``PathPoint``, ``ConditionalPathPoint``, ``MovingPathPoint`` (one coordinate);
+  one wrap object per path: ``WrapCylinder`` (any quadrant) and ``WrapSphere`` (``all``) by
+  OpenSim's rules, ``WrapEllipsoid`` by the shortest planar path (approximated).
 
-Refused, with a one-line :class:`OsimError` naming the element (not yet implemented):
-other joint types, other functions and functions of several coordinates, constraints other
-than one-coordinate couplers,
-a ``MovingPathPoint`` moved by a dependent coordinate or by several, a wrap object on a path
-with a ``ConditionalPathPoint``, a constrained ``WrapSphere``, ``WrapTorus``
-and paths with several wrap objects. With
-``unsupported_wraps="drop"`` an unsupported wrap is left out of its path instead: the path is
-then straight where OpenSim would wrap it, a warning says so and the report lists it.
-Non-muscle forces (actuators, ligaments, contact) are not imported and are listed.
+Anything else is refused with a one-line :class:`OsimError` naming the element; with
+``unsupported_wraps="drop"`` an unsupported wrap is left out instead (a warning, and the
+report lists it). Non-muscle forces are not imported and are listed.
 """
 
 from __future__ import annotations
