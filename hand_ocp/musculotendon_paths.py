@@ -382,12 +382,17 @@ def _within(theta, lo, hi):
     return ca.logic_and(theta >= lo - 1e-5, theta <= hi + 1e-5)
 
 
+def _active_flags(path, angle):
+    """SX 1/0 per point: on the path (always, or a ConditionalPathPoint within its range)."""
+    return [ca.SX(1) if pt.active is None else _within(angle(pt.active[0]), *pt.active[1:]) for pt in path.points]
+
+
 def path_length(path, placements, angle=None):
     """Musculotendon length ``l_mt,i(q)`` of one path (Eq 3.1), SX, m (``angle``: see
     :func:`point_in_world`)."""
     X = [point_in_world(pt, placements, angle) for pt in path.points]
     if any(pt.active is not None for pt in path.points):
-        on = [ca.SX(1) if pt.active is None else _within(angle(pt.active[0]), *pt.active[1:]) for pt in path.points]
+        on = _active_flags(path, angle)
         return opensim_wrapping.conditional_length(X, on)
     if path.wraps:
         return opensim_wrapping.path_length(X, (path.wraps[0], placements))[0]
@@ -414,7 +419,7 @@ def path_polyline(path, placements, angle=None, samples=12):
     """
     X = [point_in_world(pt, placements, angle) for pt in path.points]
     if path.wraps or any(pt.active is not None for pt in path.points):
-        on = [ca.SX(1) if pt.active is None else _within(angle(pt.active[0]), *pt.active[1:]) for pt in path.points]
+        on = _active_flags(path, angle)
         return opensim_wrapping.path_polyline(X, on, (path.wraps[0], placements) if path.wraps else None, samples)
     cols = [X[0]]
     for n in range(len(X) - 1):

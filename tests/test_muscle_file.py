@@ -172,3 +172,16 @@ def test_version_2_hill_tables_are_checked(tmp_path, edit, message):
     data["paths"][1]["hill"].update(edit)
     with pytest.raises(muscle_file.MuscleFileError, match=message):
         muscle_file.parse(data, {"base", "arm"}, source="v2.toml")
+
+
+def test_version_2_takes_pcsa_with_max_stress_too():
+    import re
+
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "muscle_file.md").read_text()
+    data = tomllib.loads(re.findall(r"```toml\n(.*?)```", doc, flags=re.S)[1])
+    del data["paths"][1]["hill"]["max_isometric_force"]
+    data["paths"][1]["hill"]["pcsa"] = 2e-4  # m²
+    with pytest.raises(muscle_file.MuscleFileError, match="needed by the pcsa"):
+        muscle_file.parse(data, {"base", "arm"}, source="v2.toml")
+    data["max_stress"] = 3.5e5  # N/m²
+    assert muscle_file.parse(data, {"base", "arm"}, source="v2.toml")[1].hill["max_isometric_force"] == 3.5e5 * 2e-4

@@ -365,13 +365,16 @@ def _parse_hill_v2(data, rh, hw, name, source):
     """Version 2: ``max_isometric_force`` (N) or ``pcsa`` with ``max_stress``; the rest optional."""
     if ("max_isometric_force" in rh) == ("pcsa" in rh):
         raise MuscleFileError(f"{hw}: give exactly one of 'max_isometric_force' (N) or 'pcsa' (m², with a top-level max_stress)")
-    if "pcsa" in rh:
-        hill = _parse_hill(data, {"optimal_fiber_length": rh.get("optimal_fiber_length", 1.0), **rh}, hw, name, source)
-    else:
-        force = _scalar(rh["max_isometric_force"], f"{hw}, field 'max_isometric_force'")
-        if force <= 0:
-            raise MuscleFileError(f"{hw}, field 'max_isometric_force': must be positive, got {force}")
-        hill = {"max_isometric_force": force, "source": str(rh.get("source", ""))}
+    key = "pcsa" if "pcsa" in rh else "max_isometric_force"
+    value = _scalar(rh[key], f"{hw}, field '{key}'")
+    if value <= 0:
+        raise MuscleFileError(f"{hw}, field '{key}': must be positive, got {value}")
+    hill = {"max_isometric_force": value, "source": str(rh.get("source", ""))}
+    if key == "pcsa":  # F_max = S PCSA (Eq 3.22)
+        stress = _scalar(_require(data, "max_stress", f"{source} (needed by the pcsa of path '{name}')"), f"{source}: max_stress")
+        if stress <= 0:
+            raise MuscleFileError(f"{source}: max_stress must be positive, got {stress}")
+        hill.update(pcsa=value, max_isometric_force=stress * value)
     hill["optimal_fiber_length"] = math.nan  # model="ideal" needs none of these
     for key, (lo, hi) in HILL_V2.items():
         if key in rh:
