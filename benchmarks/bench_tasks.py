@@ -6,9 +6,12 @@ Motions: the thesis' grasp tasks D2 and D3 as committed motion files
 (``hand_ocp/data/motions/d2_grasp_release.mot``, ``d3_...``: 100 Hz, the fastest joint at
 3 rad/s; v and a by the quintic GCV spline, as a user's trial would get them) and a synthetic
 sum of sinusoids of every flexion DoF (0.7 Hz, 15 % of the upper limit, analytic v and a).
-Measured in one run, per motion: frame mode on a new Hand (first call, setup included) and a
-second call (problem and solvers reused), ms per frame end to end and the median IPOPT solve;
-trajectory mode, first and second call; frame vs trajectory max |du|; the reserve share. Then
+Measured in one run, per motion: frame mode on a new Hand (first call, setup and the
+compilation of the active-set solver included where this machine has not compiled it before)
+and second calls (the median of 5), ms per frame end to end with the spline and with v and a
+given; the same frames by IPOPT, and the IPOPT / active-set solve-time ratio; the active-set
+answer against IPOPT at tol 1e-12 (target <= 1e-6 in u) and at its default 1e-10; trajectory
+mode, first and second call; frame vs trajectory max |du|; the reserve share. Then
 trajectory mode on 100 and 1000 frames of the task files back to back (second calls), and the
 growth from 100 to 1000 frames (target <= 12x).
 """
@@ -22,6 +25,8 @@ import warnings
 import numpy as np
 
 from hand_ocp import Hand, io
+from hand_ocp.activation_estimation import derivatives_from_spline
+from hand_ocp.names import ACTIVE_SET_SUCCESS
 from hand_ocp.reports import motions, postures
 
 
@@ -43,26 +48,47 @@ def timed(fn):
     return result, time.perf_counter() - start
 
 
+def best(fn, repeats=5):
+    """The median of ``repeats`` timed calls (a call takes tens of ms: one is at the mercy of the machine)."""
+    runs = [timed(fn) for _ in range(repeats)]
+    return runs[0][0], float(np.median([r[1] for r in runs]))
+
+
 def main(argv=None):
     argparse.ArgumentParser(description=__doc__.splitlines()[0]).parse_args(argv)
     print("# bench_tasks: frame and trajectory modes on realistic motion files and a synthetic motion")
     summary = {}
     for name, (t, q, v, a) in cases(Hand.default()).items():
         hand = Hand.default().with_passive("thesis")  # a new Hand: nothing built yet
+        if v is None:  # one spline for every solver below, so they solve the same problems
+            v, a = derivatives_from_spline(t, q)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
-            first, t_first = timed(lambda: hand.estimate_activations(t, q, v, a, diagnose=False))
-            frame, t_frame = timed(lambda: hand.estimate_activations(t, q, v, a, diagnose=False))
+            first, t_first = timed(lambda: hand.estimate_activations(t, q, diagnose=False))
+            frame, t_frame = best(lambda: hand.estimate_activations(t, q, diagnose=False))
+            given, t_given = best(lambda: hand.estimate_activations(t, q, v, a, diagnose=False))
+            fast = hand.estimate_activations(t, q, v, a, diagnose=False)
+            hand.estimate_activations(t, q, v, a, diagnose=False, solver="ipopt")
+            ipopt, t_ipopt = timed(lambda: hand.estimate_activations(t, q, v, a, diagnose=False, solver="ipopt"))
+            tight = hand.estimate_activations(t, q, v, a, diagnose=False, solver="ipopt", tol=1e-12)
             traj, t_traj = timed(lambda: hand.estimate_activations(t, q, v, a, mode="trajectory", diagnose=False))
             _, t_traj2 = timed(lambda: hand.estimate_activations(t, q, v, a, mode="trajectory", diagnose=False))
         T = t.size
         share = np.nansum(np.abs(frame.reserve)) / np.sum(np.abs(frame.tau))
-        du = float(np.nanmax(np.abs(frame.u - traj.u)))
-        print(f"{name}: {T} frames; frame mode first call {1e3 * t_first / T:.2f} ms/frame, second call {1e3 * t_frame / T:.2f} ms/frame "
-              f"(median IPOPT solve {1e3 * np.median(frame.timing['per_frame']):.2f} ms); trajectory {t_traj:.2f} s "
-              f"({1e3 * t_traj / T:.1f} ms/frame), second call {t_traj2:.2f} s; frame vs trajectory max |du| {du:.1e}; "
-              f"reserves {100 * share:.1f} % of the required torque")  # fmt: skip
-        summary[f"{name}: frame mode, second call [ms/frame]"] = (f"{1e3 * t_frame / T:.2f}", "")
+        du = float(np.nanmax(np.abs(fast.u - traj.u)))
+        du_tight, du_ipopt = float(np.nanmax(np.abs(fast.u - tight.u))), float(np.nanmax(np.abs(fast.u - ipopt.u)))
+        ratio = ipopt.timing["solve"] / fast.timing["solve"]
+        solved = sum(s == ACTIVE_SET_SUCCESS for s in fast.status)
+        print(f"{name}: {T} frames; frame mode (active-set solver, {solved}/{T} frames by it) first call {1e3 * t_first / T:.2f} ms/frame, "
+              f"second call {1e3 * t_frame / T:.3f} ms/frame with the spline, {1e3 * t_given / T:.3f} with v and a given "
+              f"(solve {1e3 * fast.timing['solve'] / T:.3f} ms/frame); IPOPT frame mode {1e3 * t_ipopt / T:.2f} ms/frame "
+              f"(solve {1e3 * ipopt.timing['solve'] / T:.2f}): IPOPT / active-set solve time {ratio:.1f}x; "
+              f"active-set vs IPOPT tol 1e-12 max |du| {du_tight:.1e}, vs IPOPT tol 1e-10 {du_ipopt:.1e}; trajectory {t_traj:.2f} s, "
+              f"second call {t_traj2:.2f} s; frame vs trajectory max |du| {du:.1e}; reserves {100 * share:.1f} % of the required torque")  # fmt: skip
+        summary[f"{name}: frame mode, second call [ms/frame]"] = (f"{1e3 * t_frame / T:.3f}", "<= 0.5")
+        summary[f"{name}: frame mode, second call, v and a given [ms/frame]"] = (f"{1e3 * t_given / T:.3f}", "")
+        summary[f"{name}: IPOPT / active-set solve time"] = (f"{ratio:.1f}x", "")
+        summary[f"{name}: active-set vs IPOPT (tol 1e-12) max |du|"] = (f"{du_tight:.1e}", "<= 1e-6")
         summary[f"{name}: trajectory, second call [s per 100 frames]"] = (f"{100 * t_traj2 / T:.2f}", "<= 1")
         summary[f"{name}: frame vs trajectory max |du|"] = (f"{du:.1e}", "<= 1e-4")
     summary.update(scaling())

@@ -39,7 +39,6 @@ smoothing spline of ``q`` with the smoothing chosen by generalised cross-validat
 
 from __future__ import annotations
 
-import hashlib
 import time
 import warnings
 import weakref
@@ -48,11 +47,12 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from hand_ocp import capacity, checks, external_loads, musculotendon_dynamics, smoothing_spline
+from hand_ocp import activation_trajectory, capacity, checks, external_loads, musculotendon_dynamics, smoothing_spline
 from hand_ocp import reserves as reserves_model
 from hand_ocp.musculotendon_paths import length_rate
-from hand_ocp.names import IPOPT_SUCCESS
-from hand_ocp.symbolic import iterations
+from hand_ocp.names import ACTIVE_SET_SUCCESS, SOLVED
+from hand_ocp.symbolic import frame_qp
+from hand_ocp.symbolic.evaluate import evaluate
 
 TAU_ACT = 0.015  # s
 TAU_DEACT = 0.060  # s
@@ -216,7 +216,7 @@ class _Problem:
         self.sparsity = ca.Sparsity.triplet(n, nd, rows.tolist(), cols.tolist())
         hp = hand.hill_parameters
         self.params = hp.subset(self.paths)
-        weights = np.ones(n) if weights is None else np.asarray(weights, float)[self.paths]
+        weights = self.weights = np.ones(n) if weights is None else np.asarray(weights, float)[self.paths]
         u, r = ca.SX.sym("u", n), ca.SX.sym("r", nd)
         tau, l, ld = ca.SX.sym("tau", nd), ca.SX.sym("l_mt", n), ca.SX.sym("ldot_mt", n)
         Jnz = ca.SX.sym("J", self.sparsity.nnz())
@@ -244,14 +244,28 @@ class _Problem:
         hi = np.array([self.reserve_bounds.get(d, (-np.inf, np.inf))[1] for d in self.dofs])
         return lo / self.reserve_unit, hi / self.reserve_unit
 
-    def frame_parameters(self, tau, l, ld, J):
-        """(np, T) parameter matrix from per-frame numeric data."""
+    def frame_data(self, tau, l, ld, J):
+        """The selected per-frame data ``(tau (T, nd), l_mt (T, n), ldot_mt (T, n), J (T, n, nd))``."""
+        return tau[:, self.dof_index], l[:, self.paths], ld[:, self.paths], J[:, self.paths][:, :, self.dof_index]
+
+    def frame_parameters(self, data):
+        """(np, T) parameter matrix of the IPOPT problems from :meth:`frame_data`."""
+        tau, l, ld, Jsel = data
         T = tau.shape[0]
-        Jsel = J[:, self.paths][:, :, self.dof_index]
         # casadi nonzeros are column-major: sort by (column, row)
         order = np.lexsort((self.J_rows, self.J_cols))
         nz = Jsel[:, self.J_rows[order], self.J_cols[order]]
-        return np.concatenate([tau[:, self.dof_index], l[:, self.paths], ld[:, self.paths], nz], axis=1).T.reshape(self.n_params, T)
+        return np.concatenate([tau, l, ld, nz], axis=1).T.reshape(self.n_params, T)
+
+    def active_set_reason(self, exponent, reserves):
+        """Why the compiled active-set solver cannot solve this problem, or None when it can."""
+        if exponent != 2:
+            return f"the cost exponent is {exponent:g}, not 2"
+        if not np.all(self.weights > 0):
+            return "a weight is 0 (the problem would not be strictly convex)"
+        if not reserves or self.reserve_bounds:
+            return "the reserves are fixed or bounded"
+        return None
 
 
 def _ipopt_options(hessian, tol, max_iter):
@@ -291,6 +305,7 @@ def estimate(
     external_forces_in="base",
     diagnose=True,
     derivatives="gcv",
+    solver="auto",
 ):
     """Estimate activations over a motion (see the module docstring for the problem).
 
@@ -320,6 +335,8 @@ def estimate(
     convention : {"physical", "thesis"}
         Sign of the passive torques in ``tau`` (:meth:`Hand.joint_torque`).
     hessian : {"exact", "limited-memory"}
+    tol, max_iter : IPOPT's tolerance and iterations per problem; ``max_iter`` also caps the
+        active-set solver's SQP iterations per frame (at most ``ACTIVE_SET_MAX_SQP``).
     moment_arm_method : {"ad", "fd"}
         Moment arms ``J`` by exact AD (default) or by the thesis' forward differences
         (Eq 3.15, delta = 1e-5 rad) of the same lengths, for comparison.
@@ -340,6 +357,12 @@ def estimate(
     derivatives : {"gcv", "opensim"}
         How ``v`` and ``a`` are made when not given: a quintic spline of ``q`` smoothed by GCV
         (the default), or as OpenSim's Static Optimization makes them (docs/derivatives.md).
+    solver : {"auto", "active-set", "ipopt"}
+        Frame mode: ``"active-set"`` is the compiled SQP/active-set solver of
+        :mod:`hand_ocp.symbolic.frame_qp` (cost exponent 2, positive weights, free reserves;
+        a frame it does not converge is solved by IPOPT, the reference); ``"ipopt"`` solves every
+        frame with IPOPT; ``"auto"`` (default) is the active-set solver where it applies, else
+        IPOPT. Trajectory mode is always IPOPT.
 
     Returns
     -------
@@ -351,6 +374,8 @@ def estimate(
         raise ValueError(f"moment_arm_method must be 'ad' or 'fd', got {moment_arm_method!r}")
     if mode == "frame" and (activation_dynamics or smoothness):
         raise ValueError("activation_dynamics and smoothness couple frames: use mode='trajectory'")
+    if solver not in ("auto", "active-set", "ipopt") or (mode == "trajectory" and solver == "active-set"):
+        raise ValueError(f"solver must be 'auto', 'ipopt' or (frame mode) 'active-set', got {solver!r}")
     t, q, v, a = _check_inputs(hand, t, q, v, a, derivatives)
     start = time.perf_counter()
     opts = _ipopt_options(hessian, tol, max_iter)
@@ -358,20 +383,28 @@ def estimate(
     tau_all = hand.joint_torque(q, v, a, convention=convention)
     tau_ext = np.zeros_like(tau_all) if not external_forces else external_loads.joint_torque(hand, q, external_forces, external_forces_in)
     tau_all = tau_all - tau_ext
-    lengths = hand.musculotendon_length(q)
     tic = time.perf_counter()
-    J = hand.moment_arms(q) if moment_arm_method == "ad" else hand.moment_arms_fd(q)
+    if moment_arm_method == "ad":  # generated C, compiled once per model and machine (cached on disk)
+        lengths, J = evaluate(hand.lengths_and_moment_arms_fun(compiled=True), q)
+    else:
+        lengths, J = hand.musculotendon_length(q), hand.moment_arms_fd(q)
     moment_arm_time = time.perf_counter() - tic
     ldot = length_rate(J, v)
-    P = prob.frame_parameters(tau_all, lengths, ldot, J)
+    data = prob.frame_data(tau_all, lengths, ldot, J)
+    P = prob.frame_parameters(data)
     T = t.size
     if mode == "frame":
-        solvers = _cached(hand, ("frame solvers", dofs, model, exponent, weights, reserve_weight, hessian, tol, max_iter), lambda: _frame_solvers(prob, opts))
-        U, R, status, iters, timing = _frames(prob, P, solvers, reserves, progress, start)
+        key = (dofs, model, exponent, weights, reserve_weight)
+        ipopt = lambda: _cached(hand, ("frame solvers", *key, hessian, tol, max_iter), lambda: _frame_solvers(prob, opts))  # noqa: E731
+        if _frame_solver_choice(solver, prob, exponent, reserves) == "active-set":
+            fast = _cached(hand, ("active-set solver", *key), lambda: frame_qp.FrameSolver(musculotendon_dynamics.force_derivatives_fun(prob.params, model)))
+            U, R, status, iters, timing = _frames_active_set(prob, data, P, fast, ipopt, progress, start, min(max_iter, ACTIVE_SET_MAX_SQP))
+        else:
+            U, R, status, iters, timing = _frames(prob, P, ipopt(), reserves, progress, start)
         E = None
-        success = np.array([st in IPOPT_SUCCESS for st in status])
+        success = np.array([st in SOLVED for st in status])
     else:
-        U, R, E, status, success, iters, timing = _trajectory(prob, t, P, opts, activation_dynamics, tau_act, tau_deact, smoothness, start, reserves, progress,
+        U, R, E, status, success, iters, timing = activation_trajectory.solve(prob, t, P, opts, activation_dynamics, tau_act, tau_deact, smoothness, start, reserves, progress,
                                                               lambda key, build: _cached(hand, key, build, recent=TRAJECTORY_SOLVERS_KEPT))  # fmt: skip
         R = R * prob.reserve_unit  # N·m
     timing["moment_arms"] = moment_arm_time
@@ -474,6 +507,55 @@ def _frames(prob, P, solvers, reserves, progress, start):
     return X[:n].T, X[n:].T * prob.reserve_unit, status, iters, timing
 
 
+def _frame_solver_choice(solver, prob, exponent, reserves):
+    """``"active-set"`` or ``"ipopt"`` for frame mode; a clear error when the active-set solver is asked for but cannot apply."""
+    reason = prob.active_set_reason(exponent, reserves)
+    if solver == "active-set" and reason:
+        raise ValueError(f"solver='active-set' cannot solve this problem: {reason}; use solver='ipopt'")
+    return "ipopt" if solver == "ipopt" or reason else "active-set"
+
+
+#: Frames per call of the compiled solver: progress and Ctrl-C are seen between blocks.
+ACTIVE_SET_BLOCK = 1000
+#: SQP iterations the active-set solver may take per frame (``max_iter`` lowers it): a smooth
+#: motion needs 2-6; a frame that needs more goes to IPOPT.
+ACTIVE_SET_MAX_SQP = 30
+
+
+def _frames_active_set(prob, data, P, fast, ipopt, progress, start, max_sqp):
+    """Frame mode by the compiled active-set solver, block after block (each frame warm-started
+    from the one before); a frame it does not converge is solved again by IPOPT.
+
+    Returns ``(U (T, n), R (T, nd) N·m, status, iterations, timing)``.
+    """
+    tau, l, ld, J = data
+    T = tau.shape[0]
+    timing = {"setup": time.perf_counter() - start}
+    parts, u0 = [], None
+    with checks.interrupt_guard() as interrupted:
+        for k in range(0, T, ACTIVE_SET_BLOCK):
+            b = slice(k, min(T, k + ACTIVE_SET_BLOCK))
+            parts.append(fast.solve(l[b], ld[b], J[b], tau[b], prob.weights, prob.reserve_unit, u0=u0, max_sqp=max_sqp))
+            u0 = parts[-1]["u"][-1] if parts[-1]["status"][-1] == frame_qp.CONVERGED else None
+            interrupted()
+            if progress is not None:
+                progress(b.stop, T)
+    out = {key: np.concatenate([p[key] for p in parts]) for key in parts[0]}
+    U, R, per_frame = out["u"], out["r"] * prob.reserve_unit, out["seconds"]
+    status = [ACTIVE_SET_SUCCESS if st == frame_qp.CONVERGED else "" for st in out["status"]]
+    iters = out["sqp_iterations"].astype(int)
+    redo = np.flatnonzero(out["status"] != frame_qp.CONVERGED)
+    if redo.size:  # IPOPT, the reference, solves what the active-set solver did not converge
+        Ui, Ri, st, it, tm = _frames(prob, P[:, redo], ipopt(), True, None, time.perf_counter())
+        U[redo], R[redo], iters[redo] = Ui, Ri, it
+        per_frame[redo] += tm["per_frame"]
+        for k, value in zip(redo, st):
+            status[k] = value
+    timing["solve"] = float(per_frame.sum())
+    timing["per_frame"] = per_frame
+    return U, R, status, iters, timing
+
+
 def _warn(result, threshold):
     bad = np.argwhere(np.abs(result.reserve) > threshold)
     if bad.size:
@@ -491,90 +573,3 @@ def _warn(result, threshold):
         msg = f"IPOPT did not converge in {len(failed)} frame(s) (first: {failed[:5]}, status {result.status[failed[0]]})"
         result.warnings.append(msg)
         warnings.warn(msg, RuntimeWarning, stacklevel=3)
-
-
-def _trajectory_nlp(prob, t, activation_dynamics, tau_act, tau_deact, smoothness):
-    """The trajectory NLP (``x``, ``p``, ``f``, ``g``) and its constraint bounds; see the module notes."""
-    T, n, nd = t.size, prob.n, prob.nd
-    U = ca.MX.sym("U", n, T)
-    R = ca.MX.sym("R", nd, T)
-    Pm = ca.MX.sym("P", prob.n_params, T)
-    g = [ca.vec(prob.constraint.map(T)(U, R, Pm))]
-    lbg, ubg = [np.zeros(nd * T)], [np.zeros(nd * T)]
-    variables = [ca.vec(U), ca.vec(R)]
-    if activation_dynamics:
-        if T < 2:
-            raise ValueError("activation dynamics need at least 2 frames")
-        E = ca.MX.sym("E", n, T)
-        variables.append(ca.vec(E))
-        h = np.diff(t)
-        e_, u_ = ca.SX.sym("e", n), ca.SX.sym("u", n)
-        blend = 0.5 + 0.5 * ca.tanh((e_ - u_) / 0.1)
-        rate = ca.Function("activation_rate", [e_, u_], [(e_ - u_) / (tau_deact + (tau_act - tau_deact) * blend)])
-        # backward Euler: u_{k+1} - u_k = h_k udot(e_{k+1}, u_{k+1})
-        defect = U[:, 1:] - U[:, :-1] - ca.repmat(ca.DM(h).T, n, 1) * rate.map(T - 1)(E[:, 1:], U[:, 1:])
-        g.append(ca.vec(defect))
-        lbg.append(np.zeros(n * (T - 1)))
-        ubg.append(np.zeros(n * (T - 1)))
-        cost = ca.sum2(prob.cost.map(T)(E, R))
-    else:
-        cost = ca.sum2(prob.cost.map(T)(U, R))
-    if smoothness:
-        if T < 2:
-            raise ValueError("the smoothness penalty needs at least 2 frames")
-        h = ca.DM(np.diff(t)).T
-        du = (U[:, 1:] - U[:, :-1]) / ca.repmat(h, n, 1)
-        cost = cost + smoothness * ca.sum2(ca.sum1(du**2) * h)
-    nlp = {"x": ca.vertcat(*variables), "p": ca.vec(Pm), "f": cost, "g": ca.vertcat(*g)}
-    return nlp, np.concatenate(lbg), np.concatenate(ubg)
-
-
-def _trajectory_solver(prob, t, opts, activation_dynamics, tau_act, tau_deact, smoothness, progress, cached):
-    """``(solver, lbg, ubg)`` of the trajectory NLP, built once per problem, frame count, time steps
-    (when the dynamics or the smoothness use them) and options: a later trial of the same length
-    builds nothing. ``progress`` is re-attached to a reused solver's iteration callback."""
-    coupled = bool(activation_dynamics or smoothness)
-    steps = hashlib.sha256(np.diff(t).tobytes()).hexdigest() if coupled else None
-    key = ("trajectory solver", id(prob), t.size, steps, bool(activation_dynamics), tau_act, tau_deact, float(smoothness), repr(opts), progress is not None)
-
-    def build():
-        nlp, lbg, ubg = _trajectory_nlp(prob, t, activation_dynamics, tau_act, tau_deact, smoothness)
-        report = {"to": progress}
-        solver, callback = iterations.with_progress("trajectory_static_optimisation", nlp, opts, None if progress is None else lambda k, n: report["to"](k, n))
-        return solver, callback, report, lbg, ubg
-
-    solver, callback, report, lbg, ubg = cached(key, build)
-    report["to"] = progress
-    if callback is not None:
-        callback.iteration = 0
-    return solver, lbg, ubg
-
-
-def _trajectory(prob, t, P, opts, activation_dynamics, tau_act, tau_deact, smoothness, start, reserves=True, progress=None, cached=None):
-    T, n, nd = t.size, prob.n, prob.nd
-    cached = cached or (lambda key, build: build())
-    solver, lbg, ubg = _trajectory_solver(prob, t, opts, activation_dynamics, tau_act, tau_deact, smoothness, progress, cached)
-    r_lo, r_hi = prob.reserve_box(reserves)
-    lbx, ubx = [np.zeros(n * T), np.tile(r_lo, T)], [np.ones(n * T), np.tile(r_hi, T)]
-    if activation_dynamics:
-        lbx.append(np.zeros(n * T))
-        ubx.append(np.ones(n * T))
-    setup = time.perf_counter() - start
-    x0 = [np.full(n * T, 0.01), np.zeros(nd * T)] + ([np.full(n * T, 0.01)] if activation_dynamics else [])
-    if activation_dynamics or smoothness:
-        # start the coupled problem from the uncoupled (per-frame) optimum
-        U0, R0, *_ = _trajectory(prob, t, P, opts, False, tau_act, tau_deact, 0.0, time.perf_counter(), reserves, progress, cached)
-        x0 = [U0.ravel(), R0.ravel()] + ([U0.ravel()] if activation_dynamics else [])
-    tic = time.perf_counter()
-    with checks.interrupt_guard() as interrupted:
-        sol = solver(x0=np.concatenate(x0), p=P.T.ravel(), lbx=np.concatenate(lbx), ubx=np.concatenate(ubx), lbg=lbg, ubg=ubg)
-        interrupted()
-    solve = time.perf_counter() - tic
-    stats = solver.stats()
-    x = np.asarray(sol["x"]).ravel()
-    Uv = x[: n * T].reshape(T, n)
-    Rv = x[n * T : n * T + nd * T].reshape(T, nd)
-    Ev = x[n * T + nd * T :].reshape(T, n) if activation_dynamics else None
-    ok = stats["return_status"] in IPOPT_SUCCESS
-    timing = {"setup": setup, "solve": solve}
-    return Uv, Rv, Ev, [stats["return_status"]] * T, np.full(T, ok), np.full(T, stats["iter_count"]), timing

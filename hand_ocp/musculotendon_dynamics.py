@@ -266,6 +266,20 @@ def muscle_force_expr(u, l_mt, ldot_mt, params, model="hill"):
     return ca.vertcat(*out)
 
 
+def force_derivatives_fun(params, model="hill"):
+    """``hand_ocp_force(u, l_mt, ldot_mt) -> (F_mt, dF_mt/du, d2F_mt/du2)``, each (n, 1), N.
+
+    Each path's force depends on its own activation only (Eq 3.21), so both derivatives are
+    diagonal and given as vectors; the compiled frame solver (:mod:`hand_ocp.symbolic.frame_qp`)
+    evaluates them. Exact AD of :func:`muscle_force_expr`.
+    """
+    n = len(params.max_isometric_force)
+    u, l_mt, ldot_mt = ca.SX.sym("u", n), ca.SX.sym("l_mt", n), ca.SX.sym("ldot_mt", n)
+    F = muscle_force_expr(u, l_mt, ldot_mt, params, model)
+    dF = ca.diag(ca.jacobian(F, u))
+    return ca.Function("hand_ocp_force", [u, l_mt, ldot_mt], [F, dF, ca.diag(ca.jacobian(dF, u))], ["u", "l_mt", "ldot_mt"], ["F", "dF", "d2F"])
+
+
 def normalised_length_report(names, l_norm_min, l_norm_max, rest, low=0.5, high=1.7):
     """Rows (name, min, max, at rest, within) of the Eq 3.29 check."""
     return [

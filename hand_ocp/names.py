@@ -26,6 +26,12 @@ PER_DEG = 180.0 / math.pi  # 1/° -> 1/rad
 #: IPOPT return statuses that count as a converged solve.
 IPOPT_SUCCESS = frozenset({"Solve_Succeeded", "Solved_To_Acceptable_Level"})
 
+#: The status of a frame the compiled active-set solver converged (hand_ocp.symbolic.frame_qp).
+ACTIVE_SET_SUCCESS = "Active_Set_Converged"
+
+#: Statuses of a converged static-optimisation frame, whichever solver solved it.
+SOLVED = IPOPT_SUCCESS | {ACTIVE_SET_SUCCESS}
+
 
 def link_name(digit, segment):
     """URDF link of a Table 2.5 bone.

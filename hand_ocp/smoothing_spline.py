@@ -140,6 +140,7 @@ class _Grid:
             chain = _difference(knots, self.degree - i) @ chain
         phi = BSpline.design_matrix(xg, self.t[order:-order], self.degree - order).tocsr() @ chain
         self.root = (sparse.diags(np.sqrt(wg)) @ phi).tocsr()  # penalty = root^T root
+        self.basis_t, self.root_t = self.basis.T.tocsr(), self.root.T.tocsr()  # transposed once, not per solve
         self.gram = _lower_band((self.basis.T @ self.basis).tocsr(), self.size, self.degree)
         self.penalty = _lower_band((self.root.T @ self.root).tocsr(), self.size, self.degree)
 
@@ -152,9 +153,9 @@ class _Grid:
         The normal matrix's condition number grows like lam; the corrections bring the
         derivatives to the QR solution's accuracy (measured 1e-10 of the peak up to lam = 1e10,
         against 5e-4 without them; below lam = 1 the plain solve is within 4e-12)."""
-        c = cho_solve_banded((factor, True), self.basis.T @ y, check_finite=False)
+        c = cho_solve_banded((factor, True), self.basis_t @ y, check_finite=False)
         for _ in range(2):
-            residual = self.basis.T @ (y - self.basis @ c) - lam * (self.root.T @ (self.root @ c))
+            residual = self.basis_t @ (y - self.basis @ c) - lam * (self.root_t @ (self.root @ c))
             c = c + cho_solve_banded((factor, True), residual, check_finite=False)
         return c
 

@@ -7,7 +7,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from hand_ocp import activation_estimation, musculotendon_dynamics as md
+from hand_ocp import activation_estimation, activation_trajectory, musculotendon_dynamics as md
 from hand_ocp.model import urdf
 from hand_ocp.reports import motions, validation
 
@@ -119,11 +119,11 @@ def _posture(hand, degrees, frames=5):
     return q
 
 
-def _hold(hand, degrees):
+def _hold(hand, degrees, **options):
     t = np.linspace(0.0, 0.04, 5)
     q = _posture(hand, degrees)
     z = np.zeros_like(q)
-    return hand.estimate_activations(t, q, z, z, dofs=["index_mcp_flex"], reserves=False)
+    return hand.estimate_activations(t, q, z, z, dofs=["index_mcp_flex"], **{"reserves": False, **options})
 
 
 #: Torque balance of a solved frame, recomputed outside the NLP: the muscles' J^T F_mt from
@@ -159,18 +159,20 @@ def test_holding_the_index_mcp_flexed_uses_flexors_and_extended_uses_extensors(h
 
 def test_the_balance_check_sees_a_wrong_moment_arm(hand, monkeypatch):
     """One entry of J inside the NLP's parameters off by 1 mm: the recomputed balance fails."""
-    original = activation_estimation._Problem.frame_parameters
+    original = activation_estimation._Problem.frame_data
 
     def perturbed(self, tau, l, ld, J):
+        tau, l, ld, J = original(self, tau, l, ld, J)
         J = J.copy()
-        J[:, self.paths[0], self.dof_index[0]] += 1e-3  # m
-        return original(self, tau, l, ld, J)
+        J[:, 0, 0] += 1e-3  # m: the first path about the first balanced DoF, as both solvers get it
+        return tau, l, ld, J
 
-    monkeypatch.setattr(activation_estimation._Problem, "frame_parameters", perturbed)
-    res = _hold(hand, 80)
-    z = np.zeros((res.t.size, hand.nq))
-    assert res.success.all()
-    assert _balance_residual(hand, res, _posture(hand, 80), z, z) > 1e3 * BALANCE_TOL
+    monkeypatch.setattr(activation_estimation._Problem, "frame_data", perturbed)
+    for solver in ("active-set", "ipopt"):
+        res = _hold(hand, 80, solver=solver, reserves=True)  # the active-set solver needs free reserves
+        z = np.zeros((res.t.size, hand.nq))
+        assert res.success.all()
+        assert _balance_residual(hand, res, _posture(hand, 80), z, z) > 1e3 * BALANCE_TOL, solver
 
 
 #: IPOPT (tol = 1e-10) stops at complementarity u_i z_i <= s_c tol with s_c <= 100 (its
@@ -268,8 +270,8 @@ def test_the_frame_solver_is_built_once_per_hand_and_options(hand, monkeypatch):
     """A second trial reuses the problem and solvers the first one built (issue: build once,
     reuse everywhere); other options build their own; the same data give the same answer."""
     builds = []
-    build = activation_estimation._frame_solvers
-    monkeypatch.setattr(activation_estimation, "_frame_solvers", lambda *args: builds.append(1) or build(*args))
+    build = activation_estimation.frame_qp.FrameSolver
+    monkeypatch.setattr(activation_estimation.frame_qp, "FrameSolver", lambda *args: builds.append(1) or build(*args))
     fresh = hand.with_passive("thesis")  # a Hand of its own, nothing built yet
     assert activation_estimation.built_problems(fresh) == 0
     t = np.linspace(0.0, 1.0, 11)
@@ -280,7 +282,7 @@ def test_the_frame_solver_is_built_once_per_hand_and_options(hand, monkeypatch):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
             runs.append(fresh.estimate_activations(t, q, v, a))
-        assert activation_estimation.built_problems(fresh) == 2  # the problem and its two solvers, once
+        assert activation_estimation.built_problems(fresh) == 2  # the problem and its compiled solver, once
     assert len(builds) == 1  # three trials, one build
     assert np.array_equal(runs[0].u, runs[2].u, equal_nan=True)
     with warnings.catch_warnings():
@@ -294,8 +296,8 @@ def test_the_trajectory_solver_is_built_once_per_length_and_reports_to_the_new_p
     same answer on the same data); a new length builds one; a reused solver reports its IPOPT
     iterations to the new call's progress; at most TRAJECTORY_SOLVERS_KEPT are kept."""
     builds = []
-    build = activation_estimation._trajectory_nlp
-    monkeypatch.setattr(activation_estimation, "_trajectory_nlp", lambda *args: builds.append(args[1].size) or build(*args))
+    build = activation_trajectory.nlp
+    monkeypatch.setattr(activation_trajectory, "nlp", lambda *args: builds.append(args[1].size) or build(*args))
     fresh = hand.with_passive("thesis")
     model = fresh.pinocchio_model
     dofs = ["index_mcp_flex", "index_pip_flex", "index_dip_flex"]

@@ -26,7 +26,11 @@ from pathlib import Path
 import numpy as np
 
 from hand_ocp.io.atomic import file_sha256, write_text
-from hand_ocp.kinematics.markers import CONVERGED
+from hand_ocp.kinematics.markers import CONVERGED as _IK_CONVERGED
+from hand_ocp.names import SOLVED
+
+#: Per-frame statuses that count as converged: marker IK's and static optimisation's.
+CONVERGED = _IK_CONVERGED | SOLVED
 
 
 def output_stem(out, suffixes=()):

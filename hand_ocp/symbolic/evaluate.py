@@ -31,14 +31,41 @@ def evaluate(fun, *arrays, matrix=None):
         out = [np.asarray(r.full()) if is_matrix[k] else np.asarray(r.full()).ravel() for k, r in enumerate(res)]
     else:
         T = arrays[0].shape[0]
-        res = fun.map(T, "serial")(*[x.T for x in arrays])
-        res = [res] if fun.n_out() == 1 else res
+        res = _into_numpy(fun.map(T, "serial"), [x.T for x in arrays])
         out = []
         for k, r in enumerate(res):
             rows, cols = fun.size_out(k)
-            r = np.asarray(r.full())
             out.append(r.reshape(rows, T, cols).transpose(1, 0, 2) if is_matrix[k] else r.T)
     return out[0] if fun.n_out() == 1 else out
+
+
+def _into_numpy(fun, inputs):
+    """Dense numpy outputs of ``fun`` on dense numpy inputs, through a function buffer: the
+    outputs' nonzeros are written straight into numpy arrays (no ``DM`` in between, whose
+    conversion costs more than the evaluation of a large trajectory)."""
+    buffer, run = fun.buffer()
+    keep = []
+    for k, x in enumerate(inputs):
+        if fun.size_in(k) != x.shape or not fun.sparsity_in(k).is_dense():
+            raise ValueError(f"input {k} of {fun.name()} must be dense of shape {fun.size_in(k)}, got {x.shape}")
+        x = np.asfortranarray(x, dtype=np.float64)
+        keep.append(x)
+        buffer.set_arg(k, memoryview(x.T))  # x.T: C-contiguous, the same column-major bytes
+    nonzeros = [np.empty(fun.nnz_out(k)) for k in range(fun.n_out())]
+    for k, nz in enumerate(nonzeros):
+        buffer.set_res(k, memoryview(nz))
+    run()
+    out = []
+    for k, nz in enumerate(nonzeros):
+        sp = fun.sparsity_out(k)
+        if sp.is_dense():
+            out.append(nz.reshape(sp.shape, order="F"))
+        else:
+            dense = np.zeros(sp.shape)
+            rows, cols = sp.get_triplet()
+            dense[np.asarray(rows, dtype=np.intp), np.asarray(cols, dtype=np.intp)] = nz
+            out.append(dense)
+    return out
 
 
 def homogeneous(p, R, names, single=False):
