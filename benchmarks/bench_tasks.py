@@ -78,12 +78,15 @@ def main(argv=None):
         du = float(np.nanmax(np.abs(fast.u - traj.u)))
         du_tight, du_ipopt = float(np.nanmax(np.abs(fast.u - tight.u))), float(np.nanmax(np.abs(fast.u - ipopt.u)))
         ratio = ipopt.timing["solve"] / fast.timing["solve"]
+        # strictly convex frames: the lower objective is the better answer (each with its own reserves)
+        objective = lambda r: np.sum(r.u**2, axis=1) + 1e6 * np.sum(r.reserve**2, axis=1)  # noqa: E731  weights 1, W_r = 1e6
+        higher = int(np.sum(objective(fast) > objective(tight) * (1 + 1e-9)))
         solved = sum(s == ACTIVE_SET_SUCCESS for s in fast.status)
         print(f"{name}: {T} frames; frame mode (active-set solver, {solved}/{T} frames by it) first call {1e3 * t_first / T:.2f} ms/frame, "
               f"second call {1e3 * t_frame / T:.3f} ms/frame with the spline, {1e3 * t_given / T:.3f} with v and a given "
               f"(solve {1e3 * fast.timing['solve'] / T:.3f} ms/frame); IPOPT frame mode {1e3 * t_ipopt / T:.2f} ms/frame "
               f"(solve {1e3 * ipopt.timing['solve'] / T:.2f}): IPOPT / active-set solve time {ratio:.1f}x; "
-              f"active-set vs IPOPT tol 1e-12 max |du| {du_tight:.1e}, vs IPOPT tol 1e-10 {du_ipopt:.1e}; trajectory {t_traj:.2f} s, "
+              f"active-set vs IPOPT tol 1e-12 max |du| {du_tight:.1e} (frames where its objective is higher: {higher}), vs IPOPT tol 1e-10 {du_ipopt:.1e}; trajectory {t_traj:.2f} s, "
               f"second call {t_traj2:.2f} s; frame vs trajectory max |du| {du:.1e}; reserves {100 * share:.1f} % of the required torque")  # fmt: skip
         summary[f"{name}: frame mode, second call [ms/frame]"] = (f"{1e3 * t_frame / T:.3f}", "<= 0.5")
         summary[f"{name}: frame mode, second call, v and a given [ms/frame]"] = (f"{1e3 * t_given / T:.3f}", "")

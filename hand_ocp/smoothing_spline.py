@@ -26,8 +26,10 @@ Two implementations of one rule:
   equations. It defines the rule; use it for checks on short clips (O(T^3)).
 * :func:`derivatives` is the fast path: one banded Cholesky factorisation per grid value shared
   by every joint (the matrices depend only on the time grid), the hat-matrix trace from the
-  band of the inverse (Hutchinson & de Hoog 1985's recursion, vectorised over the grid), all
-  joints solved at once. Tested equal to the reference to 1e-10.
+  band of the inverse (Hutchinson & de Hoog 1985's recursion), all joints and all grid values
+  solved at once: their columns side by side in each sparse product, and the banded solves and
+  the recursion in one call of compiled C each (``hand_ocp/symbolic/banded.c``, compiled once
+  per machine). Tested equal to the reference to 1e-10.
 
 References
 ----------
@@ -40,12 +42,16 @@ differentiation. Adv. Eng. Software 8:104-113.
 
 from __future__ import annotations
 
+import ctypes
 from dataclasses import dataclass
+from importlib import resources
 
 import numpy as np
 from scipy import sparse
 from scipy.interpolate import BSpline
-from scipy.linalg import cho_solve_banded, cholesky_banded
+from scipy.linalg import cholesky_banded
+
+from hand_ocp.symbolic import codegen
 
 PENALTY_ORDER = 3  #: m, the penalised derivative: a quintic spline (degree 2m - 1)
 #: GCV grid, log10 of lam in sample units. The top end keeps the banded solve accurate (its
@@ -148,16 +154,49 @@ class _Grid:
         return cholesky_banded(self.gram + lam * self.penalty, lower=True, check_finite=False)
 
     def solve(self, factor, lam, y):
-        """Coefficients for data ``y`` (T, k): the normal equations, then for lam > 1 two
-        corrections from the least-squares residual (Björck's corrected semi-normal equations).
-        The normal matrix's condition number grows like lam; the corrections bring the
-        derivatives to the QR solution's accuracy (measured 1e-10 of the peak up to lam = 1e10,
-        against 5e-4 without them; below lam = 1 the plain solve is within 4e-12)."""
-        c = cho_solve_banded((factor, True), self.basis_t @ y, check_finite=False)
-        for _ in range(2):
-            residual = self.basis_t @ (y - self.basis @ c) - lam * (self.root_t @ (self.root @ c))
-            c = c + cho_solve_banded((factor, True), residual, check_finite=False)
-        return c
+        """Coefficients for data ``y`` (T, k) at one smoothing (:func:`_solve_all`)."""
+        return _solve_all(self, factor[None], np.array([lam]), y)[0]
+
+
+def _kernels():
+    """The batched banded kernels (``banded.c``), compiled once per machine."""
+    if "lib" not in _KERNELS:
+        lib = codegen.compiled_source("banded", resources.files("hand_ocp.symbolic").joinpath("banded.c").read_text())
+        lib.hand_ocp_cho_solve_banded.argtypes = [ctypes.c_int] * 3 + [_DOUBLE, ctypes.c_int, _DOUBLE]
+        lib.hand_ocp_band_of_inverse.argtypes = [ctypes.c_int] * 3 + [_DOUBLE, _DOUBLE]
+        lib.hand_ocp_cho_solve_banded.restype = lib.hand_ocp_band_of_inverse.restype = None
+        _KERNELS["lib"] = lib
+    return _KERNELS["lib"]
+
+
+_KERNELS = {}
+_DOUBLE = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")
+
+
+def _cho_solve(chol, rhs):
+    """``rhs`` (n_lambda, N, k) overwritten by ``(L L^T)^-1 rhs`` for each factor (n_lambda, band + 1, N)."""
+    _kernels().hand_ocp_cho_solve_banded(chol.shape[0], chol.shape[1] - 1, chol.shape[2], chol, rhs.shape[2], rhs)
+
+
+def _solve_all(grid, chol, lam, y):
+    """Coefficients (n_lambda, N, k) for data ``y`` (T, k) at every smoothing ``lam`` (n_lambda,)
+    with its factor: the normal equations, then two corrections from the least-squares residual
+    (Björck's corrected semi-normal equations). The normal matrix's condition number grows like
+    lam; the corrections bring the derivatives to the QR solution's accuracy (measured 1e-10 of
+    the peak up to lam = 1e10, against 5e-4 without them). All smoothing values share each sparse
+    product (their columns side by side) and one call of the banded solve."""
+    chol = np.ascontiguousarray(chol)
+    n_lam, size, k = chol.shape[0], grid.size, y.shape[1]
+    c = np.repeat((grid.basis_t @ y)[None], n_lam, axis=0)
+    _cho_solve(chol, c)
+    data, scale = np.tile(y, (1, n_lam)), np.repeat(lam, k)
+    for _ in range(2):
+        flat = c.transpose(1, 0, 2).reshape(size, n_lam * k)
+        residual = grid.basis_t @ (data - grid.basis @ flat) - (grid.root_t @ (grid.root @ flat)) * scale
+        step = np.ascontiguousarray(residual.reshape(size, n_lam, k).transpose(1, 0, 2))
+        _cho_solve(chol, step)
+        c += step
+    return c
 
 
 def _band_of_inverse(chol):
@@ -165,21 +204,11 @@ def _band_of_inverse(chol):
     factors.
 
     ``chol`` has shape (n_lambda, band + 1, N) in lower storage; the result ``S[:, d, i]`` is
-    ``Sigma[i, i + d]``. Hutchinson & de Hoog's recursion, from the last row up.
+    ``Sigma[i, i + d]``. Hutchinson & de Hoog's recursion, from the last row up (``banded.c``).
     """
-    n_lam, band, size = chol.shape[0], chol.shape[1] - 1, chol.shape[2]
-    sigma = np.zeros((n_lam, band + 1, size + band))
-    a, b = np.meshgrid(np.arange(band), np.arange(band), indexing="ij")
-    dist, low = np.abs(a - b), np.minimum(a, b)
-    for i in range(size - 1, -1, -1):
-        q = min(band, size - 1 - i)
-        diag = chol[:, 0, i]
-        col = np.zeros((n_lam, band))
-        col[:, :q] = chol[:, 1 : q + 1, i]
-        row = -np.matmul(sigma[:, dist, i + 1 + low], col[:, :, None])[:, :, 0] / diag[:, None]
-        row[:, q:] = 0.0
-        sigma[:, 1:, i] = row
-        sigma[:, 0, i] = (1.0 / diag - np.sum(col * row, axis=1)) / diag
+    n_lam, rows, size = chol.shape
+    sigma = np.zeros((n_lam, rows, size + rows - 1))
+    _kernels().hand_ocp_band_of_inverse(n_lam, rows - 1, size, np.ascontiguousarray(chol), sigma)
     return sigma[:, :, :size]
 
 
@@ -263,14 +292,14 @@ def gcv_choice_reference(t, y, order=PENALTY_ORDER, log10_lambda=None):
 def _choose(grid, y):
     """GCV over the grid for every column of ``y`` at once: log10 lam and top-end flags."""
     values = lambda_grid(grid.x.size, grid.order)
-    chol = np.stack([grid.factor(10.0**s) for s in values])
+    lam = 10.0**values
+    chol = np.stack([grid.factor(value) for value in lam])
     trace = _trace(grid, _band_of_inverse(chol))
-    n = grid.x.size
-    scores = np.empty((values.size, y.shape[1]))
-    for k, (factor, value) in enumerate(zip(chol, values)):
-        residual = y - grid.basis @ grid.solve(factor, 10.0**value, y)
-        scores[k] = n * np.sum(residual**2, axis=0) / (n - trace[k]) ** 2
-    chosen = [_refine(values, scores[:, j]) for j in range(y.shape[1])]
+    n, k = grid.x.size, y.shape[1]
+    coef = _solve_all(grid, chol, lam, y)
+    fitted = (grid.basis @ coef.transpose(1, 0, 2).reshape(grid.size, values.size * k)).reshape(n, values.size, k)
+    scores = n * np.sum((y[:, None, :] - fitted) ** 2, axis=0) / (n - trace[:, None]) ** 2
+    chosen = [_refine(values, scores[:, j]) for j in range(k)]
     return np.array([c[0] for c in chosen]), np.array([c[1] for c in chosen], bool)
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import ctypes
 import hashlib
 import os
 import shutil
@@ -56,3 +57,18 @@ def compiled(fun):
     # the seal is checked before the library is mapped: a truncated .so would be a bus error
     store.cached_directory(directory, build, lambda m: _say(None, m), f"compiled {fun.name()}", _locked)
     return ca.external(fun.name(), str(library))
+
+
+def compiled_source(name, source):
+    """A shared library compiled from C ``source`` (text), cached on disk by its contents, loaded
+    with ``ctypes``: hand_ocp's own numerical kernels (:mod:`hand_ocp.smoothing_spline`)."""
+    key = hashlib.sha256(source.encode()).hexdigest()[:16]
+    directory = cache_root() / f"native-{name}-{key}"
+    library = directory / f"{name}.so"
+
+    def build(tmp):
+        (tmp / f"{name}.c").write_text(source)
+        compile_shared(tmp / f"{name}.c", tmp / library.name)
+
+    store.cached_directory(directory, build, lambda m: _say(None, m), f"compiled {name}", _locked)
+    return ctypes.CDLL(str(library))
