@@ -39,6 +39,8 @@ smoothing spline of ``q`` with the smoothing chosen by generalised cross-validat
 
 from __future__ import annotations
 
+import concurrent.futures
+import os
 import time
 import warnings
 import weakref
@@ -398,17 +400,20 @@ def estimate(
         ipopt = lambda: _cached(hand, ("frame solvers", *key, hessian, tol, max_iter), lambda: _frame_solvers(prob, opts))  # noqa: E731
         if _frame_solver_choice(solver, prob, exponent, reserves) == "active-set":
             fast = _cached(hand, ("active-set solver", *key), lambda: frame_qp.FrameSolver(musculotendon_dynamics.force_derivatives_fun(prob.params, model)))
-            U, R, status, iters, timing = _frames_active_set(prob, data, P, fast, ipopt, progress, start, min(max_iter, ACTIVE_SET_MAX_SQP))
+            U, R, status, iters, timing, F = _frames_active_set(prob, data, P, fast, ipopt, progress, start, min(max_iter, ACTIVE_SET_MAX_SQP))
         else:
             U, R, status, iters, timing = _frames(prob, P, ipopt(), reserves, progress, start)
+            F = None
         E = None
         success = np.array([st in SOLVED for st in status])
     else:
+        F = None
         U, R, E, status, success, iters, timing = activation_trajectory.solve(prob, t, P, opts, activation_dynamics, tau_act, tau_deact, smoothness, start, reserves, progress,
                                                               lambda key, build: _cached(hand, key, build, recent=TRAJECTORY_SOLVERS_KEPT))  # fmt: skip
         R = R * prob.reserve_unit  # N·m
     timing["moment_arms"] = moment_arm_time
-    F = np.asarray(prob.force.map(T)(U.T, P).full()).T
+    if F is None:
+        F = np.asarray(prob.force.map(T)(U.T, P).full()).T
     u_full, F_full = np.zeros((T, hand.n_paths)), np.zeros((T, hand.n_paths))
     u_full[:, prob.paths], F_full[:, prob.paths] = U, F
     e_full = None
@@ -517,43 +522,53 @@ def _frame_solver_choice(solver, prob, exponent, reserves):
 
 #: Frames per call of the compiled solver: progress and Ctrl-C are seen between blocks.
 ACTIVE_SET_BLOCK = 1000
+#: A trial of at least twice this many frames is cut into one block per core (at most
+#: ACTIVE_SET_THREADS), solved in threads: a block's first frame starts cold (about 10 SQP
+#: iterations instead of 2-6), which a block this long pays back.
+ACTIVE_SET_PARALLEL_FRAMES = 1000
+ACTIVE_SET_THREADS = min(4, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1))
 #: SQP iterations the active-set solver may take per frame (``max_iter`` lowers it): a smooth
 #: motion needs 2-6; a frame that needs more goes to IPOPT.
 ACTIVE_SET_MAX_SQP = 30
 
 
 def _frames_active_set(prob, data, P, fast, ipopt, progress, start, max_sqp):
-    """Frame mode by the compiled active-set solver, block after block (each frame warm-started
-    from the one before); a frame it does not converge is solved again by IPOPT.
+    """Frame mode by the compiled active-set solver: blocks of consecutive frames, each frame
+    warm-started from the one before (a long trial is cut into one block per core, solved in
+    threads; the solver's C releases the GIL); a frame it does not converge is solved again by
+    IPOPT.
 
-    Returns ``(U (T, n), R (T, nd) N·m, status, iterations, timing)``.
+    Returns ``(U (T, n), R (T, nd) N·m, status, iterations, timing, F (T, n) N)``.
     """
     tau, l, ld, J = data
     T = tau.shape[0]
     timing = {"setup": time.perf_counter() - start}
-    parts, u0 = [], None
-    with checks.interrupt_guard() as interrupted:
-        for k in range(0, T, ACTIVE_SET_BLOCK):
-            b = slice(k, min(T, k + ACTIVE_SET_BLOCK))
-            parts.append(fast.solve(l[b], ld[b], J[b], tau[b], prob.weights, prob.reserve_unit, u0=u0, max_sqp=max_sqp))
-            u0 = parts[-1]["u"][-1] if parts[-1]["status"][-1] == frame_qp.CONVERGED else None
+    cores = min(ACTIVE_SET_THREADS, T // ACTIVE_SET_PARALLEL_FRAMES) if T >= 2 * ACTIVE_SET_PARALLEL_FRAMES else 1
+    step = -(-T // cores) if cores > 1 else ACTIVE_SET_BLOCK
+    blocks = [slice(k, min(T, k + step)) for k in range(0, T, step)]
+    solve = lambda b: fast.solve(l[b], ld[b], J[b], tau[b], prob.weights, prob.reserve_unit, max_sqp=max_sqp)  # noqa: E731
+    parts = []
+    with checks.interrupt_guard() as interrupted, concurrent.futures.ThreadPoolExecutor(max(1, cores)) as pool:
+        for b, part in zip(blocks, pool.map(solve, blocks)):
+            parts.append(part)
             interrupted()
             if progress is not None:
                 progress(b.stop, T)
     out = {key: np.concatenate([p[key] for p in parts]) for key in parts[0]}
-    U, R, per_frame = out["u"], out["r"] * prob.reserve_unit, out["seconds"]
+    U, R, F, per_frame = out["u"], out["r"] * prob.reserve_unit, out["F"], out["seconds"]
     status = [ACTIVE_SET_SUCCESS if st == frame_qp.CONVERGED else "" for st in out["status"]]
     iters = out["sqp_iterations"].astype(int)
     redo = np.flatnonzero(out["status"] != frame_qp.CONVERGED)
     if redo.size:  # IPOPT, the reference, solves what the active-set solver did not converge
         Ui, Ri, st, it, tm = _frames(prob, P[:, redo], ipopt(), True, None, time.perf_counter())
         U[redo], R[redo], iters[redo] = Ui, Ri, it
+        F[redo] = np.asarray(prob.force.map(redo.size)(Ui.T, P[:, redo]).full()).T
         per_frame[redo] += tm["per_frame"]
         for k, value in zip(redo, st):
             status[k] = value
     timing["solve"] = float(per_frame.sum())
     timing["per_frame"] = per_frame
-    return U, R, status, iters, timing
+    return U, R, status, iters, timing, F
 
 
 def _warn(result, threshold):

@@ -172,7 +172,7 @@ def cmd_activations(args):
     t, q = _read_motion(args, hand)
     _need_frames(t, args.motion)
     dofs = args.dofs.split(",") if args.dofs else None
-    options = {"mode": args.mode, "dofs": dofs, "convention": args.convention, "max_iter": args.max_iter}
+    options = {"mode": args.mode, "dofs": dofs, "convention": args.convention, "max_iter": args.max_iter, "solver": args.solver}
     if args.loads:
         options["external_forces"], options["external_forces_in"] = _read_loads(args, hand, t)
     if args.mode == "trajectory":
@@ -445,7 +445,7 @@ def _arg(*flags, **options):
 
 _OUT_DIR = "output directory"
 _ALLOW_FAILURES = _arg("--allow-failures", action="store_true", help="exit 0 even if some frames failed (they are NaN; the manifest says so)")
-_MAX_ITER = _arg("--max-iter", type=int, default=500, help="IPOPT iterations per problem (a frame that needs more fails, exit 2)")
+_MAX_ITER = _arg("--max-iter", type=int, default=500, help="IPOPT iterations per problem, and at most that many SQP iterations of the active-set solver per frame (a frame that needs more fails, exit 2)")
 _LOADS = _arg("--loads", help="external loads, OpenSim Storage: time, <frame>_force_vx|vy|vz [N], optional <frame>_torque_x|y|z [N·m]")
 _UNITS = _arg("--units", choices=("m", "mm"), help="marker units of a CSV file when it does not say")
 #: Subcommands: name -> (function, help, option groups, own arguments).
@@ -472,6 +472,7 @@ COMMANDS = {
         _arg("--convention", choices=("physical", "thesis"), default="physical", help="sign of the passive torques"),
         _arg("--activation-dynamics", action="store_true", help="trajectory mode: first-order activation dynamics"),
         _arg("--smoothness", type=float, default=0.0, help="trajectory mode: weight of the activation-rate penalty"),
+        _arg("--solver", choices=("auto", "active-set", "ipopt"), default="auto", help="frame mode: the compiled active-set solver where it applies (auto), or IPOPT"),
         _LOADS, _MAX_ITER, _ALLOW_FAILURES,
     ]),
     "feasibility": (cmd_feasibility, "required torque vs torque capacity per frame and DoF, and why every reserve is needed", (_muscle_model_options, _motion_options), [

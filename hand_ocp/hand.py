@@ -435,15 +435,15 @@ class Hand:
     def _angle(self, q):  # name -> q[index], for the moving points of the paths
         return lambda name: q[self.joint_names.index(name)]
 
-    def _length_expr(self, q):
-        self._require_muscles()
-        placements, angle = self._placements(q), self._angle(q)
-        return ca.vertcat(*[musculotendon_paths.path_length(path, placements, angle) for path in self.muscle_paths])
+    def _length_expr(self, q):  # the graph of musculotendon_length_fun, built once, inlined on q
+        return self.musculotendon_length_fun()(q)
 
     @cached_function(compilable=True)
     def musculotendon_length_fun(self):
         """``musculotendon_length(q) -> l_mt`` (n_paths,), m: Eq 3.1 with Garner-Pandy wrapping."""
-        return self._function("musculotendon_length", "q", "l_mt", self._length_expr)
+        self._require_muscles()
+        paths = lambda q, placements, angle: ca.vertcat(*[musculotendon_paths.path_length(p, placements, angle) for p in self.muscle_paths])  # noqa: E731
+        return self._function("musculotendon_length", "q", "l_mt", lambda q: paths(q, self._placements(q), self._angle(q)))
 
     def musculotendon_length(self, q):
         """Musculotendon lengths ``l_mt(q)`` (Eq 3.1), m, shape (n_paths,) or (T, n_paths)."""

@@ -166,6 +166,11 @@ def test_activations_command(tmp_path, capsys):
     assert main(["activations", "--motion", str(motion), "--dofs", "index_mcp_flex", "--mode", "trajectory", "--out", str(tmp_path / "tr")]) == 0
     assert main(["activations", "--motion", str(motion), "--dofs", "index_mcp_flexx", "--out", str(tmp_path / "x")]) == 2
     assert "unknown DoF" in capsys.readouterr().err
+    # the same frames by IPOPT: its default tol leaves u within 7.1e-5 of the optimum (test_activation_estimation)
+    assert main(["activations", "--motion", str(motion), "--dofs", "index_mcp_flex", "--solver", "ipopt", "--out", str(tmp_path / "ip")]) == 0
+    assert np.abs(io.read_storage(tmp_path / "ip_activation.sto")[1] - data).max() < 1.5e-4
+    assert main(["activations", "--motion", str(motion), "--mode", "trajectory", "--solver", "active-set", "--out", str(tmp_path / "y")]) == 2
+    assert "solver must be" in capsys.readouterr().err
 
 
 def test_help_lists_every_subcommand(capsys):

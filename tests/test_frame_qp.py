@@ -7,10 +7,11 @@ import warnings
 import numpy as np
 import pytest
 
-from hand_ocp import io, musculotendon_dynamics, smoothing_spline
+from hand_ocp import activation_estimation, io, musculotendon_dynamics, smoothing_spline
 from hand_ocp.names import ACTIVE_SET_SUCCESS, IPOPT_SUCCESS
-from hand_ocp.reports import postures
+from hand_ocp.reports import motions, postures
 from hand_ocp.symbolic import frame_qp
+from hand_ocp.symbolic.evaluate import CHUNK, evaluate
 
 #: The issue's agreement bound between the new solver and IPOPT, in u.
 AGREE = 1e-6
@@ -162,3 +163,34 @@ def test_a_frame_with_bad_data_is_reported_and_the_next_ones_still_converge(hand
         solver.solve(l[:, :-1], ld, J, tau, np.ones(len(part)), np.full(len(dof), 1e-3))
     with pytest.raises(ValueError, match="must be positive"):
         solver.solve(l, ld, J, tau, np.zeros(len(part)), np.full(len(dof), 1e-3))
+
+
+def test_a_long_trial_solved_in_threads_gives_the_single_thread_answer(hand, monkeypatch):
+    """2400 frames (24 s of the grasp at 100 Hz) cut into two blocks solved in two threads: each
+    block's first frame starts cold, and every frame still reaches the same unique optimum."""
+    model = hand.pinocchio_model
+    t = np.arange(2400) / 100.0
+    q, v, a = motions.grasp_release(hand.joint_names, model.lowerPositionLimit, model.upperPositionLimit, t)
+    runs = {}
+    for threads in (1, 2):
+        monkeypatch.setattr(activation_estimation, "ACTIVE_SET_THREADS", threads)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            runs[threads] = hand.estimate_activations(t, q, v, a, diagnose=False)
+        assert set(runs[threads].status) == {ACTIVE_SET_SUCCESS}
+    assert np.abs(runs[1].u - runs[2].u).max() < 1e-9
+
+
+def test_long_trajectories_are_evaluated_chunk_by_chunk_exactly(hand):
+    """300 states (two chunks of 128 and a padded third) through the batched path equal the
+    same Function called state by state."""
+    rng = np.random.default_rng(7)
+    lo, hi = hand.limits
+    q = rng.uniform(lo, hi, size=(300, hand.nq))
+    assert 2 * CHUNK < 300 < 3 * CHUNK
+    fun = hand.lengths_and_moment_arms_fun()
+    lengths, J = evaluate(fun, q)
+    assert lengths.shape == (300, hand.n_paths) and J.shape == (300, hand.n_paths, hand.nq)
+    for k in (0, 127, 128, 255, 256, 299):
+        l_k, J_k = (np.asarray(x.full()) for x in fun(q[k]))
+        assert np.array_equal(lengths[k], l_k.ravel()) and np.array_equal(J[k], J_k), k

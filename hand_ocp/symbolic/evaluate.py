@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 
@@ -31,18 +33,41 @@ def evaluate(fun, *arrays, matrix=None):
         out = [np.asarray(r.full()) if is_matrix[k] else np.asarray(r.full()).ravel() for k, r in enumerate(res)]
     else:
         T = arrays[0].shape[0]
-        res = _into_numpy(fun.map(T, "serial"), [x.T for x in arrays])
-        out = []
-        for k, r in enumerate(res):
-            rows, cols = fun.size_out(k)
-            out.append(r.reshape(rows, T, cols).transpose(1, 0, 2) if is_matrix[k] else r.T)
+        n = T if T <= CHUNK else CHUNK
+        pad = -T % n
+        if pad:  # whole chunks: the last row repeated, its results dropped
+            arrays = [np.concatenate([x, np.repeat(x[-1:], pad, axis=0)]) for x in arrays]
+        mapped, scatter = _mapped(fun, n)
+        full = [np.empty((T + pad, *fun.size_out(k))) for k in range(fun.n_out())]
+        for start in range(0, T + pad, n):
+            res = _into_numpy(mapped, scatter, [x[start : start + n].T for x in arrays])
+            for k, r in enumerate(res):
+                rows, cols = fun.size_out(k)
+                full[k][start : start + n] = r.reshape(rows, n, cols).transpose(1, 0, 2)
+        out = [f[:T] if is_matrix[k] or f.shape[2] > 1 else f[:T, :, 0] for k, f in enumerate(full)]
     return out[0] if fun.n_out() == 1 else out
 
 
-def _into_numpy(fun, inputs):
+#: Frames per evaluation of a long trajectory: ``fun.map`` is built once per Function and size
+#: (building a map costs time in proportion to its size), then reused chunk after chunk.
+CHUNK = 128
+
+
+@functools.lru_cache(maxsize=64)
+def _mapped(fun, n):
+    """``fun.map(n)`` and, per output, the (row, column) indices of its nonzeros (None if dense)."""
+    mapped = fun.map(n, "serial")
+    scatter = []
+    for k in range(mapped.n_out()):
+        sp = mapped.sparsity_out(k)
+        scatter.append(None if sp.is_dense() else tuple(np.asarray(v, dtype=np.intp) for v in sp.get_triplet()))
+    return mapped, scatter
+
+
+def _into_numpy(fun, scatter, inputs):
     """Dense numpy outputs of ``fun`` on dense numpy inputs, through a function buffer: the
     outputs' nonzeros are written straight into numpy arrays (no ``DM`` in between, whose
-    conversion costs more than the evaluation of a large trajectory)."""
+    conversion costs more than the evaluation of a large trajectory); ``scatter`` from :func:`_mapped`."""
     buffer, run = fun.buffer()
     keep = []
     for k, x in enumerate(inputs):
@@ -58,12 +83,11 @@ def _into_numpy(fun, inputs):
     out = []
     for k, nz in enumerate(nonzeros):
         sp = fun.sparsity_out(k)
-        if sp.is_dense():
+        if scatter[k] is None:
             out.append(nz.reshape(sp.shape, order="F"))
         else:
             dense = np.zeros(sp.shape)
-            rows, cols = sp.get_triplet()
-            dense[np.asarray(rows, dtype=np.intp), np.asarray(cols, dtype=np.intp)] = nz
+            dense[scatter[k]] = nz
             out.append(dense)
     return out
 

@@ -186,13 +186,13 @@ static void ho_model(int n, int nd, const double *J, const double *tau, const do
 /*
  * T frames of n paths and nd DoFs, row-major: L, LD (T x n), J (T x n x nd), tau (T x nd);
  * w (n) > 0, s (nd) > 0; u0 (n) the start of the first frame. Out: U (T x n), R (T x nd, the
- * reserves in units of s: cost r^2), status (0 converged, 1 not converged, 2 QP failure),
+ * reserves in units of s: cost r^2), Fout (T x n, the forces at U), status (0 converged, 1 not converged, 2 QP failure),
  * sqp_iter, qp_iter, kkt (the projected-gradient residual max |u - clip(u - g / D)|, in u),
  * seconds per frame. Returns 0, or -1 when memory cannot be had.
  */
 int hand_ocp_frames(int T, int n, int nd, const double *L, const double *LD, const double *J, const double *tau,
                     const double *w, const double *s, const double *u0, int max_sqp, int max_qp,
-                    double tol_step, double tol_kkt, double *U, double *R, int *status, int *sqp_iter,
+                    double tol_step, double tol_kkt, double *U, double *R, double *Fout, int *status, int *sqp_iter,
                     int *qp_iter, double *kkt, double *last_step, double *seconds) {
   casadi_int sz_arg, sz_res, sz_iw, sz_w;
   hand_ocp_force_work(&sz_arg, &sz_res, &sz_iw, &sz_w);
@@ -247,7 +247,7 @@ int hand_ocp_frames(int T, int n, int nd, const double *L, const double *LD, con
     for (i = 0; i < n; ++i) r = fmax(r, fabs(u[i] - fmin(fmax(u[i] - g[i] / D[i], 0.0), 1.0)));
     if (r != r) r = INFINITY;
     if (step != step) step = INFINITY;
-    for (i = 0; i < n; ++i) U[(size_t)k * n + i] = u[i];
+    for (i = 0; i < n; ++i) U[(size_t)k * n + i] = u[i], Fout[(size_t)k * n + i] = F[i];
     for (j = 0; j < nd; ++j) R[(size_t)k * nd + j] = res[j] / s[j];
     kkt[k] = r;
     last_step[k] = step;

@@ -84,7 +84,7 @@ class FrameSolver:
         lib = ctypes.CDLL(str(library))
         fn = lib.hand_ocp_frames
         fn.restype = ctypes.c_int
-        fn.argtypes = [ctypes.c_int] * 3 + [_DOUBLE] * 7 + [ctypes.c_int] * 2 + [ctypes.c_double] * 2 + [_DOUBLE, _DOUBLE, _INT, _INT, _INT, _DOUBLE, _DOUBLE, _DOUBLE]
+        fn.argtypes = [ctypes.c_int] * 3 + [_DOUBLE] * 7 + [ctypes.c_int] * 2 + [ctypes.c_double] * 2 + [_DOUBLE, _DOUBLE, _DOUBLE, _INT, _INT, _INT, _DOUBLE, _DOUBLE, _DOUBLE]
         self._lib, self._fn = lib, fn
 
     def solve(self, l_mt, ldot_mt, J, tau, weights, reserve_unit, u0=None, max_sqp=30, max_qp=None, tol_step=1e-10, tol_kkt=1e-6):
@@ -108,7 +108,8 @@ class FrameSolver:
         Returns
         -------
         dict
-            ``u`` (T, n); ``r`` (T, nd), reserves in units of ``reserve_unit``; ``status`` (T,)
+            ``u`` (T, n); ``r`` (T, nd), reserves in units of ``reserve_unit``; ``F`` (T, n),
+            the forces at ``u``, N; ``status`` (T,)
             of :data:`CONVERGED`, :data:`NOT_CONVERGED`, :data:`QP_FAILED`; ``sqp_iterations``,
             ``qp_iterations`` (T,); ``kkt`` (T,), the projected-gradient residual in units of
             ``u``; ``seconds`` (T,) per frame.
@@ -123,11 +124,11 @@ class FrameSolver:
         if weights.shape != (n,) or not np.all(weights > 0) or reserve_unit.shape != (nd,) or not np.all(reserve_unit > 0):
             raise ValueError("frame solver: weights and reserve units must be positive, one per path and per DoF")
         u0 = np.zeros(n) if u0 is None else np.ascontiguousarray(u0, dtype=np.float64)
-        out = {"u": np.empty((T, n)), "r": np.empty((T, nd)), "status": np.empty(T, np.int32), "sqp_iterations": np.empty(T, np.int32),
+        out = {"u": np.empty((T, n)), "r": np.empty((T, nd)), "F": np.empty((T, n)), "status": np.empty(T, np.int32), "sqp_iterations": np.empty(T, np.int32),
                "qp_iterations": np.empty(T, np.int32), "kkt": np.empty(T), "step": np.empty(T), "seconds": np.empty(T)}  # fmt: skip
         max_qp = 10 * (n + 1) if max_qp is None else int(max_qp)
         code = self._fn(T, n, nd, l_mt, ldot_mt, J, tau, weights, reserve_unit, u0, int(max_sqp), max_qp, float(tol_step), float(tol_kkt),
-                        out["u"], out["r"], out["status"], out["sqp_iterations"], out["qp_iterations"], out["kkt"], out["step"], out["seconds"])  # fmt: skip
+                        out["u"], out["r"], out["F"], out["status"], out["sqp_iterations"], out["qp_iterations"], out["kkt"], out["step"], out["seconds"])  # fmt: skip
         if code != 0:
             raise MemoryError("frame solver: could not allocate its working memory")
         return out
