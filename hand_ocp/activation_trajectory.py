@@ -7,6 +7,7 @@ solver are described in :mod:`hand_ocp.activation_estimation`, which calls :func
 from __future__ import annotations
 
 import hashlib
+import os
 import time
 
 import casadi as ca
@@ -16,6 +17,9 @@ from hand_ocp import checks
 from hand_ocp.names import IPOPT_SUCCESS
 from hand_ocp.symbolic import iterations
 
+#: Threads that evaluate the frames of the trajectory NLP (one per core, at most 4).
+THREADS = min(4, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1))
+
 
 def nlp(prob, t, activation_dynamics, tau_act, tau_deact, smoothness):
     """The trajectory NLP (``x``, ``p``, ``f``, ``g``) and its constraint bounds; see the module notes."""
@@ -23,7 +27,9 @@ def nlp(prob, t, activation_dynamics, tau_act, tau_deact, smoothness):
     U = ca.MX.sym("U", n, T)
     R = ca.MX.sym("R", nd, T)
     Pm = ca.MX.sym("P", prob.n_params, T)
-    g = [ca.vec(prob.constraint.map(T)(U, R, Pm))]
+    # frames side by side, evaluated by one thread per core (with their Jacobian and Hessian):
+    # 0.68 s against 0.86 s for 100 frames of the D2 grasp on 2 cores (bench_tasks)
+    g = [ca.vec(prob.constraint.map(T, "thread", THREADS)(U, R, Pm))]
     lbg, ubg = [np.zeros(nd * T)], [np.zeros(nd * T)]
     variables = [ca.vec(U), ca.vec(R)]
     if activation_dynamics:
