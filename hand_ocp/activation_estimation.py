@@ -1,4 +1,4 @@
-"""Model 5, activation estimation: static optimisation with IPOPT (thesis §3.2.2 C, Eq 3.31).
+"""Model 5, activation estimation: static optimisation (thesis §3.2.2 C, Eq 3.31).
 
 One formulation, two modes. For each frame ``k``::
 
@@ -11,10 +11,13 @@ with ``tau`` from :meth:`Hand.joint_torque` (the torque the muscles must supply,
 DoF with a heavy penalty ``W_r`` (N·m⁻²), default exponent ``p = 2`` and weights ``w = 1``.
 
 ``mode="frame"``
-    The NLP is built once with the frame data as parameters and solved frame after frame,
-    warm-started from the previous solution (primal and multipliers). The problem and its
-    solvers are kept per Hand and option set, so a later call (another trial) builds nothing
-    (:func:`built_problems`; in memory only, not across processes).
+    Frame after frame, each warm-started from the one before. Where it applies (``p = 2``,
+    positive weights, free reserves) by the compiled SQP/active-set solver of
+    :mod:`hand_ocp.symbolic.frame_qp` (``solver="auto"``; docs/static_optimisation.md), with
+    IPOPT for any frame it does not converge; otherwise (or ``solver="ipopt"``) by IPOPT, the
+    NLP built once with the frame data as parameters. The problem and its solvers are kept per
+    Hand and option set, so a later call (another trial) builds nothing (:func:`built_problems`);
+    the compiled solver is cached on disk, once per model and machine.
 ``mode="trajectory"``
     One sparse NLP over all frames with exact Hessians (``hessian="exact"``, or IPOPT's
     ``limited-memory``). Options couple the frames: ``activation_dynamics=True`` makes ``u`` a

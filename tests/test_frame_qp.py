@@ -142,8 +142,9 @@ def test_the_solver_is_used_only_where_it_applies(hand, grasp):
 
 
 def test_a_frame_with_bad_data_is_reported_and_the_next_ones_still_converge(hand, grasp):
-    """NaN in one frame's torque: that frame is not converged (never a plausible number), the
-    solver restarts cold for the next frame, which converges; wrong shapes are refused."""
+    """NaN in one frame's torque: that frame is not converged and its outputs are NaN (never a
+    plausible number), the solver restarts cold for the next frame, which converges; wrong
+    shapes are refused."""
     fast = _estimate(hand, grasp, solver="active-set")
     part = [hand.path_names.index(p) for p in fast.paths]
     dof = [hand.joint_names.index(d) for d in fast.dof_names]
@@ -156,6 +157,7 @@ def test_a_frame_with_bad_data_is_reported_and_the_next_ones_still_converge(hand
     tau[30, 2] = np.nan
     out = solver.solve(l, ld, J, tau, np.ones(len(part)), np.full(len(dof), 1e-3))
     assert out["status"][30] != frame_qp.CONVERGED
+    assert np.isnan(out["u"][30]).all() and np.isnan(out["r"][30]).all() and np.isnan(out["F"][30]).all()
     assert np.all(out["status"][31:] == frame_qp.CONVERGED)
     ok = np.flatnonzero(out["status"] == frame_qp.CONVERGED)
     assert np.abs(out["u"][ok] - fast.u[ok][:, part]).max() < 1e-9

@@ -255,7 +255,10 @@ int hand_ocp_frames(int T, int n, int nd, const double *L, const double *LD, con
     qp_iter[k] = qp_total;
     status[k] = failed ? 2 : (step <= tol_step && r <= tol_kkt ? 0 : 1);
     if (status[k] != 0) {
-      /* restart the next frame from u0 and an empty working set, not from a frame that failed */
+      /* no answer is never a plausible number: NaN, and the next frame restarts from u0 and an
+         empty working set, not from a frame that failed */
+      for (i = 0; i < n; ++i) U[(size_t)k * n + i] = Fout[(size_t)k * n + i] = NAN;
+      for (j = 0; j < nd; ++j) R[(size_t)k * nd + j] = NAN;
       for (i = 0; i < n; ++i) {
         u[i] = fmin(fmax(u0[i], 0.0), 1.0);
         state[i] = HO_FREE;

@@ -109,7 +109,7 @@ class FrameSolver:
         -------
         dict
             ``u`` (T, n); ``r`` (T, nd), reserves in units of ``reserve_unit``; ``F`` (T, n),
-            the forces at ``u``, N; ``status`` (T,)
+            the forces at ``u``, N (all three NaN in a frame that is not converged); ``status`` (T,)
             of :data:`CONVERGED`, :data:`NOT_CONVERGED`, :data:`QP_FAILED`; ``sqp_iterations``,
             ``qp_iterations`` (T,); ``kkt`` (T,), the projected-gradient residual in units of
             ``u``; ``seconds`` (T,) per frame.
