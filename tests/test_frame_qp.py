@@ -165,6 +165,8 @@ def test_a_frame_with_bad_data_is_reported_and_the_next_ones_still_converge(hand
         solver.solve(l[:, :-1], ld, J, tau, np.ones(len(part)), np.full(len(dof), 1e-3))
     with pytest.raises(ValueError, match="must be positive"):
         solver.solve(l, ld, J, tau, np.zeros(len(part)), np.full(len(dof), 1e-3))
+    with pytest.raises(ValueError, match="u0 must be"):
+        solver.solve(l, ld, J, tau, np.ones(len(part)), np.full(len(dof), 1e-3), u0=np.zeros(3))
 
 
 def test_a_long_trial_solved_in_threads_gives_the_single_thread_answer(hand, monkeypatch):

@@ -24,7 +24,7 @@ def evaluate(fun, *arrays, matrix=None):
     -------
     numpy.ndarray or list of numpy.ndarray
         Per output: ``(rows,)`` or ``(rows, cols)`` for single states; ``(T, rows)`` or
-        ``(T, rows, cols)`` for trajectories (``fun.map`` over the rows, serially).
+        ``(T, rows, cols)`` for trajectories (``fun.map`` over chunks of :data:`CHUNK` rows, serially).
     """
     is_matrix = [fun.size_out(k)[1] > 1 if matrix is None else matrix for k in range(fun.n_out())]
     if arrays[0].ndim == 1:

@@ -104,6 +104,12 @@ class FrameSolver:
             ``s_j = 1 / sqrt(W_r,j)``, N·m.
         u0 : numpy.ndarray, shape (n,), optional
             Start of the first frame (default 0), and of any frame after one that failed.
+        max_sqp, max_qp : int
+            SQP iterations per frame; active-set iterations per QP (default ``10 (n + 1)``).
+        tol_step : float
+            A frame is converged when an SQP step is at most this, in ``u``.
+        tol_kkt : float
+            ... and its projected-gradient residual at most this, in ``u`` (a guard).
 
         Returns
         -------
@@ -112,7 +118,7 @@ class FrameSolver:
             the forces at ``u``, N (all three NaN in a frame that is not converged); ``status`` (T,)
             of :data:`CONVERGED`, :data:`NOT_CONVERGED`, :data:`QP_FAILED`; ``sqp_iterations``,
             ``qp_iterations`` (T,); ``kkt`` (T,), the projected-gradient residual in units of
-            ``u``; ``seconds`` (T,) per frame.
+            ``u``; ``step`` (T,), the last SQP step; ``seconds`` (T,) per frame.
         """
         l_mt, ldot_mt, J, tau = (np.ascontiguousarray(x, dtype=np.float64) for x in (l_mt, ldot_mt, J, tau))
         T, n = l_mt.shape
@@ -124,6 +130,8 @@ class FrameSolver:
         if weights.shape != (n,) or not np.all(weights > 0) or reserve_unit.shape != (nd,) or not np.all(reserve_unit > 0):
             raise ValueError("frame solver: weights and reserve units must be positive, one per path and per DoF")
         u0 = np.zeros(n) if u0 is None else np.ascontiguousarray(u0, dtype=np.float64)
+        if u0.shape != (n,) or not np.all(np.isfinite(u0)):
+            raise ValueError(f"frame solver: u0 must be {n} finite activations, got shape {u0.shape}")
         out = {"u": np.empty((T, n)), "r": np.empty((T, nd)), "F": np.empty((T, n)), "status": np.empty(T, np.int32), "sqp_iterations": np.empty(T, np.int32),
                "qp_iterations": np.empty(T, np.int32), "kkt": np.empty(T), "step": np.empty(T), "seconds": np.empty(T)}  # fmt: skip
         max_qp = 10 * (n + 1) if max_qp is None else int(max_qp)
