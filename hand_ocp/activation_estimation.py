@@ -43,7 +43,6 @@ smoothing spline of ``q`` with the smoothing chosen by generalised cross-validat
 from __future__ import annotations
 
 import concurrent.futures
-import os
 import time
 import warnings
 import weakref
@@ -55,7 +54,7 @@ import numpy as np
 from hand_ocp import activation_trajectory, capacity, checks, external_loads, musculotendon_dynamics, smoothing_spline
 from hand_ocp import reserves as reserves_model
 from hand_ocp.musculotendon_paths import length_rate
-from hand_ocp.names import ACTIVE_SET_SUCCESS, SOLVED
+from hand_ocp.names import ACTIVE_SET_SUCCESS, SOLVED, USABLE_CORES
 from hand_ocp.symbolic import frame_qp
 from hand_ocp.symbolic.evaluate import evaluate
 
@@ -529,7 +528,7 @@ ACTIVE_SET_BLOCK = 1000
 #: ACTIVE_SET_THREADS), solved in threads: a block's first frame starts cold (about 10 SQP
 #: iterations instead of 2-6), which a block this long pays back.
 ACTIVE_SET_PARALLEL_FRAMES = 1000
-ACTIVE_SET_THREADS = min(4, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1))
+ACTIVE_SET_THREADS = min(4, USABLE_CORES)
 #: SQP iterations the active-set solver may take per frame (``max_iter`` lowers it): a smooth
 #: motion needs 2-6; a frame that needs more goes to IPOPT.
 ACTIVE_SET_MAX_SQP = 30

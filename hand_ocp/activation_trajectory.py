@@ -7,18 +7,17 @@ solver are described in :mod:`hand_ocp.activation_estimation`, which calls :func
 from __future__ import annotations
 
 import hashlib
-import os
 import time
 
 import casadi as ca
 import numpy as np
 
 from hand_ocp import checks
-from hand_ocp.names import IPOPT_SUCCESS
+from hand_ocp.names import IPOPT_SUCCESS, USABLE_CORES
 from hand_ocp.symbolic import iterations
 
 #: Threads that evaluate the frames of the trajectory NLP (one per core, at most 4).
-THREADS = min(4, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1))
+THREADS = min(4, USABLE_CORES)
 
 
 def nlp(prob, t, activation_dynamics, tau_act, tau_deact, smoothness):

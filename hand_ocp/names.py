@@ -7,6 +7,7 @@ The bottom layer of hand_ocp: it imports nothing of hand_ocp. Unit factors conve
 from __future__ import annotations
 
 import math
+import os
 
 #: Digits in thesis order (q1-q6 thumb, then index, middle, ring, little).
 DIGITS = ("thumb", "index", "middle", "ring", "little")
@@ -25,6 +26,9 @@ PER_DEG = 180.0 / math.pi  # 1/° -> 1/rad
 
 #: IPOPT return statuses that count as a converged solve.
 IPOPT_SUCCESS = frozenset({"Solve_Succeeded", "Solved_To_Acceptable_Level"})
+
+#: Cores this process may run on (its CPU affinity): the solvers' threads use at most 4 of them.
+USABLE_CORES = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
 
 #: The status of a frame the compiled active-set solver converged (hand_ocp.symbolic.frame_qp).
 ACTIVE_SET_SUCCESS = "Active_Set_Converged"

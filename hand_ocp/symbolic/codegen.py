@@ -59,15 +59,22 @@ def compiled(fun):
     return ca.external(fun.name(), str(library))
 
 
-def compiled_source(name, source):
-    """A shared library compiled from C ``source`` (text), cached on disk by its contents, loaded
-    with ``ctypes``: hand_ocp's own numerical kernels (:mod:`hand_ocp.smoothing_spline`)."""
-    key = hashlib.sha256(source.encode()).hexdigest()[:16]
-    directory = cache_root() / f"native-{name}-{key}"
+def compiled_source(name, source, key=None):
+    """A shared library compiled from C ``source``, cached on disk, loaded with ``ctypes``:
+    hand_ocp's own numerical kernels (:mod:`hand_ocp.smoothing_spline`, the frame solver).
+
+    ``source`` is the text, or a callable ``source(directory) -> text`` for a source that is
+    generated (and may write files it includes into ``directory``) only when it must be
+    compiled; ``key`` then names its contents (default: the text's).
+    """
+    if key is None:
+        key = source
+    digest = hashlib.sha256(key.encode()).hexdigest()[:16]
+    directory = cache_root() / f"native-{name}-{digest}"
     library = directory / f"{name}.so"
 
     def build(tmp):
-        (tmp / f"{name}.c").write_text(source)
+        (tmp / f"{name}.c").write_text(source(tmp) if callable(source) else source)
         compile_shared(tmp / f"{name}.c", tmp / library.name)
 
     store.cached_directory(directory, build, lambda m: _say(None, m), f"compiled {name}", _locked)

@@ -35,13 +35,11 @@ every process.
 from __future__ import annotations
 
 import ctypes
-import hashlib
 from importlib import resources
 
 import numpy as np
 
-from hand_ocp.symbolic import codegen, store
-from hand_ocp.symbolic.bridge import _locked, _say, cache_root
+from hand_ocp.symbolic import codegen
 
 FORCE_FUNCTION = "hand_ocp_force"
 
@@ -70,18 +68,11 @@ class FrameSolver:
             raise ValueError(f"the force function must be {FORCE_FUNCTION}(u, l_mt, ldot_mt) -> (F, dF, d2F)")
         self.n = force.size1_in(0)
         source = _source()
-        key = hashlib.sha256((force.serialize() + source).encode()).hexdigest()[:16]
-        directory = cache_root() / f"frame-qp-{key}"
-        library = directory / "frame_qp.so"
 
-        def build(tmp):
-            generated = codegen.generate_c(force, tmp)
-            main = tmp / "frame_qp_main.c"
-            main.write_text(f'#include "{generated.name}"\n\n{source}')
-            codegen.compile_shared(main, tmp / library.name)
+        def generated(directory):  # the force function's C first: it defines casadi_real and the rest
+            return f'#include "{codegen.generate_c(force, directory).name}"\n\n{source}'
 
-        store.cached_directory(directory, build, lambda m: _say(None, m), "compiled frame solver", _locked)
-        lib = ctypes.CDLL(str(library))
+        lib = codegen.compiled_source("frame_qp", generated, key=force.serialize() + source)
         fn = lib.hand_ocp_frames
         fn.restype = ctypes.c_int
         fn.argtypes = [ctypes.c_int] * 3 + [_DOUBLE] * 7 + [ctypes.c_int] * 2 + [ctypes.c_double] * 2 + [_DOUBLE, _DOUBLE, _DOUBLE, _INT, _INT, _INT, _DOUBLE, _DOUBLE, _DOUBLE]
