@@ -100,23 +100,36 @@ def main(argv=None):
 
 def scaling(sizes=(100, 1000)):
     """Trajectory mode on the first 100 and 1000 frames of the task files played one after the
-    other (D2, D3, D2, ...; 100 Hz; each starts and ends at rest), second calls: the growth."""
+    other (D2, D3, D2, ...; 100 Hz; each starts and ends at rest), second calls: the growth. The
+    first 100 frames are one grasp, easier than the mix of 1000; so also each 100-frame piece of
+    the 1000 frames as its own trial: 1000 frames against the mean of its pieces (same frames),
+    and with ``smoothness`` (one coupled NLP) the same two sizes."""
     hand = Hand.default()
     files = [io.read_motion(postures.TASK_FOLDER / f"{name}.mot", hand.joint_names)[1] for name in postures.TASK_MOTIONS]
     q = np.concatenate([files[k % len(files)] for k in range(2 + max(sizes) // min(len(f) for f in files))])
-    seconds = {}
+    small, big = min(sizes), max(sizes)
+    seconds, out = {}, {}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        for T in sizes:
-            t = np.arange(T) / 100.0
-            hand.estimate_activations(t, q[:T], mode="trajectory", diagnose=False)
-            res, seconds[T] = timed(lambda: hand.estimate_activations(t, q[:T], mode="trajectory", diagnose=False))
-            print(f"task files back to back, {T} frames: trajectory mode, second call {seconds[T]:.2f} s "
-                  f"({res.iterations[0]} IPOPT iterations, setup {res.timing['setup']:.2f} s, solve {res.timing['solve']:.2f} s)")  # fmt: skip
-    ratio = seconds[max(sizes)] / seconds[min(sizes)]
-    print(f"growth {max(sizes)} / {min(sizes)} frames: {ratio:.1f}x")
-    return {f"trajectory, task files back to back: {max(sizes)} / {min(sizes)} frames": (f"{ratio:.1f}x", "<= 12x"),
-            f"trajectory, task files back to back, {min(sizes)} frames, second call [s]": (f"{seconds[min(sizes)]:.2f}", "<= 1")}
+        for label, options in (("", {}), (", smoothness 1e-3", {"smoothness": 1e-3})):
+            for T in sizes:
+                t = np.arange(T) / 100.0
+                hand.estimate_activations(t, q[:T], mode="trajectory", diagnose=False, **options)
+                res, seconds[T] = timed(lambda: hand.estimate_activations(t, q[:T], mode="trajectory", diagnose=False, **options))
+                print(f"task files back to back{label}, {T} frames: trajectory mode, second call {seconds[T]:.2f} s "
+                      f"({res.iterations[0]} IPOPT iterations in the first NLP, setup {res.timing['setup']:.2f} s, solve {res.timing['solve']:.2f} s)")  # fmt: skip
+            ratio = seconds[big] / seconds[small]
+            print(f"growth{label} {big} / {small} frames: {ratio:.1f}x")
+            out[f"trajectory{label}, task files back to back: {big} / first {small} frames"] = (f"{ratio:.1f}x", "" if label else "<= 12x")
+            out[f"trajectory{label}, task files back to back, {small} frames, second call [s]"] = (f"{seconds[small]:.2f}", "<= 1" if not label else "")
+            if label:
+                continue
+            t = np.arange(small) / 100.0
+            pieces = [timed(lambda: hand.estimate_activations(t, q[k : k + small], mode="trajectory", diagnose=False))[1] for k in range(0, big, small)]
+            mean = float(np.mean(pieces))
+            print(f"its {big // small} pieces of {small} frames: {min(pieces):.2f}-{max(pieces):.2f} s, mean {mean:.2f} s; {big} frames / mean piece: {seconds[big] / mean:.1f}x")
+            out[f"trajectory, {big} frames / mean of its {small}-frame pieces"] = (f"{seconds[big] / mean:.1f}x", "<= 12x")
+    return out
 
 
 if __name__ == "__main__":

@@ -27,9 +27,11 @@ DoF with a heavy penalty ``W_r`` (N·m⁻²), default exponent ``p = 2`` and wei
     ``tanh((e - u) / 0.1)``, after Thelen 2003 / Winters 1995); ``smoothness=lambda`` adds
     ``lambda sum_k h_k ((u_{k+1} - u_k)/h_k)^2``. A coupled problem is started from the
     uncoupled optimum. With both off the NLP separates by frame and reproduces the per-frame
-    solution. The NLP and its solver are kept per Hand, problem, frame count and options (and
-    time steps, which the coupling terms use): a later trial of the same length builds nothing;
-    the :data:`TRAJECTORY_SOLVERS_KEPT` most recent are kept.
+    solution; it is then solved as blocks of ``activation_trajectory.BLOCK`` frames in threads
+    (the same optimum, fewer IPOPT iterations). The NLPs and their solvers are kept per Hand,
+    problem, frame count and options (and time steps, which the coupling terms use): a later
+    trial builds nothing (blocks: any length); the :data:`TRAJECTORY_SOLVERS_KEPT` most recent
+    are kept.
 
 ``dofs`` restricts the torque balance to some DoFs (e.g. ``["index_mcp_flex"]``, the thesis'
 case); by default it covers every DoF but those of ``hand_ocp.model.urdf.LIGAMENT_HELD``: the

@@ -215,8 +215,9 @@ def check_monotone(hand, q, v, model="hill", samples=11):
 
 
 def moment_arm_pattern(hand):
-    """Which paths cross which DoFs: the structural nonzeros of ``J``, bool (n_paths, nq)."""
-    pattern = hand.moment_arms_fun().sparsity_out(0)
+    """Which paths cross which DoFs: the structural nonzeros of ``J``, bool (n_paths, nq) (from
+    the length-and-moment-arm Function, which activation estimation builds anyway)."""
+    pattern = hand.lengths_and_moment_arms_fun().sparsity_out(1)
     S = np.zeros((hand.n_paths, hand.nq), dtype=bool)
     rows, cols = pattern.get_triplet()
     S[rows, cols] = True
