@@ -194,7 +194,8 @@ def _uncoupled(prob, t, P, opts, reserves, progress, cached, start):
     starts, L = _blocks(T), min(T, BLOCK)
     threads = min(THREADS, len(starts))
     free = queue.SimpleQueue()
-    for slot in range(threads):
+    for slot in range(threads):  # built here, not in the threads: CasADi's graphs are not built concurrently
+        _solver(prob, t[:L], opts, False, 0.0, 0.0, 0.0, progress, cached, slot)
         free.put(slot)
 
     def block(k):
@@ -208,9 +209,9 @@ def _uncoupled(prob, t, P, opts, reserves, progress, cached, start):
     status, success, iters = [""] * T, np.zeros(T, bool), np.zeros(T, int)
     tic = time.perf_counter()
     with checks.interrupt_guard() as interrupted, concurrent.futures.ThreadPoolExecutor(threads) as pool:
-        for k, (Ub, Rb, _, st, ok, it, tm) in zip(starts, pool.map(block, starts)):
+        for j, (k, (Ub, Rb, _, st, ok, it, tm)) in enumerate(zip(starts, pool.map(block, starts))):
             interrupted()
-            new = slice(max(k, starts[starts.index(k) - 1] + L) if k else 0, k + L)  # an overlap keeps the first answer
+            new = slice(max(k, starts[j - 1] + L) if j else 0, k + L)  # an overlap keeps the first answer
             part = slice(new.start - k, L)
             U[new], R[new], success[new], iters[new] = Ub[part], Rb[part], ok[part], it[part]
             status[new] = st[part]
