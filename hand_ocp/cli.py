@@ -244,7 +244,10 @@ def cmd_batch(args):
         print(f"batch: {k}/{n} {row['trial']}: {row['status']}" + (f" ({row['error']})" if row["error"] else ""), file=sys.stderr, flush=True)
 
     _stage(f"batch: {'scheduler ' + args.scheduler if args.scheduler else 'a LocalCluster'}; trials of {args.input}")
-    rows = batch.run(args.input, args.out, scheduler=args.scheduler, workers=args.workers, options=options, progress=progress)
+    if args.urdf and not args.muscles or args.muscles and not args.urdf or args.osim and args.urdf:
+        raise UserError("give --osim, or --urdf with --muscles, as the model of the trials that name none")
+    rows = batch.run(args.input, args.out, scheduler=args.scheduler, workers=args.workers, options=options, progress=progress,
+                     model=args.osim, urdf=args.urdf, muscles=args.muscles, unsupported_wraps="drop" if args.drop_unsupported_wraps else "error")  # fmt: skip
     print(batch.summary_table(rows))
     print(f"summary in {Path(args.out) / 'summary.csv'}")
     failed = [r["trial"] for r in rows if r["status"] == "failed"]
@@ -504,7 +507,10 @@ COMMANDS = {
         _MAX_ITER, _ALLOW_FAILURES,
     ]),
     "batch": (cmd_batch, "the pipeline of every trial of a folder or manifest, in parallel on Dask (resumable)", (), [
-        _arg("input", help="folder of .mot/.sto/.csv/.c3d/.trc trials, or a .csv/.toml manifest (trial, subject, hand_length_mm, side)"),
+        _arg("input", help="folder of .mot/.sto/.csv/.c3d/.trc trials, or a .csv/.toml manifest (trial, subject, hand_length_mm, side, model, urdf, muscles, mode, dofs, convention)"),
+        _arg("--osim", metavar="MODEL.osim", help="an OpenSim model for the trials that name no model (docs/batch.md)"),
+        _arg("--urdf", help="a user URDF (with --muscles) for the trials that name no model"), _arg("--muscles", help="its muscle file"),
+        _arg("--drop-unsupported-wraps", action="store_true", help="with an .osim model: import paths without the wrap objects hand_ocp cannot compute yet"),
         _arg("--out", required=True, help=_OUT_DIR + " (one folder per trial, summary.csv)"),
         _arg("--scheduler", help="address of a running dask.distributed scheduler (default: a LocalCluster here)"),
         _arg("--workers", type=int, help="LocalCluster worker processes (default: one per core)"),

@@ -124,3 +124,79 @@ def test_batch_exit_code_names_the_failed_trials(study):
                          capture_output=True, text=True, timeout=600)  # fmt: skip
     assert run.returncode == 2 and "1 trial(s) failed (s2/broken)" in run.stderr
     assert "s1/grasp" in run.stdout and "failed" in run.stdout
+
+
+def _arm_trial(arm, path, frames=30, rate=50.0):
+    """A motion of an imported arm model: both coordinates swept inside their ranges."""
+    t = np.arange(frames) / rate
+    lo, hi = arm.pinocchio_model.lowerPositionLimit, arm.pinocchio_model.upperPositionLimit
+    q = lo + (hi - lo) * (0.3 + 0.2 * np.sin(2 * np.pi * t)[:, None])
+    io.write_storage(path, t, {n: np.degrees(q[:, j]) for j, n in enumerate(arm.joint_names)}, in_degrees=True)
+    return path
+
+
+def _sto_columns(path):
+    lines = Path(path).read_text().splitlines()
+    return lines[lines.index("endheader") + 1].split("\t")[1:]
+
+
+def test_a_manifest_gives_each_trial_its_model_and_options(hand, tmp_path):
+    """A CSV manifest with three trials on three models: the generated hand, an OpenSim model
+    (``model``, with ``mode = trajectory``) and the same model as URDF + muscle file (``urdf``,
+    ``muscles``, with ``dofs``). Each trial's outputs name its model's muscles and DoFs and its
+    record its model files and options; a changed model file reruns its trials only; a manifest
+    naming two models, half a user model or a non-OpenSim ``model`` is refused with the reason."""
+    from hand_ocp import Hand, osim
+    from hand_ocp.reports import export
+
+    (tmp_path / "models").mkdir()
+    arm_file = tmp_path / "models" / "arm.osim"
+    arm_file.write_text((Path(__file__).parent / "data" / "osim" / "arm26_single_wraps.osim").read_text())
+    export.write_osim_import(osim.read(arm_file), arm_file, tmp_path / "imported")
+    arm = Hand.from_osim(arm_file)
+    _trial(hand, tmp_path / "hand.mot")
+    _arm_trial(arm, tmp_path / "arm.mot")
+    manifest = tmp_path / "study.csv"
+    manifest.write_text("trial,subject,model,urdf,muscles,mode,dofs\nhand.mot,A,,,,,\narm.mot,B,models/arm.osim,,,trajectory,\n"
+                        "arm.mot,C,,imported/model.urdf,imported/muscles.toml,,r_elbow_flex\n")  # fmt: skip
+    out = tmp_path / "out"
+    rows = {r["trial"]: r for r in batch.run(manifest, out, workers=1)}
+    assert {k: r["status"] for k, r in rows.items()} == {"A/hand": "ok", "B/arm": "ok", "C/arm": "ok"}, rows
+    records = {k: json.loads((out / k / "done.json").read_text()) for k in rows}
+    assert records["A/hand"]["model"]["model_files"] == [] and records["A/hand"]["options"] == {}
+    assert records["B/arm"]["model"]["model_files"] == [arm_file.resolve().as_posix()] and records["B/arm"]["options"] == {"mode": "trajectory"}
+    assert [Path(f).name for f in records["C/arm"]["model"]["model_files"]] == ["model.urdf", "muscles.toml"]
+    assert records["C/arm"]["options"] == {"dofs": ["r_elbow_flex"]}
+    assert set(_sto_columns(out / "B/arm" / "activations_activation.sto")) == set(arm.path_names)
+    assert set(_sto_columns(out / "A/hand" / "activations_activation.sto")) == set(hand.path_names)
+    assert _sto_columns(out / "C/arm" / "activations_reserve.sto") == ["r_elbow_flex_reserve"]
+    assert len(_sto_columns(out / "B/arm" / "activations_reserve.sto")) == 2
+    assert {r["trial"]: r["status"] for r in batch.run(manifest, out, workers=1)} == {"A/hand": "skipped", "B/arm": "skipped", "C/arm": "skipped"}
+    text = arm_file.read_text()
+    arm_file.write_text(text.replace("<max_isometric_force>", "<max_isometric_force>1", 1))  # a stronger first muscle
+    assert {r["trial"]: r["status"] for r in batch.run(manifest, out, workers=1)} == {"A/hand": "skipped", "B/arm": "ok", "C/arm": "skipped"}
+    for text, message in (("trial,model,hand_length_mm\narm.mot,models/arm.osim,190\n", "give one model"),
+                          ("trial,urdf\narm.mot,imported/model.urdf\n", "needs both urdf and muscles"),
+                          ("trial,model\narm.mot,imported/model.urdf\n", "must be an OpenSim .osim"),
+                          ("trial,mode\narm.mot,fast\n", "mode must be frame or trajectory")):  # fmt: skip
+        manifest.write_text(text)
+        with pytest.raises(ValueError, match=message):
+            batch.read_input(manifest)
+
+
+def test_batch_osim_runs_the_folders_trials_on_that_model(tmp_path):
+    """``hand-ocp batch FOLDER --osim MODEL.osim``: every trial on the OpenSim model."""
+    from hand_ocp import Hand
+
+    model = Path(__file__).parent / "data" / "osim" / "arm26_single_wraps.osim"
+    arm = Hand.from_osim(model)
+    (tmp_path / "in").mkdir()
+    _arm_trial(arm, tmp_path / "in" / "sweep.mot")
+    run = subprocess.run([PY, "-m", "hand_ocp.cli", "batch", str(tmp_path / "in"), "--out", str(tmp_path / "out"), "--workers", "1", "--osim", str(model)],
+                         capture_output=True, text=True, timeout=600)  # fmt: skip
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert "sweep: ok" in run.stderr
+    assert set(_sto_columns(tmp_path / "out" / "sweep" / "activations_activation.sto")) == set(arm.path_names)
+    half = subprocess.run([PY, "-m", "hand_ocp.cli", "batch", str(tmp_path / "in"), "--out", str(tmp_path / "out"), "--urdf", "x.urdf"],
+                          capture_output=True, text=True, timeout=600)  # fmt: skip
+    assert half.returncode != 0 and "--urdf with --muscles" in half.stderr
