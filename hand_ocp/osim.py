@@ -8,7 +8,8 @@ libcasadi clashes with CasADi's).
 * **Gravity** from ``<gravity>`` (m/s², ground frame); ground is the URDF root link ``ground``.
 * **Bodies**: mass, mass centre, inertia about the mass centre. Each body's link frame is its
   parent joint's child frame; everything fixed in the body is re-expressed in it.
-* **Joints**: ``WeldJoint``, ``PinJoint``, and ``CustomJoint`` as a chain of prismatic then
+* **Joints**: ``WeldJoint``, ``PinJoint``, ``UniversalJoint`` (x, then the new y), and
+  ``CustomJoint`` as a chain of prismatic then
   revolute URDF joints, constants as fixed offsets. Where every axis is ``LinearFunction(1, b)``
   of its own coordinate the URDF joints are the coordinates; otherwise (``SimmSpline``,
   scaled ``LinearFunction``, ``PolynomialFunction``, ``MultiplierFunction``, a coordinate on
@@ -217,10 +218,14 @@ def _motion(joint_el, kind, coords, where):
     """
     if kind == "WeldJoint":
         return []
-    if kind == "PinJoint":
-        return [("revolute", np.array([0.0, 0.0, 1.0]), coords[0]["name"], ("linear", 1.0, 0.0))]
+    if kind in ("PinJoint", "UniversalJoint"):
+        # Simbody's Pin turns about z; its Universal about x, then about the new y (q' = u)
+        axes = [(0.0, 0.0, 1.0)] if kind == "PinJoint" else [(1.0, 0.0, 0.0), (0.0, 1.0, 0.0)]
+        if len(coords) != len(axes):
+            raise OsimError(f"{where}: a {kind} has {len(axes)} coordinate(s), this one {len(coords)}")
+        return [("revolute", np.array(axis), c["name"], ("linear", 1.0, 0.0)) for axis, c in zip(axes, coords)]
     if kind != "CustomJoint":
-        raise OsimError(f"{where}: {kind} {NOT_YET} (WeldJoint, PinJoint and CustomJoint are)")
+        raise OsimError(f"{where}: {kind} {NOT_YET} (WeldJoint, PinJoint, UniversalJoint and CustomJoint are)")
     axes = {ax.get("name"): ax for ax in _children(joint_el, "SpatialTransform")}
     steps = []
     for name in ("translation1", "translation2", "translation3", "rotation1", "rotation2", "rotation3"):

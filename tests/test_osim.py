@@ -496,6 +496,23 @@ def test_a_multi_axis_custom_joint_written_by_opensim_equals_opensim():
     assert moving.coordinate == "pip_coord_0" and np.linalg.norm(moving.local(1.2) - moving.local(0.0)) > 2e-3
 
 
+def test_a_universal_joint_written_by_opensim_equals_opensim():
+    """universal.osim, written by OpenSim's printToXML (tests/data/osim/make_universal.py): a
+    UniversalJoint (x, then the new y) with rotated offset frames, then a PinJoint. Lengths to
+    LENGTH_TOL, moment arms to OpenSim's central differences within 1e-9 m (h = 1e-6 rad:
+    truncation ~1e-12, round-off ~1e-10), inverse dynamics to 1e-9 relative (measured 2.2e-16 m,
+    8.6e-11 m, 2.3e-16)."""
+    ref = json.loads((SINGLE / "universal_reference.json").read_text())
+    model = Hand.from_osim(SINGLE / "universal.osim")
+    assert model.joint_names == ref["coordinates"] == ["shoulder_coord_0", "shoulder_coord_1", "elbow_coord_0"]
+    q = np.array(ref["q_rad"])
+    assert np.abs(model.musculotendon_length(q) - np.array(ref["lengths_m"])).max() <= LENGTH_TOL
+    assert np.abs(model.moment_arms(q) - np.array(ref["fd_minus_dl_dq_m"])).max() <= 1e-9
+    ID = ref["inverse_dynamics"]
+    tau = model.inverse_dynamics(np.array(ID["q_rad"]), np.array(ID["u_rad_s"]), np.array(ID["udot_rad_s2"]))
+    assert np.abs(tau - np.array(ID["tau"])).max() <= 1e-9 * np.abs(ID["tau"]).max()
+
+
 def test_a_conditional_path_point_switches_in_at_its_angle_by_the_detour_it_makes():
     """At OpenSim's switch (0.8 rad - 1e-5), the flexor's length jumps by exactly the detour
     |A P| + |P B| - |A B| through the pulley P, A and B its neighbours on the path."""

@@ -111,16 +111,16 @@ def add_pulley(path):
     tree.write(path, xml_declaration=True, encoding="UTF-8")
 
 
-def main():
-    path = HERE / "custom_joints.osim"
-    build().printToXML(str(path))
-    add_pulley(path)
+def reference(path, seed, n=200):
+    """OpenSim's numbers for the model file at ``path``: lengths and ``-dl/dq`` (central
+    differences, h = H) at ``n`` seeded postures, inverse dynamics (gravity on, muscles off) at
+    5 seeded states, the unlocked coordinates and the muscles, in the reference JSON's layout."""
     model = osim.Model(str(path))
     state = model.initSystem()
     cs = model.getCoordinateSet()
     coords = [cs.get(i) for i in range(cs.getSize()) if not cs.get(i).getLocked(state)]
     muscles = [model.getMuscles().get(i) for i in range(model.getMuscles().getSize())]
-    rng = np.random.default_rng(20261217)
+    rng = np.random.default_rng(seed)
     lo = np.array([c.getRangeMin() for c in coords])
     hi = np.array([c.getRangeMax() for c in coords])
 
@@ -130,7 +130,7 @@ def main():
         model.realizePosition(state)
         return np.array([mu.getLength(state) for mu in muscles])
 
-    Q = rng.uniform(lo, hi, size=(200, len(coords)))
+    Q = rng.uniform(lo, hi, size=(n, len(coords)))
     L = [lengths(q).tolist() for q in Q]
     FD = []
     for q in Q:
@@ -154,9 +154,15 @@ def main():
         ID["u_rad_s"].append(u.tolist())
         ID["udot_rad_s2"].append(ud.tolist())
         ID["tau"].append([tau.get(_u_index(model, state, c)) for c in coords])
-    out = {"source": f"OpenSim {osim.__version__}, {path.name}", "coordinates": [c.getName() for c in coords], "muscles": [mu.getName() for mu in muscles],
-           "q_rad": Q.tolist(), "lengths_m": L, "fd_minus_dl_dq_m": FD, "fd_step": H, "inverse_dynamics": ID}
-    (HERE / "custom_joints_reference.json").write_text(json.dumps(out))
+    return {"source": f"OpenSim {osim.__version__}, {Path(path).name}", "coordinates": [c.getName() for c in coords], "muscles": [mu.getName() for mu in muscles],
+            "q_rad": Q.tolist(), "lengths_m": L, "fd_minus_dl_dq_m": FD, "fd_step": H, "inverse_dynamics": ID}
+
+
+def main():
+    path = HERE / "custom_joints.osim"
+    build().printToXML(str(path))
+    add_pulley(path)
+    (HERE / "custom_joints_reference.json").write_text(json.dumps(reference(path, 20261217)))
     print("wrote", path, "and custom_joints_reference.json")
 
 
