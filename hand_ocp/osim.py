@@ -8,8 +8,8 @@ libcasadi clashes with CasADi's).
 * **Gravity** from ``<gravity>`` (m/s², ground frame); ground is the URDF root link ``ground``.
 * **Bodies**: mass, mass centre, inertia about the mass centre. Each body's link frame is its
   parent joint's child frame; everything fixed in the body is re-expressed in it.
-* **Joints**: ``WeldJoint``, ``PinJoint``, ``UniversalJoint`` (x, then the new y), and
-  ``CustomJoint`` as a chain of prismatic then
+* **Joints**: ``WeldJoint``, ``PinJoint``, ``SliderJoint``, ``UniversalJoint`` (x, then the
+  new y), ``GimbalJoint`` (x, y, z body-fixed), and ``CustomJoint`` as a chain of prismatic then
   revolute URDF joints, constants as fixed offsets. Where every axis is ``LinearFunction(1, b)``
   of its own coordinate the URDF joints are the coordinates; otherwise (``SimmSpline``,
   scaled ``LinearFunction``, ``PolynomialFunction``, ``MultiplierFunction``, a coordinate on
@@ -120,12 +120,7 @@ def _text(el, tag, default=""):
 
 def body_fixed_xyz(angles):
     """Rotation of OpenSim's body-fixed X-Y-Z sequence: ``Rx(a) Ry(b) Rz(c)``."""
-    a, b, c = angles
-    ca_, sa, cb, sb, cc, sc = math.cos(a), math.sin(a), math.cos(b), math.sin(b), math.cos(c), math.sin(c)
-    Rx = np.array([[1, 0, 0], [0, ca_, -sa], [0, sa, ca_]])
-    Ry = np.array([[cb, 0, sb], [0, 1, 0], [-sb, 0, cb]])
-    Rz = np.array([[cc, -sc, 0], [sc, cc, 0], [0, 0, 1]])
-    return Rx @ Ry @ Rz
+    return _axis_rotation((1, 0, 0), angles[0]) @ _axis_rotation((0, 1, 0), angles[1]) @ _axis_rotation((0, 0, 1), angles[2])
 
 
 def _axis_rotation(axis, angle):
@@ -206,6 +201,15 @@ def _coordinates(joint_el, where):
     return out
 
 
+#: Joints that are body-fixed sequences of axes, one coordinate each, q' = u (Simbody's mobilizers).
+_FIXED_AXES = {
+    "PinJoint": [("revolute", (0.0, 0.0, 1.0))],
+    "SliderJoint": [("prismatic", (1.0, 0.0, 0.0))],
+    "UniversalJoint": [("revolute", (1.0, 0.0, 0.0)), ("revolute", (0.0, 1.0, 0.0))],
+    "GimbalJoint": [("revolute", (1.0, 0.0, 0.0)), ("revolute", (0.0, 1.0, 0.0)), ("revolute", (0.0, 0.0, 1.0))],
+}
+
+
 def _motion(joint_el, kind, coords, where):
     """The joint's transform ``X_FM(q)`` as steps in order: ``("fixed", T)``, or
     ``("revolute" | "prismatic", axis, coordinate)``.
@@ -218,14 +222,13 @@ def _motion(joint_el, kind, coords, where):
     """
     if kind == "WeldJoint":
         return []
-    if kind in ("PinJoint", "UniversalJoint"):
-        # Simbody's Pin turns about z; its Universal about x, then about the new y (q' = u)
-        axes = [(0.0, 0.0, 1.0)] if kind == "PinJoint" else [(1.0, 0.0, 0.0), (0.0, 1.0, 0.0)]
+    if kind in _FIXED_AXES:
+        axes = _FIXED_AXES[kind]
         if len(coords) != len(axes):
             raise OsimError(f"{where}: a {kind} has {len(axes)} coordinate(s), this one {len(coords)}")
-        return [("revolute", np.array(axis), c["name"], ("linear", 1.0, 0.0)) for axis, c in zip(axes, coords)]
+        return [(moving, np.array(axis), c["name"], ("linear", 1.0, 0.0)) for (moving, axis), c in zip(axes, coords)]
     if kind != "CustomJoint":
-        raise OsimError(f"{where}: {kind} {NOT_YET} (WeldJoint, PinJoint, UniversalJoint and CustomJoint are)")
+        raise OsimError(f"{where}: {kind} {NOT_YET} ({', '.join(['WeldJoint', *_FIXED_AXES, 'CustomJoint'])} are)")
     axes = {ax.get("name"): ax for ax in _children(joint_el, "SpatialTransform")}
     steps = []
     for name in ("translation1", "translation2", "translation3", "rotation1", "rotation2", "rotation3"):

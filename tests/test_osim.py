@@ -496,15 +496,18 @@ def test_a_multi_axis_custom_joint_written_by_opensim_equals_opensim():
     assert moving.coordinate == "pip_coord_0" and np.linalg.norm(moving.local(1.2) - moving.local(0.0)) > 2e-3
 
 
-def test_a_universal_joint_written_by_opensim_equals_opensim():
-    """universal.osim, written by OpenSim's printToXML (tests/data/osim/make_universal.py): a
-    UniversalJoint (x, then the new y) with rotated offset frames, then a PinJoint. Lengths to
-    LENGTH_TOL, moment arms to OpenSim's central differences within 1e-9 m (h = 1e-6 rad:
-    truncation ~1e-12, round-off ~1e-10), inverse dynamics to 1e-9 relative (measured 2.2e-16 m,
-    8.6e-11 m, 2.3e-16)."""
-    ref = json.loads((SINGLE / "universal_reference.json").read_text())
-    model = Hand.from_osim(SINGLE / "universal.osim")
-    assert model.joint_names == ref["coordinates"] == ["shoulder_coord_0", "shoulder_coord_1", "elbow_coord_0"]
+@pytest.mark.parametrize("name, coordinates", [("universal", ["shoulder_coord_0", "shoulder_coord_1", "elbow_coord_0"]),
+                                               ("joints", ["root_coord_0", "root_coord_1", "root_coord_2", "slide_coord_0", "tip_coord_0"])])  # fmt: skip
+def test_universal_gimbal_and_slider_joints_written_by_opensim_equal_opensim(name, coordinates):
+    """universal.osim and joints.osim, written by OpenSim's printToXML (tests/data/osim/
+    make_universal.py, make_joints.py): a UniversalJoint (x, then the new y), a GimbalJoint
+    (x, y, z body-fixed) and a SliderJoint (along x), all with rotated offset frames, and
+    PinJoints. Lengths to LENGTH_TOL, moment arms to OpenSim's central differences within 1e-9 m
+    (h = 1e-6: truncation ~1e-12, round-off ~1e-10), inverse dynamics to 1e-9 relative
+    (measured 2.2e-16 / 1.7e-16 m, 8.6e-11 / 1.2e-10 m, 2.3e-16 / 3.3e-16)."""
+    ref = json.loads((SINGLE / f"{name}_reference.json").read_text())
+    model = Hand.from_osim(SINGLE / f"{name}.osim")
+    assert model.joint_names == ref["coordinates"] == coordinates
     q = np.array(ref["q_rad"])
     assert np.abs(model.musculotendon_length(q) - np.array(ref["lengths_m"])).max() <= LENGTH_TOL
     assert np.abs(model.moment_arms(q) - np.array(ref["fd_minus_dl_dq_m"])).max() <= 1e-9

@@ -1,0 +1,78 @@
+"""Make ``joints.osim`` with OpenSim's API and OpenSim 4.6's numbers for it
+(``joints_reference.json``).
+
+Run with OpenSim's Python package in its own environment (see
+``make_single_wraps_reference.py``)::
+
+    /tmp/osim/bin/python tests/data/osim/make_joints.py
+
+A chain written by OpenSim itself (``Model.printToXML``) through the joint types that map to
+revolute and prismatic URDF joints with ``q' = u``:
+
+* ``root`` (``GimbalJoint``, ground to ``trunk``): body-fixed x-y-z rotations (Simbody's
+  ``MobilizedBody::Gimbal``), rotated offset frames;
+* ``slide`` (``SliderJoint``, ``trunk`` to ``carriage``): translation along the joint frames'
+  x axis, rotated offset frames;
+* ``tip`` (``PinJoint``, ``carriage`` to ``tip``);
+* three muscles over the chain with via points.
+
+The reference (``make_custom_joints.reference``): lengths and ``-dl/dq`` (central
+differences, h = 1e-6) at 200 seeded postures, inverse dynamics (gravity on, muscles off) at 5
+seeded states.
+"""
+
+import json
+from pathlib import Path
+
+import opensim as osim
+from make_custom_joints import reference
+
+HERE = Path(__file__).parent
+
+
+def build():
+    m = osim.Model()
+    m.setName("joints")
+    m.setGravity(osim.Vec3(0, -9.80665, 0))
+    trunk = osim.Body("trunk", 2.5, osim.Vec3(0.01, -0.1, 0.02), osim.Inertia(0.02, 0.004, 0.018, 0.001, -0.0005, 0.0002))
+    carriage = osim.Body("carriage", 0.8, osim.Vec3(0.03, 0.0, -0.01), osim.Inertia(0.002, 0.003, 0.0025))
+    tip = osim.Body("tip", 0.3, osim.Vec3(0.0, -0.05, 0.0), osim.Inertia(0.0004, 0.0001, 0.0004))
+    for b in (trunk, carriage, tip):
+        m.addBody(b)
+    root = osim.GimbalJoint("root", m.getGround(), osim.Vec3(0.0, 0.5, 0.0), osim.Vec3(0.3, 0.2, -0.1),
+                            trunk, osim.Vec3(0.01, 0.02, 0.0), osim.Vec3(-0.1, 0.05, 0.2))
+    slide = osim.SliderJoint("slide", trunk, osim.Vec3(0.0, -0.2, 0.01), osim.Vec3(0.1, 0.4, -0.2),
+                             carriage, osim.Vec3(0.0, 0.0, 0.0), osim.Vec3(0.0, 0.0, 0.3))
+    pin = osim.PinJoint("tip", carriage, osim.Vec3(0.06, 0.0, 0.0), osim.Vec3(0.0, 0.0, 0.0),
+                        tip, osim.Vec3(0.0, 0.0, 0.0), osim.Vec3(0.0, 0.0, 0.0))
+    for j in (root, slide, pin):
+        m.addJoint(j)
+    ranges = {"root_coord_0": (-0.6, 0.8), "root_coord_1": (-0.7, 0.5), "root_coord_2": (-0.9, 0.9), "slide_coord_0": (-0.02, 0.04), "tip_coord_0": (0.0, 1.5)}
+    for name, (lo, hi) in ranges.items():
+        c = m.updCoordinateSet().get(name)
+        c.setRangeMin(lo)
+        c.setRangeMax(hi)
+    bodies = {"trunk": trunk, "carriage": carriage, "tip": tip}
+    paths = {
+        "front": [("ground", (0.05, 0.55, 0.04)), ("trunk", (0.04, -0.08, 0.03)), ("carriage", (0.02, 0.01, 0.02)), ("tip", (0.01, -0.03, 0.01))],
+        "back": [("ground", (-0.05, 0.52, -0.03)), ("trunk", (-0.03, -0.12, -0.02)), ("tip", (-0.01, -0.04, 0.0))],
+        "side": [("ground", (0.0, 0.58, 0.07)), ("trunk", (0.01, -0.02, 0.05)), ("carriage", (0.0, 0.02, 0.03))],
+    }
+    for name, points in paths.items():
+        mus = osim.Thelen2003Muscle(name, 200.0, 0.1, 0.12, 0.0)
+        for k, (body, loc) in enumerate(points):
+            mus.addNewPathPoint(f"{name}-P{k + 1}", m.getGround() if body == "ground" else bodies[body], osim.Vec3(*loc))
+        m.addForce(mus)
+    m.finalizeConnections()
+    return m
+
+
+def main():
+    path = HERE / "joints.osim"
+    build().printToXML(str(path))
+    (HERE / "joints_reference.json").write_text(json.dumps(reference(path, 20261220)))
+    print("wrote", path, "and joints_reference.json")
+
+
+if __name__ == "__main__":
+    main()
