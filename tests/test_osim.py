@@ -500,7 +500,7 @@ def test_a_multi_axis_custom_joint_written_by_opensim_equals_opensim():
                                                ("joints", ["root_coord_0", "root_coord_1", "root_coord_2", "slide_coord_0", "tip_coord_0"])])  # fmt: skip
 def test_universal_gimbal_and_slider_joints_written_by_opensim_equal_opensim(name, coordinates):
     """universal.osim and joints.osim, written by OpenSim's printToXML (tests/data/osim/
-    make_universal.py, make_joints.py): a UniversalJoint (x, then the new y), a GimbalJoint
+    make_joints.py): a UniversalJoint (x, then the new y), a GimbalJoint
     (x, y, z body-fixed) and a SliderJoint (along x), all with rotated offset frames, and
     PinJoints. Lengths to LENGTH_TOL, moment arms to OpenSim's central differences within 1e-9 m
     (h = 1e-6: truncation ~1e-12, round-off ~1e-10), inverse dynamics to 1e-9 relative
