@@ -150,7 +150,9 @@ def _trial_options(manifest, row):
         if value in (None, ""):
             continue
         if key == "dofs":
-            value = value.replace(";", " ").split() if isinstance(value, str) else [str(v) for v in value]
+            if not isinstance(value, (str, list)) or not all(isinstance(v, str) for v in (value if isinstance(value, list) else [value])):
+                raise ValueError(f"{manifest}: dofs must be DoF names (a string or a list of strings), got {value!r}")
+            value = value.replace(";", " ").split() if isinstance(value, str) else value
         elif key == "mode" and value not in ("frame", "trajectory"):
             raise ValueError(f"{manifest}: mode must be frame or trajectory, got {value!r}")
         elif key == "convention" and value not in ("physical", "thesis"):

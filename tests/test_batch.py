@@ -182,6 +182,9 @@ def test_a_manifest_gives_each_trial_its_model_and_options(hand, tmp_path):
         manifest.write_text(text)
         with pytest.raises(ValueError, match=message):
             batch.read_input(manifest)
+    (tmp_path / "study.toml").write_text('[[trial]]\npath = "arm.mot"\nmodel = "models/arm.osim"\ndofs = ["r_elbow_flex"]\n[[trial]]\npath = "hand.mot"\ndofs = 3\n')
+    with pytest.raises(ValueError, match="dofs must be DoF names"):
+        batch.read_input(tmp_path / "study.toml")
 
 
 def test_batch_osim_runs_the_folders_trials_on_that_model(tmp_path):
