@@ -103,35 +103,47 @@ def long_inputs(tmp_path_factory, hand):
 
 
 def _interrupt(args, started):
-    """Start the command, send SIGINT once ``started(stderr so far)`` holds, return the result."""
+    """Start the command, send SIGINT once ``started(stderr so far)`` holds; return the exit code,
+    stderr and the seconds from the signal to the exit."""
     process = subprocess.Popen([HAND_OCP, *args], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     lines = []
     reader = threading.Thread(target=lambda: lines.extend(iter(process.stderr.readline, "")), daemon=True)
     reader.start()
     deadline = time.monotonic() + 300
+    sent = None
     while time.monotonic() < deadline and process.poll() is None:
         if started("".join(lines)):
             time.sleep(1.0)  # well inside the stage
             process.send_signal(signal.SIGINT)
+            sent = time.monotonic()
             break
         time.sleep(0.05)
     process.wait(timeout=120)
+    seconds = time.monotonic() - sent if sent is not None else float("nan")
     reader.join(timeout=10)
     process.stderr.close()
-    return process.returncode, "".join(lines)
+    return process.returncode, "".join(lines), seconds
 
 
-@pytest.mark.parametrize("stage", ["kinematics", "activations", "pipeline"])
+@pytest.mark.parametrize("stage", ["kinematics", "activations", "trajectory", "pipeline"])
 def test_ctrl_c_stops_the_run_and_leaves_no_partial_set(tmp_path, long_inputs, stage):
+    """Exit 130, no partial output; in trajectory mode (4000 frames: 160 blocks of 25 frames,
+    about 3200 IPOPT iterations, several seconds) within 2 s of the signal: the blocks not yet
+    started are cancelled (``Executor.map`` does it when its results are abandoned), not solved
+    (measured 0.15 s; 4.5 s with the blocks submitted one by one and left to run)."""
     out = tmp_path / "run"
     if stage == "kinematics":
         args, started = ["kinematics", "--markers", str(long_inputs["markers"]), "--mode", "frame", "--out", str(out) + ".mot"], lambda e: "marker IK" in e
     elif stage == "activations":
         args, started = ["activations", "--motion", str(long_inputs["motion"]), "--out", str(out)], lambda e: "static optimisation" in e
+    elif stage == "trajectory":  # signalled once the blocks are being solved (IPOPT's iterations are reported)
+        args, started = ["activations", "--motion", str(long_inputs["motion"]), "--out", str(out), "--mode", "trajectory"], lambda e: "IPOPT iteration 20" in e
     else:
         args, started = ["pipeline", "--motion", str(long_inputs["motion"]), "--out", str(out)], lambda e: "-> activation estimation" in e
-    code, err = _interrupt(args, started)
+    code, err, seconds = _interrupt(args, started)
     assert code == 130, err[-2000:]
+    if stage == "trajectory":
+        assert seconds < 2.0, f"{seconds:.1f} s from the signal to the exit"
     assert "hand-ocp: interrupted" in err
     leftovers = [p.name for p in tmp_path.rglob("*")]
     assert not [n for n in leftovers if "tmp" in n or n.endswith("manifest.json")], leftovers
