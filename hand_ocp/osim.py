@@ -8,10 +8,10 @@ libcasadi clashes with CasADi's).
 * **Gravity** from ``<gravity>`` (m/s², ground frame); ground is the URDF root link ``ground``.
 * **Bodies**: mass, mass centre, inertia about the mass centre. Each body's link frame is its
   parent joint's child frame; everything fixed in the body is re-expressed in it.
-* **Joints**: ``WeldJoint``, ``PinJoint``, ``SliderJoint``, ``UniversalJoint`` (x, then the
-  new y), ``GimbalJoint`` (x, y, z body-fixed), and ``CustomJoint`` as a chain of prismatic then
-  revolute URDF joints, constants as fixed offsets. Where every axis is ``LinearFunction(1, b)``
-  of its own coordinate the URDF joints are the coordinates; otherwise (``SimmSpline``,
+* **Joints**: ``WeldJoint``, ``PinJoint``, ``SliderJoint``, ``UniversalJoint``, ``GimbalJoint``,
+  ``PlanarJoint`` (Simbody's axes), and ``CustomJoint`` as a chain of prismatic then revolute URDF joints,
+  constants as fixed offsets. Where every axis is ``LinearFunction(1, b)`` of its own coordinate the URDF
+  joints are the coordinates; otherwise (a ``PlanarJoint``, whose axes are not in its coordinates' order, ``SimmSpline``,
   scaled ``LinearFunction``, ``PolynomialFunction``, ``MultiplierFunction``, a coordinate on
   several axes, ``CoordinateCouplerConstraint``) the joint angles are a ``casadi.Function`` of
   the independent coordinates (:class:`hand_ocp.coordinate_map.CoordinateMap`). Locked
@@ -201,18 +201,18 @@ def _coordinates(joint_el, where):
     return out
 
 
-#: Joints that are body-fixed sequences of axes, one coordinate each, q' = u (Simbody's mobilizers).
+#: Joints as body-fixed axis sequences (kind, axis, coordinate index), q' = u, as Simbody's mobilizers (Planar: tx, ty along F, then rz).
 _FIXED_AXES = {
-    "PinJoint": [("revolute", (0.0, 0.0, 1.0))],
-    "SliderJoint": [("prismatic", (1.0, 0.0, 0.0))],
-    "UniversalJoint": [("revolute", (1.0, 0.0, 0.0)), ("revolute", (0.0, 1.0, 0.0))],
-    "GimbalJoint": [("revolute", (1.0, 0.0, 0.0)), ("revolute", (0.0, 1.0, 0.0)), ("revolute", (0.0, 0.0, 1.0))],
+    "PinJoint": [("revolute", (0.0, 0.0, 1.0), 0)],
+    "SliderJoint": [("prismatic", (1.0, 0.0, 0.0), 0)],
+    "UniversalJoint": [("revolute", (1.0, 0.0, 0.0), 0), ("revolute", (0.0, 1.0, 0.0), 1)],
+    "GimbalJoint": [("revolute", (1.0, 0.0, 0.0), 0), ("revolute", (0.0, 1.0, 0.0), 1), ("revolute", (0.0, 0.0, 1.0), 2)],
+    "PlanarJoint": [("prismatic", (1.0, 0.0, 0.0), 1), ("prismatic", (0.0, 1.0, 0.0), 2), ("revolute", (0.0, 0.0, 1.0), 0)],
 }
 
 
 def _motion(joint_el, kind, coords, where):
-    """The joint's transform ``X_FM(q)`` as steps in order: ``("fixed", T)``, or
-    ``("revolute" | "prismatic", axis, coordinate)``.
+    """The joint's transform ``X_FM(q)`` as steps in order: ``("fixed", T)``, or ``("revolute" | "prismatic", axis, coordinate)``.
 
     A ``CustomJoint`` is ``X_FM = [R1(theta1) R2(theta2) R3(theta3), sum_i t_i e_i]``: the
     rotations compose in their order about their own (constant) axes, and the translations
@@ -226,7 +226,7 @@ def _motion(joint_el, kind, coords, where):
         axes = _FIXED_AXES[kind]
         if len(coords) != len(axes):
             raise OsimError(f"{where}: a {kind} has {len(axes)} coordinate(s), this one {len(coords)}")
-        return [(moving, np.array(axis), c["name"], ("linear", 1.0, 0.0)) for (moving, axis), c in zip(axes, coords)]
+        return [(moving, np.array(axis), coords[k]["name"], ("linear", 1.0, 0.0)) for moving, axis, k in axes]
     if kind != "CustomJoint":
         raise OsimError(f"{where}: {kind} {NOT_YET} ({', '.join(['WeldJoint', *_FIXED_AXES, 'CustomJoint'])} are)")
     axes = {ax.get("name"): ax for ax in _children(joint_el, "SpatialTransform")}

@@ -497,14 +497,16 @@ def test_a_multi_axis_custom_joint_written_by_opensim_equals_opensim():
 
 
 @pytest.mark.parametrize("name, coordinates", [("universal", ["shoulder_coord_0", "shoulder_coord_1", "elbow_coord_0"]),
-                                               ("joints", ["root_coord_0", "root_coord_1", "root_coord_2", "slide_coord_0", "tip_coord_0"])])  # fmt: skip
-def test_universal_gimbal_and_slider_joints_written_by_opensim_equal_opensim(name, coordinates):
-    """universal.osim and joints.osim, written by OpenSim's printToXML (tests/data/osim/
-    make_joints.py): a UniversalJoint (x, then the new y), a GimbalJoint
-    (x, y, z body-fixed) and a SliderJoint (along x), all with rotated offset frames, and
-    PinJoints. Lengths to LENGTH_TOL, moment arms to OpenSim's central differences within 1e-9 m
-    (h = 1e-6: truncation ~1e-12, round-off ~1e-10), inverse dynamics to 1e-9 relative
-    (measured 2.2e-16 / 1.7e-16 m, 8.6e-11 / 1.2e-10 m, 2.3e-16 / 3.3e-16)."""
+                                               ("joints", ["root_coord_0", "root_coord_1", "root_coord_2", "slide_coord_0", "tip_coord_0"]),
+                                               ("planar", ["planar_coord_0", "planar_coord_1", "planar_coord_2", "hinge_coord_0"])])  # fmt: skip
+def test_universal_gimbal_slider_and_planar_joints_written_by_opensim_equal_opensim(name, coordinates):
+    """universal.osim, joints.osim and planar.osim, written by OpenSim's printToXML
+    (tests/data/osim/make_joints.py): a UniversalJoint (x, then the new y), a GimbalJoint
+    (x, y, z body-fixed), a SliderJoint (along x) and a PlanarJoint (x and y along the parent
+    frame, then z; its coordinates rz, tx, ty reach the tree through the coordinate map), all
+    with rotated offset frames, and PinJoints. Lengths to LENGTH_TOL, moment arms to OpenSim's
+    central differences within 1e-9 m (h = 1e-6: truncation ~1e-12, round-off ~1e-10), inverse
+    dynamics to 1e-9 relative (measured at most 2.2e-16 m, 5.2e-10 m, 3.3e-16)."""
     ref = json.loads((SINGLE / f"{name}_reference.json").read_text())
     model = Hand.from_osim(SINGLE / f"{name}.osim")
     assert model.joint_names == ref["coordinates"] == coordinates

@@ -1,5 +1,5 @@
-"""Make ``universal.osim`` and ``joints.osim`` with OpenSim's API, and OpenSim 4.6's numbers
-for them (``universal_reference.json``, ``joints_reference.json``).
+"""Make ``universal.osim``, ``joints.osim`` and ``planar.osim`` with OpenSim's API, and OpenSim
+4.6's numbers for them (``<name>_reference.json``).
 
 Run with OpenSim's Python package in its own environment (see
 ``make_single_wraps_reference.py``)::
@@ -16,7 +16,11 @@ revolute and prismatic URDF joints with ``q' = u``:
 * ``joints.osim``: ``root`` (``GimbalJoint``, ground to ``trunk``): body-fixed x-y-z rotations
   (Simbody's ``MobilizedBody::Gimbal``); ``slide`` (``SliderJoint``, ``trunk`` to
   ``carriage``): translation along the joint frames' x axis; ``tip`` (``PinJoint``); rotated
-  offset frames; three muscles over the chain with via points.
+  offset frames; three muscles over the chain with via points;
+* ``planar.osim``: ``planar`` (``PlanarJoint``, ground to ``plate``): rotation about the joint
+  frames' z axis and translations along the parent joint frame's x and y (Simbody's
+  ``MobilizedBody::Planar``, coordinates in that order), rotated offset frames; ``hinge``
+  (``PinJoint``); two muscles.
 
 The references (``make_custom_joints.reference``): lengths and ``-dl/dq`` (central
 differences, h = 1e-6) at 200 seeded postures, inverse dynamics (gravity on, muscles off) at 5
@@ -30,6 +34,17 @@ import opensim as osim
 from make_custom_joints import reference
 
 HERE = Path(__file__).parent
+
+
+def _with_muscles(m, bodies, paths, parameters):
+    """``m`` with a Thelen2003Muscle (max force, optimal fibre length, tendon slack, pennation) per path."""
+    for name, points in paths.items():
+        mus = osim.Thelen2003Muscle(name, *parameters)
+        for k, (body, loc) in enumerate(points):
+            mus.addNewPathPoint(f"{name}-P{k + 1}", m.getGround() if body == "ground" else bodies[body], osim.Vec3(*loc))
+        m.addForce(mus)
+    m.finalizeConnections()
+    return m
 
 
 def build_universal():
@@ -93,17 +108,38 @@ def build_joints():
         "back": [("ground", (-0.05, 0.52, -0.03)), ("trunk", (-0.03, -0.12, -0.02)), ("tip", (-0.01, -0.04, 0.0))],
         "side": [("ground", (0.0, 0.58, 0.07)), ("trunk", (0.01, -0.02, 0.05)), ("carriage", (0.0, 0.02, 0.03))],
     }
-    for name, points in paths.items():
-        mus = osim.Thelen2003Muscle(name, 200.0, 0.1, 0.12, 0.0)
-        for k, (body, loc) in enumerate(points):
-            mus.addNewPathPoint(f"{name}-P{k + 1}", m.getGround() if body == "ground" else bodies[body], osim.Vec3(*loc))
-        m.addForce(mus)
-    m.finalizeConnections()
-    return m
+    return _with_muscles(m, bodies, paths, (200.0, 0.1, 0.12, 0.0))
+
+
+def build_planar():
+    m = osim.Model()
+    m.setName("planar")
+    m.setGravity(osim.Vec3(0, -9.80665, 0))
+    plate = osim.Body("plate", 1.2, osim.Vec3(0.02, -0.01, 0.005), osim.Inertia(0.003, 0.004, 0.006, 0.0002, 0.0, -0.0001))
+    arm = osim.Body("arm", 0.5, osim.Vec3(0.0, -0.08, 0.0), osim.Inertia(0.001, 0.0002, 0.001))
+    for b in (plate, arm):
+        m.addBody(b)
+    planar = osim.PlanarJoint("planar", m.getGround(), osim.Vec3(0.0, 0.2, 0.01), osim.Vec3(0.2, -0.3, 0.1),
+                              plate, osim.Vec3(0.01, 0.0, -0.02), osim.Vec3(0.0, 0.1, 0.25))
+    pin = osim.PinJoint("hinge", plate, osim.Vec3(0.05, -0.02, 0.0), osim.Vec3(0.0, 0.0, 0.0),
+                        arm, osim.Vec3(0.0, 0.0, 0.0), osim.Vec3(0.0, 0.0, 0.0))
+    for j in (planar, pin):
+        m.addJoint(j)
+    ranges = {"planar_coord_0": (-0.8, 0.9), "planar_coord_1": (-0.05, 0.06), "planar_coord_2": (-0.04, 0.05), "hinge_coord_0": (0.0, 1.6)}
+    for name, (lo, hi) in ranges.items():
+        c = m.updCoordinateSet().get(name)
+        c.setRangeMin(lo)
+        c.setRangeMax(hi)
+    bodies = {"plate": plate, "arm": arm}
+    paths = {
+        "pull": [("ground", (0.06, 0.25, 0.03)), ("plate", (0.03, 0.01, 0.02)), ("arm", (0.01, -0.04, 0.01))],
+        "push": [("ground", (-0.05, 0.18, -0.02)), ("plate", (-0.02, -0.02, -0.01)), ("arm", (-0.01, -0.05, 0.0))],
+    }
+    return _with_muscles(m, bodies, paths, (150.0, 0.08, 0.1, 0.0))
 
 
 def main():
-    for name, build, seed in (("universal", build_universal, 20261219), ("joints", build_joints, 20261220)):
+    for name, build, seed in (("universal", build_universal, 20261219), ("joints", build_joints, 20261220), ("planar", build_planar, 20261221)):
         path = HERE / f"{name}.osim"
         build().printToXML(str(path))
         (HERE / f"{name}_reference.json").write_text(json.dumps(reference(path, seed)))
