@@ -227,9 +227,7 @@ class _Problem:
         tau, l, ld = ca.SX.sym("tau", nd), ca.SX.sym("l_mt", n), ca.SX.sym("ldot_mt", n)
         Jnz = ca.SX.sym("J", self.sparsity.nnz())
         J = ca.SX(self.sparsity, Jnz)
-        # the Hill graph once: the active-set solver's F, F', F'' and, inlined here, IPOPT's F
-        self.force_derivatives = musculotendon_dynamics.force_derivatives_fun(self.params, model)
-        F = self.force_derivatives(u, l, ld)[0]
+        F = musculotendon_dynamics.muscle_force_expr(u, l, ld, self.params, model)
         p = ca.vertcat(tau, l, ld, Jnz)
         self.n_params = p.shape[0]
         # reserves are solved for in units of 1/sqrt(W_r) N·m, so their cost is r^2 (conditioning)
@@ -405,7 +403,7 @@ def estimate(
         key = (dofs, model, exponent, weights, reserve_weight)
         ipopt = lambda: _cached(hand, ("frame solvers", *key, hessian, tol, max_iter), lambda: _frame_solvers(prob, opts))  # noqa: E731
         if _frame_solver_choice(solver, prob, exponent, reserves) == "active-set":
-            fast = _cached(hand, ("active-set solver", *key), lambda: frame_qp.FrameSolver(prob.force_derivatives))
+            fast = _cached(hand, ("active-set solver", *key), lambda: frame_qp.FrameSolver(musculotendon_dynamics.force_derivatives_fun(prob.params, model)))
             U, R, status, iters, timing, F = _frames_active_set(prob, data, P, fast, ipopt, progress, start, min(max_iter, ACTIVE_SET_MAX_SQP))
         else:
             U, R, status, iters, timing = _frames(prob, P, ipopt(), reserves, progress, start)
