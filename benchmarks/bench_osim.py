@@ -5,9 +5,10 @@ Run:  .venv/bin/python -m benchmarks.bench_osim
 Measured in one run:
 * ``osim.read`` (XML to URDF and paths) and ``Hand.from_osim`` (plus Pinocchio), medians of 5;
 * the first ``lengths_and_moment_arms`` evaluation (the CasADi graph built on SX), one call;
-* lengths and moment arms at 301 postures (the OpenSim reference postures) and along a
-  1000-frame reach (shoulder and elbow together, synthetic), per posture and per entry
-  (muscle x coordinate), with the default hand's per-entry cost beside them;
+* lengths, and lengths with moment arms, at 301 postures (the OpenSim reference postures) and
+  along a 300-frame reach (shoulder and elbow together, synthetic), per posture and per entry
+  (muscle x coordinate), with the default hand's per-entry cost beside them; arm26 has all
+  four wrap objects, TRIlong over three at once (OpenSim's rounds), BIClong over an ellipsoid;
 * ``dependent.osim`` (joint angles that are splines and polynomials of 3 coordinates, a
   coupler): import, lengths and moment arms per entry, inverse dynamics per state.
 """
@@ -17,7 +18,6 @@ from __future__ import annotations
 import argparse
 import json
 import time
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -30,18 +30,14 @@ REFERENCE = Path(__file__).resolve().parents[1] / "tests" / "data" / "osim" / "a
 
 
 def _arm():
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # the dropped TRIlong wraps: listed in import_report
-        return Hand.from_osim(osim_model("arm26"), unsupported_wraps="drop")
+    return Hand.from_osim(osim_model("arm26"))
 
 
 def main(argv=None):
     argparse.ArgumentParser(description=__doc__.splitlines()[0]).parse_args(argv)
     path = osim_model("arm26")
     print("# bench_osim: OpenSim's arm26 imported")
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        read, _ = median_time(lambda: osim.read(path, unsupported_wraps="drop"))
+    read, _ = median_time(lambda: osim.read(path))
     build, arm = median_time(_arm)
     start = time.perf_counter()
     arm.lengths_and_moment_arms_fun()(np.zeros(arm.nq))
@@ -49,7 +45,7 @@ def main(argv=None):
     print(f"osim.read {1e3 * read:.1f} ms; Hand.from_osim {1e3 * build:.1f} ms; first lengths+moment arms (graph build) {first:.2f} s")
     summary = {"osim.read + Hand.from_osim, arm26": (f"{1e3 * (read + build):.0f} ms", ""), "first lengths+moment arms, arm26": (f"{first:.2f} s", "")}
     q_ref = np.array(json.loads(REFERENCE.read_text())["postures"]["q_rad"])
-    s = np.linspace(0, 1, 1000)[:, None]
+    s = np.linspace(0, 1, 300)[:, None]
     q_reach = np.hstack([0.2 + 1.2 * s, 0.1 + 1.8 * s])
     fun = arm.lengths_and_moment_arms_fun()
     hand = Hand.default()
@@ -57,12 +53,15 @@ def main(argv=None):
     q_hand = np.zeros((300, hand.nq))
     per_hand, _ = median_time(lambda: hand_fun.map(len(q_hand))(q_hand.T))
     per_hand_entry = per_hand / len(q_hand) / (hand.n_paths * hand.nq)
-    for name, q in {"301 reference postures": q_ref, "1000-frame reach (synthetic)": q_reach}.items():
-        seconds, _ = median_time(lambda q=q: fun.map(len(q))(q.T))
+    lengths = arm.musculotendon_length_fun()
+    for name, q in {"301 reference postures": q_ref, "300-frame reach (synthetic)": q_reach}.items():
+        only, _ = median_time(lambda q=q: lengths.map(len(q))(q.T), repeats=3)
+        seconds, _ = median_time(lambda q=q: fun.map(len(q))(q.T), repeats=3)
         per_posture, per_entry = seconds / len(q), seconds / len(q) / (arm.n_paths * arm.nq)
-        print(f"arm26, {name}: {1e6 * per_posture:.1f} us per posture, {1e9 * per_entry:.0f} ns per entry "
-              f"(default hand: {1e9 * per_hand_entry:.0f} ns per entry, 47 x 26)")  # fmt: skip
-        summary[f"arm26 lengths+moment arms, {name}"] = (f"{1e6 * per_posture:.1f} us/posture, {1e9 * per_entry:.0f} ns/entry", "")
+        print(f"arm26, {name}: lengths {1e6 * only / len(q):.0f} us per posture; with moment arms {1e6 * per_posture:.0f} us per posture, "
+              f"{1e9 * per_entry:.0f} ns per entry (default hand: {1e9 * per_hand_entry:.0f} ns per entry, 47 x 26)")  # fmt: skip
+        summary[f"arm26 lengths, {name}"] = (f"{1e6 * only / len(q):.0f} us/posture", "")
+        summary[f"arm26 lengths+moment arms, {name}"] = (f"{1e6 * per_posture:.0f} us/posture, {1e9 * per_entry:.0f} ns/entry", "")
     summary["default hand lengths+moment arms, per entry"] = (f"{1e9 * per_hand_entry:.0f} ns/entry", "")
     dependent = Hand.from_osim(REFERENCE.parent / "dependent.osim")  # splines, polynomials, a coupler
     q_dep = np.array(json.loads((REFERENCE.parent / "dependent_reference.json").read_text())["q_rad"])

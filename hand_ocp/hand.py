@@ -533,7 +533,8 @@ class Hand:
         if "hill" not in self._derived:
             self._require_muscles()
             model, span, ranged = self.pinocchio_model, None, None
-            if self.tendon_slack != "rest":
+            given = all(p.hill is not None and "tendon_slack_length" in p.hill for p in self.muscle_paths)
+            if self.tendon_slack != "rest" and not given:  # the span only calibrates slack lengths not given
                 span = musculotendon_dynamics.length_span(self.musculotendon_length_fun(compiled=True), model.lowerPositionLimit, model.upperPositionLimit)
             if self.tendon_slack == "flexor_range":
                 ranged = np.array([p.muscle in musculotendon_dynamics.RANGED_MUSCLES for p in self.muscle_paths])

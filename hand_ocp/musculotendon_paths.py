@@ -49,7 +49,7 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 
-from hand_ocp import opensim_functions, opensim_wrapping
+from hand_ocp import opensim_functions, opensim_multiwrap, opensim_wrapping
 from hand_ocp.frozen import FrozenDict, freeze, readonly
 
 
@@ -200,8 +200,8 @@ class MusclePath:
     def __post_init__(self):
         object.__setattr__(self, "points", tuple(self.points))
         object.__setattr__(self, "wraps", tuple(self.wraps))
-        if self.wraps and (self.obstacles or len(self.wraps) > 1):
-            raise ValueError(f"path {self.name}: one OpenSim wrap object at most, and no Garner-Pandy obstacles beside it")
+        if self.wraps and self.obstacles:
+            raise ValueError(f"path {self.name}: OpenSim wrap objects and Garner-Pandy obstacles cannot share a path")
         object.__setattr__(self, "obstacles", FrozenDict(self.obstacles))
         if self.hill is not None:
             object.__setattr__(self, "hill", freeze(dict(self.hill)))
@@ -394,6 +394,8 @@ def path_length(path, placements, angle=None):
     if any(pt.active is not None for pt in path.points):
         on = _active_flags(path, angle)
         return opensim_wrapping.conditional_length(X, on)
+    if len(path.wraps) > 1:
+        return opensim_multiwrap.path_length(X, path.wraps, placements)
     if path.wraps:
         return opensim_wrapping.path_length(X, (path.wraps[0], placements))[0]
     return sum(segment_length(X[n], X[n + 1], path.obstacles.get(n), placements) for n in range(len(X) - 1))
@@ -418,6 +420,8 @@ def path_polyline(path, placements, angle=None, samples=12):
         m, in the base frame, in path order.
     """
     X = [point_in_world(pt, placements, angle) for pt in path.points]
+    if len(path.wraps) > 1:
+        return opensim_multiwrap.path_points(X, path.wraps, placements)
     if path.wraps or any(pt.active is not None for pt in path.points):
         on = _active_flags(path, angle)
         return opensim_wrapping.path_polyline(X, on, (path.wraps[0], placements) if path.wraps else None, samples)

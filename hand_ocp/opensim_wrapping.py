@@ -30,8 +30,10 @@ In the cylinder frame {W} (axis ``z``, centred at the origin, radius ``r``, disp
 
 For a path with one wrap object (OpenSim's ``singleWrap``) the first segment in the wrap's
 point range that cuts the object is wrapped, else the constrained wrap that lengthens the
-path least; a path with several wrap objects, whose tangent points OpenSim refines
-iteratively, is refused by :mod:`hand_ocp.osim` (not yet implemented).
+path least (:func:`path_length`). On a path with several, OpenSim refines each cylinder's
+tangent points (:func:`cylinder_wrap_fun`) and repeats rounds over the objects
+(:mod:`hand_ocp.opensim_multiwrap`). Ellipsoids and spheres: :mod:`hand_ocp.opensim_ellipsoid`,
+:mod:`hand_ocp.opensim_sphere`.
 
 The lengths are piecewise smooth; the moment arms ``-dl/dq`` are exact AD derivatives of
 them. OpenSim's own ``computeMomentArm`` is not the derivative of its length where a path
@@ -40,6 +42,7 @@ wraps (up to 3.6e-2 m on arm26), so AD and OpenSim's moment arms differ there.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import casadi as ca
@@ -88,6 +91,11 @@ class Cylinder:
         """``(code, wrapped_length)`` of the segment P -> S given in {W}; see :func:`cylinder_segment`."""
         return cylinder_segment(P, S, self.radius, self.length, self.quadrant)[:2]
 
+    def wrap(self, P, S):
+        """``(code, arc, r1, r2)`` of the segment P -> S in {W}, for a path with several wrap
+        objects (:func:`cylinder_wrap_fun`)."""
+        return cylinder_wrap_fun(float(self.radius), float(self.length), self.quadrant)(P, S)
+
     def arc(self, P, S, samples):
         """(3, samples) points of the wrapped path's surface part, {W}: the helix from Q to T."""
         return cylinder_segment(P, S, self.radius, self.length, self.quadrant, samples)[1]
@@ -101,7 +109,7 @@ class PathWrap:
     ``range``, ``-1`` meaning the first or last point).
     """
 
-    obstacle: object  # Cylinder or Ellipsoid
+    obstacle: object  # Cylinder, opensim_ellipsoid.Ellipsoid or opensim_sphere.Sphere
     start: int
     end: int
 
@@ -184,7 +192,7 @@ def _constrained_pair(P, S, r1a, r1b, r2a, r2b, contact, quadrant):
     return code, Q, T, long_wrap
 
 
-def cylinder_segment(P, S, radius, length, quadrant=None, samples=0):
+def cylinder_segment(P, S, radius, length, quadrant=None, samples=0, full=False):
     """OpenSim's wrap of the segment ``P -> S`` over a cylinder.
 
     Parameters
@@ -260,7 +268,95 @@ def cylinder_segment(P, S, radius, length, quadrant=None, samples=0):
         turn = lambda a: ca.vertcat(ca.cos(a) * Q[0] - ca.sin(a) * Q[1], ca.sin(a) * Q[0] + ca.cos(a) * Q[1], 0)  # noqa: E731
         wrapped_length = ca.horzcat(*[turn(sense * (k / (samples - 1)) * theta) + ca.vertcat(0, 0, Q[2] + k / (samples - 1) * (T[2] - Q[2])) for k in range(samples)])
     code = ca.if_else(ca.logic_and(outside, ca.logic_not(beyond)), code, 0)
+    if full:  # for cylinder_wrap_fun: OpenSim's insideRadius and the long-way flag
+        return ca.if_else(outside, code, -1), wrapped_length, Q, T, long_wrap
     return code, wrapped_length, Q, T
+
+
+#: OpenSim's ``_make_spiral_path`` on a path with several wrap objects: surface pieces of
+#: 2 mm, tangency to 0.1 degree, at most 100 restarts (``MAX_ITERATIONS``).
+SPIRAL_SEGMENT, TANGENCY_THRESHOLD, MAX_ADJUSTMENTS = 0.002, 0.1 * np.pi / 180, 100
+#: Restarts evaluated together (the later chunks only while the points still move).
+CHUNK = 10
+
+
+def _rotate_z(angle, X):
+    return ca.vertcat(ca.cos(angle) * X[0] - ca.sin(angle) * X[1], ca.sin(angle) * X[0] + ca.cos(angle) * X[1], X[2])
+
+
+def _adjust_tangent_point(pt, r1, w1):
+    """OpenSim's ``_adjust_tangent_point``: ``(adjusted, r1')``; ``r1`` slid along the surface
+    line through it when the lines ``pt -> r1`` and ``r1 -> w1`` differ in their angle to the
+    axis by more than :data:`TANGENCY_THRESHOLD`."""
+    alpha = ca.acos(ca.fmin(ca.fmax(_unit(r1 - pt)[2], -1), 1))
+    omega = ca.acos(ca.fmin(ca.fmax(_unit(w1 - r1)[2], -1), 1))
+    e = ca.DM([0.0, 0.0, 1.0])
+    p1a, w1a = r1 + e * (pt - r1)[2], r1 + e * (w1 - r1)[2]
+    v1, v2 = _unit(w1 - pt), _unit(w1a - p1a)
+    c = ca.cross(v1, v2)
+    denom = ca.sumsqr(c)
+    t = _det3(p1a - pt, v1, c) / ca.fmax(denom, 1e-300)
+    adjusted = ca.logic_and(ca.fabs(alpha - omega) > TANGENCY_THRESHOLD, denom > 2e-13)
+    return adjusted, ca.if_else(adjusted, r1 + 1.5 * (p1a + t * v2 - r1), r1)
+
+
+@functools.lru_cache(maxsize=None)
+def cylinder_wrap_fun(radius, length, quadrant=None):
+    """OpenSim's wrap of one segment over a ``WrapCylinder`` on a path with several wrap
+    objects, a cached Function (never inlined).
+
+    As :func:`cylinder_segment`, then OpenSim's ``_make_spiral_path`` with ``singleWrap``
+    false: the helix is cut into ``max(1, floor(l / 2 mm))`` pieces and, while there are two or
+    more and fewer than 100 restarts have been made, each tangent point is slid along its
+    surface line (:func:`_adjust_tangent_point`) until the path's first and last pieces are
+    tangent to the straight parts; the helix length is that of the last tangent points.
+
+    Returns
+    -------
+    casadi.Function
+        ``cylinder_wrap(P[3], S[3]) -> (code, arc, r1[3], r2[3])`` in {W} (m): code 2 where the
+        segment cuts the cylinder, 1 where a constrained one may wrap it, -1 where an end is
+        inside (OpenSim's ``insideRadius``), else 0; ``arc`` the helix length (m).
+    """
+    P, S = ca.SX.sym("P", 3), ca.SX.sym("S", 3)
+    code, _, Q, T, long_wrap = cylinder_segment(P, S, radius, length, quadrant, full=True)
+    q = "all" if quadrant is None else quadrant_name(quadrant)
+    name = f"cylinder_wrap_{float(radius):.6g}_{float(length):.6g}_{q}".replace(".", "p").replace("-", "m").replace("+", "p")
+    start = ca.Function(name + "_start", [P, S], [code, Q, T, ca.SX(0) + long_wrap])
+    # the restarts in chunks, each evaluated only while the tangent points still move
+    state = ca.SX.sym("state", 3 + 3 + 1 + 1 + 1)  # Q, T, long_wrap, going, arc
+    Qs, Ts, lw, going, arc = state[0:3], state[3:6], state[6], state[7], state[8]
+    r, sense = float(radius), ca.if_else(lw, -1, 1)
+    e = ca.DM([0.0, 0.0, 1.0])
+
+    def helix_of(Q, T):
+        uQ, uT = ca.vertcat(Q[0], Q[1], 0), ca.vertcat(T[0], T[1], 0)
+        theta = ca.atan2(ca.cross(uQ, uT)[2], ca.dot(uQ, uT))
+        theta = ca.if_else(lw, 2 * np.pi - theta, theta)
+        return theta, ca.sqrt((r * theta) ** 2 + (T[2] - Q[2]) ** 2)
+
+    for _ in range(CHUNK):
+        theta, helix = helix_of(Qs, Ts)
+        axial = Ts[2] - Qs[2]
+        arc = ca.if_else(going, helix, arc)
+        pieces = ca.fmax(ca.floor(helix / SPIRAL_SEGMENT), 1)
+        t = 1 / pieces
+        moved1, Q1 = _adjust_tangent_point(P, Qs, _rotate_z(sense * t * theta, Qs) + e * (t * axial))
+        moved2, T1 = _adjust_tangent_point(S, Ts, _rotate_z(sense * (1 - t) * theta, Q1) + e * ((1 - t) * axial))
+        going = ca.logic_and(going, ca.logic_and(pieces >= 2, ca.logic_or(moved1, moved2)))
+        Qs, Ts = ca.if_else(going, Q1, Qs), ca.if_else(going, T1, Ts)
+    chunk = ca.Function(name + "_restarts", [P, S, state], [ca.vertcat(Qs, Ts, lw, going, arc)])
+    Qs, Ts, lw, going, arc = state[0:3], state[3:6], state[6], state[7], state[8]
+    final = ca.Function(name + "_final", [P, S, state], [ca.vertcat(Qs, Ts, lw, going, ca.if_else(going, helix_of(Qs, Ts)[1], arc))])
+    keep = ca.Function(name + "_kept", [P, S, state], [state])
+    step = ca.Function.conditional(name + "_step", [chunk], keep)
+    Pm, Sm = ca.MX.sym("P", 3), ca.MX.sym("S", 3)
+    code, Q, T, lw = start(Pm, Sm)
+    X = ca.vertcat(Q, T, lw, code > 0, 0)
+    for _ in range(MAX_ADJUSTMENTS // CHUNK):
+        X = step(ca.if_else(X[7], 0, 1), Pm, Sm, X)  # case 0: restarts; else kept
+    X = final(Pm, Sm, X)
+    return ca.Function(name, [Pm, Sm], [code, X[8], X[0:3], X[3:6]], ["P", "S"], ["code", "arc", "r1", "r2"], {"never_inline": True})
 
 
 def in_wrap_frame(obstacle, placements, X):
@@ -341,150 +437,3 @@ def conditional_length(X, on):
             total += on[i] * on[j] * off_between * ca.norm_2(X[j] - X[i])
             off_between = off_between * (1 - on[j])
     return total
-
-
-# -- ellipsoids -------------------------------------------------------------------------
-#: Gauss-Legendre nodes for the arc length along a plane section of an ellipsoid.
-ARC_NODES = 16
-#: Newton steps on the plane's angle (from the starting plane; quadratic convergence).
-PLANE_NEWTON_STEPS = 5
-
-
-@dataclass(frozen=True)
-class Ellipsoid:
-    """An OpenSim ``WrapEllipsoid`` fixed in a link.
-
-    Attributes
-    ----------
-    name, body : str
-    rotation : numpy.ndarray, shape (3, 3)
-        link <- {W}, {W} the ellipsoid's principal axes.
-    translation : numpy.ndarray, shape (3,)
-        The centre in the link frame, m.
-    radii : numpy.ndarray, shape (3,)
-        Semi-axes along x, y, z of {W}, m (OpenSim's ``dimensions``).
-    quadrant : tuple of (int, int) or None
-        ``(axis, sign)`` of a constrained wrap (``-y`` is ``(1, -1)``): the path passes on
-        that side; None for ``all``.
-    """
-
-    name: str
-    body: str
-    rotation: np.ndarray
-    translation: np.ndarray
-    radii: np.ndarray
-    quadrant: tuple = None
-
-    def __post_init__(self):
-        for key in ("rotation", "translation", "radii"):
-            object.__setattr__(self, key, readonly(getattr(self, key)))
-
-    def segment(self, P, S):
-        """``(code, wrapped_length)`` of the segment P -> S given in {W}; see :func:`ellipsoid_segment`."""
-        return ellipsoid_segment(P, S, self.radii, self.quadrant)
-
-    def arc(self, P, S, samples):
-        """(3, samples) points of the wrapped path's surface part, {W}: the section's arc."""
-        return ellipsoid_segment(P, S, self.radii, self.quadrant, samples)[1]
-
-
-def _section_path(P, S, w, D, samples=0):
-    """Length of the shortest path from P to S in the plane through P, S and direction ``w``,
-    around the ellipsoid ``diag(D)`` on the ``w`` side: tangent, arc of the section, tangent.
-    With ``samples``, the ``(3, samples)`` points of the arc from the first tangent point to the
-    second instead (for drawing).
-
-    In the coordinates ``y = x / D`` the ellipsoid is the unit sphere and the section a circle;
-    affine maps keep tangency, so the tangent points are those of the circle, mapped back.
-    """
-    Dm = ca.DM(D)
-    Pp, Sp, wp = P / Dm, S / Dm, w / Dm
-    e1 = _unit(Sp - Pp)
-    e2 = _unit(wp - ca.dot(wp, e1) * e1)
-    n = ca.cross(e1, e2)
-    h = ca.dot(n, Pp)
-    y0 = h * n
-    rho = ca.sqrt(ca.fmax(1 - h**2, 1e-12))
-
-    def tangent_angle(X):
-        x1, x2 = ca.dot(X - y0, e1), ca.dot(X - y0, e2)
-        base, half = ca.atan2(x2, x1), ca.acos(ca.fmin(rho / ca.sqrt(x1**2 + x2**2), 1.0))
-        return ca.if_else(ca.sin(base + half) > ca.sin(base - half), base + half, base - half)
-
-    t1, t2 = tangent_angle(Pp), tangent_angle(Sp)
-    span = ca.fmod(t1 - t2 + 4 * np.pi, 2 * np.pi)
-    if samples:
-        ts = [t1 - span * k / (samples - 1) for k in range(samples)]
-        return ca.horzcat(*[Dm * (y0 + rho * (ca.cos(t) * e1 + ca.sin(t) * e2)) for t in ts])
-    nodes, weights = np.polynomial.legendre.leggauss(ARC_NODES)
-    arc = 0
-    for x, wk in zip(nodes, weights):
-        t = t2 + span * (1 + x) / 2
-        arc += wk * span / 2 * rho * ca.norm_2(Dm * (-ca.sin(t) * e1 + ca.cos(t) * e2))
-    T1 = Dm * (y0 + rho * (ca.cos(t1) * e1 + ca.sin(t1) * e2))
-    T2 = Dm * (y0 + rho * (ca.cos(t2) * e1 + ca.sin(t2) * e2))
-    return ca.norm_2(P - T1) + arc + ca.norm_2(T2 - S)
-
-
-def _plane_search(D):
-    """``(P, S, psi) -> (L, dL/dpsi, d2L/dpsi2)`` for the plane at angle psi (see :func:`ellipsoid_segment`)."""
-    P, S, b1, b2 = (ca.SX.sym(n, 3) for n in ("P", "S", "b1", "b2"))
-    psi = ca.SX.sym("psi")
-    L = _section_path(P, S, ca.cos(psi) * b1 + ca.sin(psi) * b2, D)
-    g = ca.gradient(L, psi)
-    return ca.Function("section_path", [P, S, b1, b2, psi], [L, g, ca.gradient(g, psi)])
-
-
-def ellipsoid_segment(P, S, radii, quadrant=None, samples=0):
-    """The wrap of the segment ``P -> S`` over an ellipsoid, hand_ocp's algorithm.
-
-    Engagement follows OpenSim's ``WrapEllipsoid``: the segment wraps when neither end is
-    inside, the ends are not collinear with the centre, and the segment itself crosses the
-    surface twice. The path then is the shortest *planar* path: among the planes containing
-    ``P`` and ``S``, the one whose section gives the shortest tangent-arc-tangent path, found
-    by Newton steps on the plane's angle from a start like OpenSim's: the plane through the
-    surface point outward of the chord's midpoint, that point mirrored to the constrained
-    side when it lies on the other (OpenSim's flip of ``c1``). OpenSim takes a plane through P, S and a point chosen
-    by its "hybrid" fan/Frans rule and measures the section with 1 mm chords; the two agree
-    to second order in the planes' angle (docs/osim.md gives the measured difference).
-
-    Returns
-    -------
-    code : casadi.SX
-        2 where the segment wraps (OpenSim's ``mandatoryWrap``), else 0.
-    wrapped_length : casadi.SX
-        m; with ``samples``, the (3, samples) points of the arc instead (for drawing).
-    """
-    D = np.asarray(radii, float)
-    Dm = ca.DM(D)
-    inside = ca.logic_or(ca.sumsqr(P / Dm) - 1 < -1e-4, ca.sumsqr(S / Dm) - 1 < -1e-4)
-    collinear = ca.fabs(ca.dot(_unit(P), _unit(S)) - 1) < 1e-4
-    f1, f2 = (P - S) / Dm, S / Dm
-    aa, bb, cc = ca.sumsqr(f1), 2 * ca.dot(f1, f2), ca.sumsqr(f2) - 1
-    disc = bb**2 - 4 * aa * cc
-    root = ca.sqrt(ca.fmax(disc, 0))
-    l1, l2 = (-bb + root) / (2 * aa), (-bb - root) / (2 * aa)
-    crosses = ca.logic_and(disc >= 0, ca.logic_and(ca.logic_and(l1 > 0, l1 < 1), ca.logic_and(l2 > 0, l2 < 1)))
-    wraps = ca.logic_and(ca.logic_not(inside), ca.logic_and(ca.logic_not(collinear), crosses))
-    d = _unit(S - P)
-    mid = S + (l1 + l2) / 2 * (P - S)  # the chord's midpoint, inside
-    w0 = mid / Dm**2
-    w0 = w0 - ca.dot(w0, d) * d  # the surface normal there, across the chord: lean outwards
-    if quadrant is not None:  # OpenSim's flip: a surface point on the wrong side is mirrored
-        axis, sign = quadrant
-        a2, b2_, c2 = ca.sumsqr(w0 / Dm), 2 * ca.dot(mid / Dm, w0 / Dm), ca.sumsqr(mid / Dm) - 1
-        c = mid + (-b2_ + ca.sqrt(ca.fmax(b2_**2 - 4 * a2 * c2, 0))) / (2 * a2) * w0
-        flipped = ca.vertcat(*[-c[k] if k == axis else c[k] for k in range(3)])
-        c = ca.if_else(sign * c[axis] < 0, flipped, c)
-        w0 = (c - mid) - ca.dot(c - mid, d) * d
-    b1 = _unit(w0)
-    b2 = ca.cross(d, b1)
-    search = _plane_search(tuple(D))
-    psi = ca.SX(0)
-    for _ in range(PLANE_NEWTON_STEPS):
-        _, g, H = search(P, S, b1, b2, psi)
-        step = ca.if_else(H > 0, g / H, 0.1 * ca.sign(g))
-        psi = psi - ca.fmin(ca.fmax(step, -0.3), 0.3)
-    if samples:
-        return ca.if_else(wraps, 2, 0), _section_path(P, S, ca.cos(psi) * b1 + ca.sin(psi) * b2, D, samples)
-    return ca.if_else(wraps, 2, 0), search(P, S, b1, b2, psi)[0]

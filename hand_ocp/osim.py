@@ -1,9 +1,7 @@
 """Reading OpenSim ``.osim`` models: ``read(path)`` gives the URDF, muscle paths, gravity and
 coordinate map that :meth:`hand_ocp.Hand.from_osim` builds a model from (docs/osim.md has
 the full table of what is read, approximated and refused, and the checks against OpenSim).
-
-The XML is parsed with the standard library (``opensim`` is never imported: its bundled
-libcasadi clashes with CasADi's).
+The XML is parsed with the standard library (``opensim``'s bundled libcasadi clashes with CasADi's).
 
 * **Gravity** from ``<gravity>`` (m/s², ground frame); ground is the URDF root link ``ground``.
 * **Bodies**: mass, mass centre, inertia about the mass centre. Each body's link frame is its
@@ -11,17 +9,15 @@ libcasadi clashes with CasADi's).
 * **Joints**: ``WeldJoint``, ``PinJoint``, ``SliderJoint``, ``UniversalJoint``, ``GimbalJoint``,
   ``PlanarJoint`` (Simbody's axes), and ``CustomJoint`` as a chain of prismatic then revolute URDF joints,
   constants as fixed offsets. Where every axis is ``LinearFunction(1, b)`` of its own coordinate the URDF
-  joints are the coordinates; otherwise (a ``PlanarJoint``, whose axes are not in its coordinates' order, ``SimmSpline``,
-  scaled ``LinearFunction``, ``PolynomialFunction``, ``MultiplierFunction``, a coordinate on
-  several axes, ``CoordinateCouplerConstraint``) the joint angles are a ``casadi.Function`` of
-  the independent coordinates (:class:`hand_ocp.coordinate_map.CoordinateMap`). Locked
-  coordinates are fixed at their default. The coordinates keep the file's names and order.
+  joints are the coordinates; otherwise (a ``PlanarJoint``, ``SimmSpline``, scaled ``LinearFunction``,
+  ``PolynomialFunction``, ``MultiplierFunction``, a coordinate on several axes, ``CoordinateCouplerConstraint``)
+  the joint angles are a ``casadi.Function`` of the independent coordinates
+  (:class:`hand_ocp.coordinate_map.CoordinateMap`). Locked coordinates are fixed at their default.
 * **Muscles** of the four common types: max isometric force, optimal fibre length, tendon
-  slack and pennation used as given, in hand_ocp's rigid-tendon Hill model (approximated:
-  the import report says so per muscle).
+  slack and pennation used as given, in hand_ocp's rigid-tendon Hill model (approximated).
 * **Paths**: ``PathPoint``, ``ConditionalPathPoint``, ``MovingPathPoint`` (one coordinate);
-  one wrap object per path: ``WrapCylinder`` (any quadrant) and ``WrapSphere`` (``all``) by
-  OpenSim's rules, ``WrapEllipsoid`` by the shortest planar path (approximated).
+  ``WrapCylinder`` (any quadrant), ``WrapSphere`` (``all``) and ``WrapEllipsoid`` (any
+  quadrant, methods hybrid and midpoint), one or several per path, by OpenSim's rules.
 
 Anything else is refused with a one-line :class:`OsimError` naming the element; with
 ``unsupported_wraps="drop"`` an unsupported wrap is left out instead (a warning, and the
@@ -33,6 +29,7 @@ from __future__ import annotations
 import math
 import warnings
 import xml.etree.ElementTree as ET
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -42,7 +39,10 @@ import pinocchio as pin
 
 from hand_ocp import coordinate_map, opensim_functions
 from hand_ocp.musculotendon_paths import MusclePath, Point
-from hand_ocp.opensim_wrapping import Cylinder, Ellipsoid, PathWrap, parse_quadrant
+from hand_ocp.opensim_ellipsoid import METHODS as ELLIPSOID_METHODS
+from hand_ocp.opensim_ellipsoid import Ellipsoid
+from hand_ocp.opensim_sphere import Sphere
+from hand_ocp.opensim_wrapping import Cylinder, PathWrap, parse_quadrant
 
 MUSCLE_TYPES = ("Thelen2003Muscle", "Millard2012EquilibriumMuscle", "DeGrooteFregly2016Muscle", "Schutte1993Muscle", "Schutte1993Muscle_Deprecated")
 #: What hand_ocp's rigid-tendon Hill model approximates, per OpenSim muscle type.
@@ -411,7 +411,7 @@ def _wrap_object(el, body, link_from_body, where):
         radius = _number(el, "radius", where)
         if not radius > 0:
             raise OsimError(f"{where}: radius must be > 0 m, got {radius}")
-        return Ellipsoid(el.get("name"), body, R, t, np.full(3, radius), None)
+        return Sphere(el.get("name"), body, R, t, radius)
     if el.tag == "WrapEllipsoid":
         radii = _numbers(el, "dimensions", 3, where)
         if not np.all(radii > 0):
@@ -503,9 +503,9 @@ def _muscle(m, bodies, wrap_objects, link_from_body, unsupported_wraps, source, 
         if _text(el, "active", "true").lower() == "false":
             report.append(("PathWrap", f"{m.get('name')}/{name}", "mapped", "inactive wrap object: ignored, as OpenSim does"))
             continue
-        cyl = _wrap_object(el, body, link_from_body, f"{el.tag} {name}")
-        if not isinstance(cyl, str) and wraps:
-            cyl = f"a path with several wrap objects {NOT_YET}"
+        cyl, method = _wrap_object(el, body, link_from_body, f"{el.tag} {name}"), _text(pw, "method", "hybrid").lower()
+        if isinstance(cyl, Ellipsoid):  # the method is the PathWrap's; axial reuses the previous evaluation's points
+            cyl = dataclasses.replace(cyl, method=method) if method in ELLIPSOID_METHODS else f"with PathWrap method {method!r} {NOT_YET} (hybrid and midpoint are)"
         if isinstance(cyl, str):
             if unsupported_wraps != "drop":
                 raise OsimError(f"{where}: wrap object {name}: {cyl}; Hand.from_osim(..., unsupported_wraps='drop') leaves it out")
@@ -518,11 +518,10 @@ def _muscle(m, bodies, wrap_objects, link_from_body, unsupported_wraps, source, 
         if not 0 <= start < end < len(points):
             raise OsimError(f"{where}: PathWrap {pw.get('name')} range {lo} {hi} is outside its {len(points)} points")
         wraps.append(PathWrap(cyl, start, end))
-        if el.tag in ("WrapCylinder", "WrapSphere"):
-            report.append(("PathWrap", f"{m.get('name')}/{name}", "mapped", f"{el.tag} over points {start + 1}-{end + 1}, OpenSim's single-wrap rules"))
-        else:
-            report.append(("PathWrap", f"{m.get('name')}/{name}", "approximated", f"WrapEllipsoid over points {start + 1}-{end + 1}: where OpenSim wraps, "
-                           "the shortest planar path, not OpenSim's heuristic plane (docs/osim.md: 1e-4 m to a few mm)"))  # fmt: skip
+        how = f"{method} plane, 1 mm chords; exact tangent points where OpenSim's search stops within about 1e-6 m" if el.tag == "WrapEllipsoid" else "OpenSim's rules"
+        report.append(("PathWrap", f"{m.get('name')}/{name}", "mapped", f"{el.tag} over points {start + 1}-{end + 1}, {how}"))
+    if len(wraps) > 1:
+        report.append(("PathWrapSet", m.get("name"), "mapped", f"{len(wraps)} wrap objects: OpenSim's rounds (up to 8, to 0.5 mm), its cached tangent-point locations included"))
     hill = _hill(m, where, source)
     report.append((m.tag, m.get("name"), "approximated", f"rigid-tendon Hill model of thesis §3.2.2 with pennation {hill['pennation_angle']:.3f} rad "
                    f"(constant thickness) in place of {APPROXIMATED[m.tag]}; max contraction velocity {hill['max_contraction_velocity']:g} l_m,o/s recorded, not used"))  # fmt: skip

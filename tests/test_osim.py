@@ -14,7 +14,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from hand_ocp import Hand, opensim_wrapping, osim
+from hand_ocp import Hand, opensim_sphere, opensim_wrapping, osim
 from hand_ocp.data import osim_model
 from hand_ocp.osim import OsimError
 
@@ -33,8 +33,17 @@ def ref():
 
 @pytest.fixture(scope="module")
 def arm():
-    with pytest.warns(UserWarning, match="wrap objects left out"):
-        return Hand.from_osim(ARM26, unsupported_wraps="drop")
+    return Hand.from_osim(ARM26)
+
+
+def torus_model(tmp_path):
+    """arm26 with its elbow cylinder TRI turned into a WrapTorus, which hand_ocp refuses."""
+    text = ARM26.read_text()
+    at = text.index('<WrapCylinder name="TRI">')
+    end = text.index("</WrapCylinder>", at)
+    path = tmp_path / "torus.osim"
+    path.write_text(text[:at] + '<WrapTorus name="TRI">' + text[at + len('<WrapCylinder name="TRI">') : end] + "</WrapTorus>" + text[end + len("</WrapCylinder>") :])
+    return path
 
 
 @pytest.fixture(scope="module")
@@ -64,8 +73,7 @@ def test_inverse_dynamics_equals_opensim(arm, ref):
     expected = np.array(ID["tau"])
     # 1e-6 relative to the largest torque (10 N m): the acceptance bound of the issue
     assert np.abs(tau - expected).max() <= 1e-6 * np.abs(expected).max()
-    with pytest.warns(UserWarning, match="wrap objects left out"):
-        with_other_gravity = Hand.from_osim(ARM26, gravity=(0, 0, 0), unsupported_wraps="drop")
+    with_other_gravity = Hand.from_osim(ARM26, gravity=(0, 0, 0))
     assert np.abs(with_other_gravity.inverse_dynamics(np.zeros(2), np.zeros(2), np.zeros(2))).max() == 0.0
 
 
@@ -79,6 +87,31 @@ def test_lengths_equal_opensim_over_cylinders_and_no_obstacle(ref, evaluated):
     # the cylinder is engaged at many postures and clear at many: both branches are checked
     tri = engaged(ref, "TRIlat", "TRI")
     assert 50 < tri.sum() < len(tri) - 50
+
+
+def test_moment_arms_over_several_wrap_objects_and_ellipsoids_against_opensims_differences(ref, evaluated):
+    """Where TRIlong wraps over its cylinders only (OpenSim's rounds, its restarts and cached
+    tangent points included) the AD moment arms are OpenSim's -dl/dq to rounding. Over an
+    ellipsoid OpenSim's length carries the error of its tangent search, which stops at a
+    residual (up to ~2.5e-6 m, see ELLIPSOID_TOL) that varies smoothly with q between changes of
+    its iteration count; its differences carry that error's slope, hand_ocp's exact tangent
+    points do not (docs/osim.md)."""
+    _, _, J = evaluated
+    P = ref["postures"]
+    FD, step = np.array(P["fd_minus_dl_dq_m"]), np.array(P["fd_step_check_m"])
+    names = [m["name"] for m in ref["muscles"]]
+    i = names.index("TRIlong")
+    hh = engaged(ref, "TRIlong", "TRIlonghh")
+    cylinders = np.array([len(e[i]) > 0 for e in P["wraps_engaged"]]) & ~hh
+    assert cylinders.sum() > 100
+    err = np.abs(J[:, i, :] - FD[:, i, :]).max(axis=1)
+    assert np.all(err[~hh] <= 1e-9 + step[~hh, i])
+    for name, obstacle, median, q95 in (("TRIlong", "TRIlonghh", 1e-5, 5e-5), ("BIClong", "BIClonghh", 1e-7, 1e-6)):
+        k = names.index(name)
+        on = engaged(ref, name, obstacle)
+        err = np.abs(J[on, k, :] - FD[on, k, :]).max(axis=1)
+        # measured: TRIlong median 5.1e-6, 95 % 2.7e-5, max 2.4e-4 m; BIClong 2.5e-8, 4.5e-7, 3.5e-5 m
+        assert np.median(err) <= median and np.quantile(err, 0.95) <= q95 and err.max() <= 3e-4, name
 
 
 def test_moment_arms_are_minus_dl_dq_of_opensims_lengths(ref, evaluated):
@@ -98,25 +131,41 @@ def test_moment_arms_are_minus_dl_dq_of_opensims_lengths(ref, evaluated):
     assert np.abs(MA[tri, i] - FD[tri, i]).max() > 1e-5 > 1e3 * np.abs(J[tri, i] - FD[tri, i]).max()
 
 
-def test_the_ellipsoid_path_is_within_1e_4_m_of_opensims_and_never_longer_than_its_chords_allow(ref, evaluated):
+#: m: OpenSim's ellipsoid tangent points come from a damped Gauss-Newton search that stops at a
+#: squared residual of 1e-8 in its scaled units (3 / sum(dimensions) per m, about 0.025 m a
+#: unit here): up to 1e-4 x 0.025 = 2.5e-6 m per tangent point, four of them on a path.
+ELLIPSOID_TOL = 1e-5
+
+
+def test_the_ellipsoid_path_equals_opensims(ref, evaluated):
     _, l, _ = evaluated
     i = [m["name"] for m in ref["muscles"]].index("BIClong")
     on = engaged(ref, "BIClong", "BIClonghh")
     L = np.array(ref["postures"]["lengths_m"])[:, i]
     assert on.sum() > 100 and (~on).sum() > 20
     assert np.abs(l[~on, i] - L[~on]).max() <= LENGTH_TOL  # straight where OpenSim does not wrap
-    diff = l[on, i] - L[on]
-    assert np.abs(diff).max() <= 1e-4  # the issue's bound for ellipsoids
-    # hand_ocp takes the shortest planar path; OpenSim a heuristic plane, measured with 1 mm
-    # chords that fall short of the arc by at most sum s^3 / (24 R^2): s = 1 mm, R >= 0.02 m,
-    # arc <= pi x 0.025 m, i.e. 79 chords x 1.04e-7 m = 8.2e-6 m
-    assert diff.max() <= 8.2e-6
+    assert np.abs(l[on, i] - L[on]).max() <= ELLIPSOID_TOL  # the issue's bound is 1e-4 m
+
+
+def test_three_wrap_objects_on_one_path_equal_opensims_rounds(ref, evaluated):
+    """TRIlong wraps over TRI (cylinder), TRIlonghh (ellipsoid) and TRIlongglen (constrained
+    cylinder): OpenSim's rounds, its multi-wrap cylinder refinement and its cached tangent-point
+    locations (hand_ocp.opensim_multiwrap)."""
+    _, l, _ = evaluated
+    names = [m["name"] for m in ref["muscles"]]
+    i = names.index("TRIlong")
+    E = ref["postures"]["wraps_engaged"]
+    counts = np.array([len(e[i]) for e in E])
+    assert (counts == 3).sum() > 30 and (counts == 2).sum() > 60 and (counts == 0).sum() > 30  # all cases occur
+    L = np.array(ref["postures"]["lengths_m"])[:, i]
+    assert np.abs(l[counts == 0, i] - L[counts == 0]).max() <= LENGTH_TOL
+    assert np.abs(l[:, i] - L).max() <= ELLIPSOID_TOL  # the path includes an ellipsoid
 
 
 def test_a_sphere_gives_the_great_circle_path():
     R = 0.02
     P, S = np.array([-0.05, 0.004, 0.001]), np.array([0.045, 0.006, -0.002])
-    wraps, length = opensim_wrapping.ellipsoid_segment(ca.DM(P), ca.DM(S), [R, R, R])
+    wraps, length = opensim_sphere.sphere_segment(ca.DM(P), ca.DM(S), R)[:2]
     rp, rs = np.linalg.norm(P), np.linalg.norm(S)
     angle = math.acos(P @ S / (rp * rs)) - math.acos(R / rp) - math.acos(R / rs)
     expected = math.sqrt(rp**2 - R**2) + math.sqrt(rs**2 - R**2) + R * angle
@@ -126,38 +175,48 @@ def test_a_sphere_gives_the_great_circle_path():
 
 def test_a_constrained_quadrant_sends_the_path_round_the_other_side():
     """The line passes +y of a sphere's centre: unconstrained, the path takes the short way (+y);
-    with quadrant -y, OpenSim's flip sends it round the -y side: the long great-circle way."""
+    with quadrant -y, the flip sends it round the -y side: the long great-circle way."""
     R = 0.02
     P, S = np.array([-0.05, 0.006, 0.0]), np.array([0.05, 0.004, 0.0])
     rp, rs = np.linalg.norm(P), np.linalg.norm(S)
     between, tangents = math.acos(P @ S / (rp * rs)), math.acos(R / rp) + math.acos(R / rs)
     straight = math.sqrt(rp**2 - R**2) + math.sqrt(rs**2 - R**2)
-    short = float(opensim_wrapping.ellipsoid_segment(ca.DM(P), ca.DM(S), [R, R, R])[1])
-    long_ = float(opensim_wrapping.ellipsoid_segment(ca.DM(P), ca.DM(S), [R, R, R], quadrant=(1, -1))[1])
+    short = float(opensim_sphere.sphere_segment(ca.DM(P), ca.DM(S), R)[1])
+    long_ = float(opensim_sphere.sphere_segment(ca.DM(P), ca.DM(S), R, quadrant=(1, -1))[1])
     assert abs(short - (straight + R * (between - tangents))) <= 1e-12
     assert abs(long_ - (straight + R * (2 * math.pi - between - tangents))) <= 1e-9
 
 
-def test_an_ellipse_section_by_symmetry_matches_a_fine_polyline():
-    """P and S in the x-y principal plane of a prolate ellipsoid: by symmetry the shortest
-    planar path lies in that plane; it is checked with an independent construction."""
+def test_an_ellipsoid_wrap_in_a_principal_plane_is_opensims_polyline_by_construction():
+    """P and S in the z = 0 principal plane: by symmetry OpenSim's plane is z = 0, its tangent
+    points are the ellipse's (the polar line of each end meets the ellipse there) and its surface
+    path the chords between rays from the centre at N = floor(|r1 - r2| / 1 mm) equal angles."""
+    from hand_ocp.opensim_ellipsoid import ellipsoid_segment_fun
+
     a, b, c = 0.03, 0.015, 0.02
     P, S = np.array([-0.05, 0.002, 0.0]), np.array([0.06, 0.004, 0.0])
-    length = float(opensim_wrapping.ellipsoid_segment(ca.DM(P), ca.DM(S), [a, b, c])[1])
-    t = np.linspace(-np.pi, np.pi, 400_001)
-    E = np.column_stack([a * np.cos(t), b * np.sin(t)])
-    normal = np.column_stack([np.cos(t) / a, np.sin(t) / b])
+    code, length, r1, r2, _ = ellipsoid_segment_fun((a, b, c))(P, S)
 
-    def tangent(X):  # the ellipse point where X - E is tangent, on the +y side
-        along = np.einsum("ij,ij->i", X[:2] - E, normal)
-        k = np.where((np.sign(along[:-1]) != np.sign(along[1:])) & (E[:-1, 1] > 0))[0][0]
-        return k
+    def tangent(X):  # the polar line X.x/a^2 + X.y/b^2 = 1 meets the ellipse twice: the +y one
+        u, v = X[0] / a**2, X[1] / b**2
+        # points (a cos t, b sin t) with u a cos t + v b sin t = 1
+        rho, base = math.hypot(u * a, v * b), math.atan2(v * b, u * a)
+        ts = [base + math.acos(1 / rho), base - math.acos(1 / rho)]
+        t = max(ts, key=lambda t: math.sin(t))
+        return np.array([a * math.cos(t), b * math.sin(t), 0.0])
 
-    k1, k2 = sorted([tangent(P), tangent(S)])
-    arc = np.linalg.norm(np.diff(E[k1 : k2 + 1], axis=0), axis=1).sum()
-    expected = np.linalg.norm(P[:2] - E[tangent(P)]) + arc + np.linalg.norm(S[:2] - E[tangent(S)])
-    # grid step 1.6e-5 rad: tangent points within ~a x step = 5e-7 m, length error second order
-    assert abs(length - expected) <= 1e-8
+    T1, T2 = tangent(P), tangent(S)
+    n = int(np.linalg.norm(T1 - T2) // 0.001)
+    ang1, ang2 = math.atan2(T1[1], T1[0]), math.atan2(T2[1], T2[0])
+    phis = ang1 + (ang2 - ang1) * np.arange(n + 1) / n
+    rays = 1 / np.sqrt(np.cos(phis) ** 2 / a**2 + np.sin(phis) ** 2 / b**2)
+    pts = np.column_stack([rays * np.cos(phis), rays * np.sin(phis)])
+    pts[0], pts[-1] = T1[:2], T2[:2]
+    expected = np.linalg.norm(P - T1) + np.linalg.norm(np.diff(pts, axis=0), axis=1).sum() + np.linalg.norm(S - T2)
+    assert int(code) == 2 and n > 20
+    np.testing.assert_allclose(np.array(r1).ravel(), T1, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(np.array(r2).ravel(), T2, rtol=0, atol=1e-15)
+    assert abs(float(length) - expected) <= 1e-14  # the same sums in another order
 
 
 def test_a_planar_cylinder_wrap_is_tangents_plus_arc():
@@ -186,8 +245,9 @@ def test_imported_muscles_keep_the_files_parameters(arm, ref):
         assert arm.muscle_paths[k].hill["pennation_angle"] == m["pennation_angle_at_optimal"]
     report = {(kind, name): status for kind, name, status, _ in arm.import_report}
     assert report[("Thelen2003Muscle", "TRIlong")] == "approximated"
-    assert report[("PathWrap", "TRIlong/TRIlongglen")] == "dropped"
-    assert report[("PathWrap", "BIClong/BIClonghh")] == "approximated"
+    assert report[("PathWrap", "TRIlong/TRIlongglen")] == "mapped"
+    assert report[("PathWrapSet", "TRIlong")] == "mapped"  # three wrap objects: OpenSim's rounds
+    assert report[("PathWrap", "BIClong/BIClonghh")] == "mapped"
     assert report[("PathWrap", "BRA/TRI")] == "mapped"
     assert arm.with_gravity((0, 0, -9.81)).import_report == arm.import_report
 
@@ -244,8 +304,12 @@ def test_what_cannot_be_imported_is_refused_by_name(tmp_path, old, new, message)
 
 
 def test_an_unsupported_wrap_is_an_error_unless_dropped_and_bad_files_are_one_line_errors(tmp_path):
-    with pytest.raises(OsimError, match="TRIlong: wrap object TRIlonghh: a path with several wrap objects not supported yet"):
-        Hand.from_osim(ARM26)
+    torus = torus_model(tmp_path)
+    with pytest.raises(OsimError, match="TRIlong: wrap object TRI: WrapTorus not supported yet"):
+        Hand.from_osim(torus)
+    with pytest.warns(UserWarning, match="wrap objects left out"):
+        dropped = Hand.from_osim(torus, unsupported_wraps="drop")
+    assert [len(p.wraps) for p in dropped.muscle_paths] == [2, 0, 0, 1, 0, 0]  # TRI gone from TRIlong, TRIlat, TRImed, BRA
     with pytest.raises(OsimError, match="cannot read"):
         osim.read(tmp_path / "missing.osim")
     (tmp_path / "bad.osim").write_text("<OpenSimDocument><Model>")
@@ -301,8 +365,7 @@ def test_moving_a_bodys_frame_changes_nothing(tmp_path, arm, ref, body):
 
     R = Rotation.from_euler("XYZ", [0.4, -0.7, 1.1]).as_matrix()
     moved = _reexpressed(tmp_path, body, R, np.array([0.01, -0.05, 0.02]))
-    with pytest.warns(UserWarning, match="wrap objects left out"):
-        other = Hand.from_osim(moved, unsupported_wraps="drop")
+    other = Hand.from_osim(moved)
     q = np.array(ref["postures"]["q_rad"])[:40]
     assert np.abs(other.musculotendon_length(q) - arm.musculotendon_length(q)).max() <= LENGTH_TOL
     ID = ref["inverse_dynamics"]
@@ -317,9 +380,8 @@ def test_the_docs_example_runs_as_written(tmp_path, monkeypatch):
     blocks = re.findall(r"```python\n(.*?)```", doc.read_text(), flags=re.S)
     assert blocks
     monkeypatch.chdir(tmp_path)
-    with pytest.warns(UserWarning, match="wrap objects left out"):
-        for code in blocks:
-            exec(compile(code, str(doc), "exec"), {})
+    for code in blocks:
+        exec(compile(code, str(doc), "exec"), {})
 
 
 def test_every_muscle_command_takes_an_osim_model(tmp_path, arm, capsys):
@@ -330,14 +392,16 @@ def test_every_muscle_command_takes_an_osim_model(tmp_path, arm, capsys):
     q = np.column_stack([0.2 + 0.8 * t, 0.3 + 1.5 * t])
     motion = io.write_storage(tmp_path / "reach.mot", t, {"r_shoulder_elev": np.degrees(q[:, 0]), "r_elbow_flex": np.degrees(q[:, 1])}, in_degrees=True)
     out = tmp_path / "arms"
-    with pytest.warns(UserWarning, match="wrap objects left out"):
-        assert main(["moment-arms", "--osim", str(ARM26), "--drop-unsupported-wraps", "--motion", str(motion), "--out", str(out)]) == 0
+    assert main(["moment-arms", "--osim", str(ARM26), "--motion", str(motion), "--out", str(out)]) == 0
     saved = np.load(f"{out}.npz")
     _, q_file, _ = io.read_motion(motion, arm.joint_names)  # the angles as the file stores them
     np.testing.assert_allclose(saved["J"], arm.moment_arms(q_file), rtol=0, atol=1e-12)
     capsys.readouterr()
-    assert main(["moment-arms", "--osim", str(ARM26), "--motion", str(motion), "--out", str(tmp_path / "refused")]) == 2
-    assert "TRIlong: wrap object TRIlonghh" in capsys.readouterr().err
+    torus = torus_model(tmp_path)
+    assert main(["moment-arms", "--osim", str(torus), "--motion", str(motion), "--out", str(tmp_path / "refused")]) == 2
+    assert "TRIlong: wrap object TRI: WrapTorus" in capsys.readouterr().err
+    with pytest.warns(UserWarning, match="wrap objects left out"):
+        assert main(["moment-arms", "--osim", str(torus), "--drop-unsupported-wraps", "--motion", str(motion), "--out", str(tmp_path / "dropped")]) == 0
     assert main(["moment-arms", "--osim", str(ARM26), "--urdf", "x.urdf", "--motion", str(motion), "--out", str(out)]) == 2
 
 
@@ -365,15 +429,11 @@ def test_a_constrained_cylinder_alone_equals_opensim(single_wraps):
     assert (np.abs(L - straight) > 1e-4).sum() > 30  # it does wrap at many postures
 
 
-def test_a_constrained_ellipsoid_alone_is_the_shortest_planar_path(single_wraps):
+def test_a_constrained_ellipsoid_alone_equals_opensim(single_wraps):
     ref, q, l, _ = single_wraps
     i = ref["muscles"].index("TRIlong_hh")  # only TRIlonghh, quadrant z
     diff = l[:, i] - np.array(ref["lengths_m"])[:, i]
-    assert diff.max() <= 8.2e-6  # never longer than OpenSim's chords allow (see the BIClong test)
-    # up to 120 deg of shoulder elevation OpenSim's heuristic plane is within 1e-4 m of the
-    # shortest; beyond, it departs by up to 2.3 mm (docs/osim.md)
-    assert np.abs(diff[q[:, 0] < 2.1]).max() <= 1e-4
-    assert np.abs(diff).max() <= 2.3e-3
+    assert np.abs(diff).max() <= ELLIPSOID_TOL  # hand_ocp's shortest planar path was 2.3 mm off here
 
 
 @pytest.fixture(scope="module")
@@ -414,10 +474,10 @@ def test_ellipsoids_wrap_where_opensim_does_and_stay_finite_where_opensim_fails(
         ok = np.isfinite(L[:, i])
         assert np.isfinite(l[:, i]).all()
         np.testing.assert_array_equal(L[ok, i] - straight[ok, i] > 1e-9, l[ok, i] - straight[ok, i] > 1e-9)
-    assert (~np.isfinite(L[:, ref["muscles"].index("ell_py")])).sum() == 3  # OpenSim 4.6 returns NaN there
-    i = ref["muscles"].index("ell_all")
-    diff = l[:, i] - L[:, i]
-    assert diff.max() <= 8.2e-6 and np.abs(diff).max() <= 1.1e-3  # measured 1.1e-3 m, ours the shorter
+        assert np.abs(l[ok, i] - L[ok, i]).max() <= ELLIPSOID_TOL, name
+    # OpenSim 4.6 returns NaN where the constrained ellipsoid's plane point is pulled onto its
+    # dividing plane and its tangent search fails; beside them (-0.74 to -0.64 rad) both agree
+    assert (~np.isfinite(L[:, ref["muscles"].index("ell_py")])).sum() == 3
 
 
 def test_opensim_derivatives_are_interpolating_quintics_of_q_then_of_v(arm):
@@ -614,13 +674,17 @@ def test_the_view_draws_opensim_paths_as_computed(sweep):
     from hand_ocp.viewer import scene
 
     model = Hand.from_osim(SINGLE / "wrap_sweep.osim")
+    ellipsoid = np.array([name.startswith("ell") for name in model.path_names])
     for theta in np.linspace(-3.0, 3.0, 13):
         q = np.array([theta])
         drawn = np.array([np.linalg.norm(np.diff(p, axis=0), axis=1).sum() for p in scene.path_polylines(model, q, 401)])
         deficit = model.musculotendon_length(q) - drawn
         # chords of 400 pieces fall short of an arc by r phi^3 / (24 n^2); OpenSim's long wraps
         # turn by 2 pi - theta with theta signed, up to 9.3 rad here: <= 0.035 x 10^3 / 3.84e6 = 9.1e-6 m
-        assert np.all(deficit >= -1e-12) and np.all(deficit <= 9.1e-6), (theta, deficit)
+        assert np.all(deficit[~ellipsoid] >= -1e-12) and np.all(deficit <= 9.1e-6), (theta, deficit)
+        # OpenSim's own ellipsoid length is a polyline of 1 mm chords, shorter than the drawn one
+        # of 400: by s^2 kappa^2 / 24 per m of arc, kappa <= a / b^2 = 56 /m, arc <= pi a: 1.4e-5 m
+        assert np.all(deficit[ellipsoid] >= -1.4e-5), (theta, deficit)
     fingers = Hand.from_osim(SINGLE / "custom_joints.osim")
     for pip in (0.5, 1.2):  # the pulley off, then on: no arcs, the polyline is the path
         q = np.array([0.3, 0.1, pip])
@@ -669,9 +733,11 @@ def test_check_loads_a_model_and_says_what_it_holds_or_why_not(tmp_path, capsys)
     assert main(["check", "--osim", str(SINGLE / "dependent.osim")]) == 0
     out = capsys.readouterr().out
     assert "3 coordinates" in out and "mcp_flex" in out and "3 musculotendon paths" in out and "approximated: Thelen2003Muscle flexor" in out
-    assert main(["check", "--osim", str(ARM26)]) == 2
+    assert main(["check", "--osim", str(ARM26)]) == 0
+    assert "TRIlong" in capsys.readouterr().out
+    assert main(["check", "--osim", str(torus_model(tmp_path))]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "TRIlong: wrap object TRIlonghh" in err
+    assert err.count("\n") == 1 and "TRIlong: wrap object TRI: WrapTorus" in err
     (tmp_path / "bad.toml").write_text('format = "hand_ocp.muscles"\nversion = 2\n[[paths]]\nname = "m"\nmuscle = "m"\npoints = []\n')
     from conftest import HINGE_URDF
 
@@ -680,21 +746,16 @@ def test_check_loads_a_model_and_says_what_it_holds_or_why_not(tmp_path, capsys)
     assert "needs at least 2 points" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("model, drop", [(ARM26, True), (SINGLE / "custom_joints.osim", False), (SINGLE / "wrap_sweep.osim", False)])
-def test_import_osim_writes_files_that_load_as_the_same_model(tmp_path, capsys, model, drop):
+@pytest.mark.parametrize("model", [ARM26, SINGLE / "custom_joints.osim", SINGLE / "wrap_sweep.osim"])
+def test_import_osim_writes_files_that_load_as_the_same_model(tmp_path, capsys, model):
     """import-osim's URDF + version-2 muscle file rebuild the imported model: lengths, moment
-    arms and inverse dynamics equal Hand.from_osim's; gravity and passive torques come along."""
+    arms and inverse dynamics equal Hand.from_osim's; gravity and passive torques come along
+    (arm26's TRIlong carries three wrap objects through the file)."""
     from hand_ocp.cli import main
 
     out = tmp_path / "imported"
-    argv = ["import-osim", str(model), "--out", str(out)] + (["--drop-unsupported-wraps"] if drop else [])
-    if drop:
-        with pytest.warns(UserWarning, match="wrap objects left out"):
-            assert main(argv) == 0
-            direct = Hand.from_osim(model, unsupported_wraps="drop")
-    else:
-        assert main(argv) == 0
-        direct = Hand.from_osim(model)
+    assert main(["import-osim", str(model), "--out", str(out)]) == 0
+    direct = Hand.from_osim(model)
     assert sorted(p.name for p in out.iterdir()) == ["import_report.md", "manifest.json", "model.urdf", "muscles.toml"]
     files = Hand.from_files(out / "model.urdf", out / "muscles.toml")
     assert files.joint_names == direct.joint_names and files.path_names == direct.path_names

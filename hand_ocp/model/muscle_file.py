@@ -50,7 +50,10 @@ import numpy as np
 
 from hand_ocp.io.atomic import write_text
 from hand_ocp.musculotendon_paths import MAX_MOVING_DEGREE, MusclePath, Obstacle, Point, points_inside_obstacles
-from hand_ocp.opensim_wrapping import Cylinder, Ellipsoid, PathWrap, parse_quadrant, quadrant_name
+from hand_ocp.opensim_ellipsoid import METHODS as ELLIPSOID_METHODS
+from hand_ocp.opensim_ellipsoid import Ellipsoid
+from hand_ocp.opensim_sphere import Sphere
+from hand_ocp.opensim_wrapping import Cylinder, PathWrap, parse_quadrant, quadrant_name
 
 FORMAT = "hand_ocp.muscles"
 VERSION = 1
@@ -164,7 +167,8 @@ def parse(data, bodies, reference_lengths=None, side="right", source="muscle fil
         if "opensim_wrap" in raw:
             if not v2 or obstacles or any(p.active for p in points) or len(points) != len(raw_points):
                 raise MuscleFileError(f"{where}: an opensim_wrap needs version 2, no obstacles, no active points and every point on the model")
-            wraps = (_parse_opensim_wrap(ctx, raw["opensim_wrap"], len(points), where),)
+            tables = raw["opensim_wrap"] if isinstance(raw["opensim_wrap"], list) else [raw["opensim_wrap"]]
+            wraps = tuple(_parse_opensim_wrap(ctx, t, len(points), f"{where}, opensim_wrap {k}" if len(tables) > 1 else where) for k, t in enumerate(tables))
         out.append(MusclePath(name, muscle, role, points, obstacles, hill, wraps))
     return out
 
@@ -285,8 +289,16 @@ def _parse_opensim_wrap(ctx, raw, n_points, where):
         radii = _vector(_require(raw, "radii", ww), f"{ww}, field 'radii'")
         if not np.all(radii > 0):
             raise MuscleFileError(f"{ww}, field 'radii': must be positive (m)")
-        return PathWrap(Ellipsoid(name, body, R, t, radii, quadrant), start, end)
-    raise MuscleFileError(f"{ww}, field 'type': 'cylinder' or 'ellipsoid', got {kind!r}")
+        method = raw.get("method", "hybrid")
+        if method not in ELLIPSOID_METHODS:
+            raise MuscleFileError(f"{ww}, field 'method': one of {', '.join(ELLIPSOID_METHODS)}, got {method!r}")
+        return PathWrap(Ellipsoid(name, body, R, t, radii, quadrant, method), start, end)
+    if kind == "sphere":
+        radius = _scalar(_require(raw, "radius", ww), f"{ww}, field 'radius'")
+        if not radius > 0 or quadrant is not None:
+            raise MuscleFileError(f"{ww}: a sphere needs a positive radius (m) and quadrant 'all'")
+        return PathWrap(Sphere(name, body, R, t, radius), start, end)
+    raise MuscleFileError(f"{ww}, field 'type': 'cylinder', 'ellipsoid' or 'sphere', got {kind!r}")
 
 
 def _parse_moving(ctx, raw, body, where):
@@ -496,7 +508,7 @@ def _exact(values):
 
 def dumps_v2(paths, gravity, passive="none", header=""):
     """Version-2 TOML of :class:`~hand_ocp.musculotendon_paths.MusclePath` objects (points with
-    ``active`` ranges, one ``opensim_wrap``, Hill numbers as data), for ``hand-ocp import-osim``."""
+    ``active`` ranges, ``opensim_wrap`` tables, Hill numbers as data), for ``hand-ocp import-osim``."""
     lines = [f"# {line}" if line else "#" for line in header.strip().splitlines()]
     lines += [f'format = "{FORMAT}"', "version = 2", f"gravity = {_exact(gravity)}  # m/s², base frame", f'passive = "{passive}"']
     for p in paths:
@@ -512,9 +524,16 @@ def dumps_v2(paths, gravity, passive="none", header=""):
         lines.append("]")
         for w in p.wraps:
             ob = w.obstacle
-            lines += ["[paths.opensim_wrap]", f'type = "{"cylinder" if isinstance(ob, Cylinder) else "ellipsoid"}"', f'name = "{ob.name}"', f'body = "{ob.body}"',
-                      "rotation = [" + ", ".join(_exact(row) for row in ob.rotation) + "]", f"translation = {_exact(ob.translation)}", f'quadrant = "{quadrant_name(ob.quadrant)}"']  # fmt: skip
-            lines += [f"radius = {float(ob.radius)!r}", f"length = {float(ob.length)!r}"] if isinstance(ob, Cylinder) else [f"radii = {_exact(ob.radii)}"]
+            kind = {Cylinder: "cylinder", Ellipsoid: "ellipsoid", Sphere: "sphere"}[type(ob)]
+            lines += ["[[paths.opensim_wrap]]", f'type = "{kind}"', f'name = "{ob.name}"', f'body = "{ob.body}"',
+                      "rotation = [" + ", ".join(_exact(row) for row in ob.rotation) + "]", f"translation = {_exact(ob.translation)}",
+                      f'quadrant = "{quadrant_name(getattr(ob, "quadrant", None))}"']  # fmt: skip
+            if kind == "cylinder":
+                lines += [f"radius = {float(ob.radius)!r}", f"length = {float(ob.length)!r}"]
+            elif kind == "ellipsoid":
+                lines += [f"radii = {_exact(ob.radii)}", f'method = "{ob.method}"']
+            else:
+                lines += [f"radius = {float(ob.radius)!r}"]
             lines.append(f"points = [{w.start}, {w.end}]")
         if p.hill:
             h = p.hill

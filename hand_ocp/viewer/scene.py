@@ -81,7 +81,7 @@ def path_polylines_fun(hand, samples=ARC_SAMPLES):
 def path_point_counts(hand, samples=ARC_SAMPLES):
     """Number of drawn points of each path: its bounding points plus ``samples`` per obstacle
     (per segment of an OpenSim wrap's range)."""
-    return [len(p.points) + samples * (len(p.obstacles) + sum(w.end - w.start for w in p.wraps)) for p in hand.muscle_paths]
+    return [len(p.points) + 2 * len(p.wraps) if len(p.wraps) > 1 else len(p.points) + samples * (len(p.obstacles) + sum(w.end - w.start for w in p.wraps)) for p in hand.muscle_paths]
 
 
 def path_polylines(hand, q, samples=ARC_SAMPLES):

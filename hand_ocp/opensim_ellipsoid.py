@@ -1,0 +1,363 @@
+"""OpenSim's path wrapping over a ``WrapEllipsoid``, as a cached ``casadi.Function``.
+
+An imported OpenSim model (:mod:`hand_ocp.osim`) must give the lengths OpenSim gives. OpenSim's
+ellipsoid path is not the shortest path over the ellipsoid: it is a path in one plane, the
+plane chosen by a heuristic. The rules below were read from OpenSim 4.6's
+``WrapEllipsoid::wrapLine``, ``findClosestPoint`` and ``CalcDistanceOnEllipsoid`` and are
+written here afresh on ``casadi.SX``. In the ellipsoid frame {W} (centre at the origin,
+semi-axes ``a``), for a straight segment from ``P`` to ``S``:
+
+1. *Engagement.* No wrap when ``P`` or ``S`` is inside (``sum (x/a)^2 - 1 < -1e-4``, OpenSim's
+   ``insideRadius``), when ``P`` and ``S`` are collinear with the centre, or unless the
+   segment crosses the surface twice, at ``r1`` and ``r2``.
+2. *A surface point c1 that fixes the plane* ("hybrid" method). The chord ``r1 r2`` is
+   followed in two ways:
+
+   - Frans: where the line crosses the coordinate plane of the axis most nearly parallel to it,
+     the closest surface point in that plane's elliptical section;
+   - the fan: ``c1`` from the mean of the 298 unit vectors from the chord points at
+     ``i / 300`` (``i = 1 ... 298``) to their closest surface points.
+
+   The two are blended by how parallel the chord is to that axis: Frans above 0.9, the fan
+   below 0.7073, linear between, with Frans faded out near the chord's ends. A constrained
+   ellipsoid (quadrant ``-y``, ...) mirrors ``c1`` onto its active side, pulled towards the
+   dividing plane by the fan's weight. The "midpoint" method takes the closest point of the
+   chord's midpoint.
+3. *The plane* through ``P``, ``S`` and ``c1``. The tangent points from ``P`` and ``S`` to the
+   plane's section, on ``c1``'s side, are exact here (the section is an ellipse: in
+   ``y = x / a`` it is a circle). OpenSim finds them by a damped Gauss-Newton search that stops
+   at a squared residual of 1e-8 in its scaled units, which moves them by up to about 1e-6 m.
+4. *The surface path* is OpenSim's polyline: ``N = floor(|r1 - r2| / 1 mm)`` chords (at most
+   499, none under 1 mm) between the points where rays from the plane's point on its most
+   normal coordinate axis, at equal angles, meet the surface. A constrained ellipsoid whose
+   first or last chord turns back goes the other way round.
+
+The closest point to a point ``u`` is ``x_k = a_k^2 u_k / (t + a_k^2)`` with ``t`` the root
+above ``-min a_k^2`` of ``sum (a_k u_k / (t + a_k^2))^2 = 1``, found here by Newton steps on
+``(sum (a_k u_k / (t + a_k^2))^2)^(-1/2) = 1``, which is nearly linear in ``t``, from ``t = 0``
+(the fan's chord points warm-start from their neighbour's root). OpenSim takes Newton steps on
+the polynomial form to ``|f| < 1e-9``: the same root.
+
+Not reproduced: OpenSim's special cases for points within 2e-13 of a coordinate plane (a set
+of measure zero), and the "axial" method, which falls back on the previous evaluation's tangent
+points (refused by :mod:`hand_ocp.osim`).
+
+The lengths are piecewise smooth; the moment arms ``-dl/dq`` are exact AD derivatives of them.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from hand_ocp.frozen import readonly
+
+#: OpenSim's ``NUM_FAN_SAMPLES``: fan blades at ``i / 300`` along the chord, ``i = 1 ... 298``.
+FAN_SAMPLES = 300
+#: OpenSim's ``MU_BLEND_MIN`` and ``MU_BLEND_MAX``: all fan below, all Frans above.
+MU_BLEND_MIN, MU_BLEND_MAX = 0.7073, 0.9
+#: OpenSim's ``SV_BOUNDARY_BLEND``: Frans fades out within this fraction of the chord's ends.
+SV_BOUNDARY_BLEND = 0.3
+#: OpenSim's ``desiredSegLength``, m, and its cap on the number of surface chords.
+SEGMENT_LENGTH, MAX_SEGMENTS = 0.001, 499
+#: Newton steps of the closest-point root: from t = 0, and from the neighbouring blade's root.
+COLD_STEPS, WARM_STEPS = 14, 3
+METHODS = ("hybrid", "midpoint")
+
+
+def _unit(v):
+    return v / ca.norm_2(v)
+
+
+def _root(u, a2, t, steps):
+    """The closest-point root ``t`` for the point ``u`` (list of SX) and squared semi-axes ``a2``."""
+    c = [a2[k] * u[k] ** 2 for k in range(len(u))]
+    floor = -min(a2)
+    for _ in range(steps):
+        s2 = sum(c[k] / (t + a2[k]) ** 2 for k in range(len(u)))
+        s3 = sum(c[k] / (t + a2[k]) ** 3 for k in range(len(u)))
+        step = (s2 ** (-0.5) - 1) / (s2 ** (-1.5) * s3)
+        t = ca.fmax(t - step, (t + floor) / 2)  # never past the pole at -min a^2
+    return t
+
+
+def _closest(u, a, t0=0, steps=COLD_STEPS):
+    """``(x, t)``: the closest surface point to ``u`` (SX (3, 1)) and its root."""
+    a2 = [float(x) ** 2 for x in a]
+    uk = [u[k] for k in range(3)]
+    t = _root(uk, a2, t0, steps)
+    return ca.vertcat(*[a2[k] * uk[k] / (t + a2[k]) for k in range(3)]), t
+
+
+def _closest_in_plane(u, a, axis):
+    """Closest surface point to ``u`` within the elliptical section ``x_axis = u_axis``
+    (OpenSim's ``findClosestPoint`` with its ``specialCaseAxis``)."""
+    j, k = [i for i in range(3) if i != axis]
+    a2 = [float(a[j]) ** 2, float(a[k]) ** 2]
+    t = _root([u[j], u[k]], a2, 0, COLD_STEPS)
+    out = [u[0], u[1], u[2]]
+    out[j], out[k] = a2[0] * u[j] / (t + a2[0]), a2[1] * u[k] / (t + a2[1])
+    return ca.vertcat(*out)
+
+
+def _plane_point(P, S, a, method):
+    """OpenSim's ``c1`` (step 2), before the constrained flip, and the fan's weight."""
+    d = P - S
+    f1, f2 = d / ca.DM(a), S / ca.DM(a)
+    aa, bb, cc = ca.sumsqr(f1), 2 * ca.dot(f1, f2), ca.sumsqr(f2) - 1
+    root = ca.sqrt(ca.fmax(bb**2 - 4 * aa * cc, 0))
+    r1, r2 = S + (-bb + root) / (2 * aa) * d, S + (-bb - root) / (2 * aa) * d
+    chord = r2 - r1
+    mid = r1 + 0.5 * chord
+    if method == "midpoint":
+        return _closest(mid, a)[0], ca.SX(-1), r1, r2
+    mu = [ca.fabs(x) for x in ca.vertsplit(_unit(d))]
+    best = ca.if_else(mu[1] > mu[0], 1, 0)
+    best = ca.if_else(mu[2] > ca.if_else(best == 1, mu[1], mu[0]), 2, best)
+
+    def pick(values):
+        return ca.if_else(best == 0, values[0], ca.if_else(best == 1, values[1], values[2]))
+
+    safe = [ca.if_else(ca.fabs(chord[i]) > 0, chord[i], 1) for i in range(3)]
+    t = [-r1[i] / safe[i] for i in range(3)]
+    sv = [r1 + t[i] * chord for i in range(3)]
+    frans = pick([_closest_in_plane(sv[i], a, i) for i in range(3)])
+    t_b, mu_b = pick(t), pick(mu)
+    fade = ca.if_else(ca.logic_or(t_b < 0, t_b > 1), 0, ca.if_else(t_b < SV_BOUNDARY_BLEND, t_b / SV_BOUNDARY_BLEND, ca.if_else(t_b > 1 - SV_BOUNDARY_BLEND, (1 - t_b) / SV_BOUNDARY_BLEND, 1)))
+    mu_b = ca.if_else(ca.logic_and(mu_b > MU_BLEND_MIN, fade < 1), MU_BLEND_MIN + fade * (mu_b - MU_BLEND_MIN), mu_b)
+    # the fan: one blade per chord point, each root warm-started from its neighbour's
+    total, root_t = ca.SX.zeros(3), ca.SX(0)
+    for i in range(1, FAN_SAMPLES - 1):
+        x = r1 + (i / FAN_SAMPLES) * chord
+        c, root_t = _closest(x, a, root_t, COLD_STEPS if i == 1 else WARM_STEPS)
+        total += _unit(c - x)
+    fan = _closest(mid + _unit(total) * (float(np.sum(a)) / 3), a)[0]  # a unit step in OpenSim's scaled units, 3 / sum(a) per m
+    w = (mu_b - MU_BLEND_MIN) / (MU_BLEND_MAX - MU_BLEND_MIN)
+    blended = _closest(w * frans + (1 - w) * fan, a)[0]
+    c1 = ca.if_else(mu_b >= MU_BLEND_MAX, frans, ca.if_else(mu_b <= MU_BLEND_MIN, fan, blended))
+    weight = ca.if_else(mu_b >= MU_BLEND_MAX, -1, ca.if_else(mu_b <= MU_BLEND_MIN, 1, 1 - w))
+    return c1, weight, r1, r2
+
+
+def _flip(c1, weight, a, quadrant):
+    """OpenSim's flip of ``c1`` onto the active side of a constrained ellipsoid."""
+    axis, sign = quadrant
+    on = c1[axis] >= 0 if sign > 0 else c1[axis] < 0  # DSIGN(x) == sign, DSIGN(0) = +1
+    pulled = ca.vertcat(*[-c1[k] * (1 - ca.fmin(weight, 1)) if k == axis else c1[k] for k in range(3)])
+    mirrored = ca.vertcat(*[-c1[k] if k == axis else c1[k] for k in range(3)])
+    # all fan: pulled onto the dividing plane, where OpenSim's closest point keeps to that plane's section
+    flipped = ca.if_else(weight >= 1, _closest_in_plane(pulled, a, axis), ca.if_else(weight > 0, _closest(pulled, a)[0], mirrored))
+    return ca.if_else(on, c1, flipped)
+
+
+def _tangent(X, y0, rho, e1, e2, a):
+    """The tangent point from ``X`` to the plane's section on the ``e2`` side ({W}, m)."""
+    Xp = X / ca.DM(a)
+    x1, x2 = ca.dot(Xp - y0, e1), ca.dot(Xp - y0, e2)
+    base = ca.atan2(x2, x1)
+    half = ca.acos(ca.fmin(rho / ca.sqrt(x1**2 + x2**2), 1.0))
+    theta = ca.if_else(ca.sin(base + half) > ca.sin(base - half), base + half, base - half)
+    return ca.DM(a) * (y0 + rho * (ca.cos(theta) * e1 + ca.sin(theta) * e2))
+
+
+def _ray_points(r1, r2, a, vs, vs4, far, n_points):
+    """``a0`` and the points at angles ``k * phi / N`` of OpenSim's surface polyline
+    (``CalcDistanceOnEllipsoid``): ``(a0, ar1, vsy, phi)`` and a function of the angle."""
+    av = [ca.fabs(vs[k]) for k in range(3)]
+    imax = ca.if_else(av[1] > av[0], 1, 0)
+    imax = ca.if_else(av[2] > ca.if_else(imax == 1, av[1], av[0]), 2, imax)
+    vs_i = ca.if_else(imax == 0, vs[0], ca.if_else(imax == 1, vs[1], vs[2]))
+    mu = -vs4 / vs_i
+    a0 = ca.vertcat(*[ca.if_else(imax == k, mu, 0) for k in range(3)])
+    ar1, ar2 = _unit(r1 - a0), _unit(r2 - a0)
+    phi0 = ca.acos(ca.fmin(ca.fmax(ca.dot(ar1, ar2), -1), 1))
+    phi = ca.if_else(far, -(2 * np.pi - phi0), phi0)
+    vsy = ca.cross(_unit(ca.cross(ar1, ar2)), ar1)
+    f2 = a0 / ca.DM(a)
+
+    def at(angle):
+        r = ca.cos(angle) * ar1 + ca.sin(angle) * vsy
+        f1 = r / ca.DM(a)
+        aa, bb, cc = ca.sumsqr(f1), 2 * ca.dot(f1, f2), ca.sumsqr(f2) - 1
+        return a0 + (-bb + ca.sqrt(ca.fmax(bb**2 - 4 * aa * cc, 0))) / (2 * aa) * r
+
+    return phi, at
+
+
+def _polyline(r1, r2, a, vs, vs4, far, n, n_max):
+    """OpenSim's surface length from ``r1`` to ``r2`` with ``n`` chords (SX, 1 <= n <= n_max),
+    and its first and last interior points (for the wrong-way test)."""
+    phi, at = _ray_points(r1, r2, a, vs, vs4, far, n_max)
+    points = [at(k * phi / n) for k in range(1, n_max)]
+    length, previous = 0, r1
+    first, last = r2, r1
+    for k in range(1, n_max + 1):
+        here = r2 if k == n_max else ca.if_else(k == n, r2, points[k - 1])
+        length += ca.if_else(k <= n, ca.norm_2(here - previous), 0)
+        previous = ca.if_else(k <= n, here, previous)
+        if k < n_max:
+            first = points[0] if k == 1 else first
+            last = ca.if_else(k == n - 1, points[k - 1], last)
+    return length, first, last
+
+
+def engagement_terms(P, S, radii):
+    """OpenSim's tests before an ellipsoid (or sphere) wrap: ``(inside, collinear, crosses,
+    l_mid)``: an end inside (``sum (x/a)^2 - 1 < -1e-4``), the ends collinear with the centre,
+    the segment crossing the surface twice (at ``S + l (P - S)``, ``0 < l < 1``), and the
+    midpoint parameter of those two crossings."""
+    A = ca.DM(np.asarray(radii, float))
+    inside = ca.logic_or(ca.sumsqr(P / A) - 1 < -1e-4, ca.sumsqr(S / A) - 1 < -1e-4)
+    collinear = ca.fabs(ca.dot(_unit(P), _unit(S)) - 1) < 1e-4
+    f1, f2 = (P - S) / A, S / A
+    aa, bb, cc = ca.sumsqr(f1), 2 * ca.dot(f1, f2), ca.sumsqr(f2) - 1
+    disc = bb**2 - 4 * aa * cc
+    root = ca.sqrt(ca.fmax(disc, 0))
+    l1, l2 = (-bb + root) / (2 * aa), (-bb - root) / (2 * aa)
+    crosses = ca.logic_and(disc >= 0, ca.logic_and(ca.logic_and(l1 > 0, l1 < 1), ca.logic_and(l2 > 0, l2 < 1)))
+    return inside, collinear, crosses, (l1 + l2) / 2
+
+
+def max_segments(radii):
+    """The most surface chords a path over this ellipsoid can have (``|r1 - r2| <= 2 max a``)."""
+    return int(min(MAX_SEGMENTS, np.floor(2 * float(np.max(radii)) / SEGMENT_LENGTH) + 1))
+
+
+@functools.lru_cache(maxsize=None)
+def ellipsoid_segment_fun(radii, quadrant=None, method="hybrid"):
+    """OpenSim's wrap of one straight segment over a ``WrapEllipsoid``, a cached Function.
+
+    Parameters
+    ----------
+    radii : tuple of float
+        Semi-axes along x, y, z of {W}, m (OpenSim's ``dimensions``).
+    quadrant : tuple of (int, int) or None
+        ``(axis, sign)`` of a constrained ellipsoid (``-y`` is ``(1, -1)``), None for ``all``.
+    method : {"hybrid", "midpoint"}
+        OpenSim's ``PathWrap`` method.
+
+    Returns
+    -------
+    casadi.Function
+        ``ellipsoid_segment(P[3], S[3]) -> (code, wrapped_length, r1[3], r2[3], arc)``, with
+        ``P``, ``S`` the segment's ends in {W} (m). ``code``: 2 where the segment wraps
+        (OpenSim's ``mandatoryWrap``), -1 where an end is inside (``insideRadius``), else 0.
+        ``wrapped_length = |P r1| + arc + |r2 S|`` (m), ``r1``, ``r2`` the tangent points in {W}
+        (m) and ``arc`` the surface length (m), meaningful where ``code == 2``. It is never
+        inlined: a path evaluates it as one call node per segment.
+    """
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    a = np.asarray(radii, float)
+    A = ca.DM(a)
+    P, S = ca.SX.sym("P", 3), ca.SX.sym("S", 3)
+    p1e, p2e = ca.sumsqr(P / A) - 1, ca.sumsqr(S / A) - 1
+    inside, collinear, crosses, _ = engagement_terms(P, S, a)
+    code = ca.if_else(inside, -1, ca.if_else(ca.logic_and(ca.logic_not(collinear), crosses), 2, 0))
+    name = "ellipsoid_segment_" + "_".join(f"{x:.6g}" for x in a).replace(".", "p").replace("-", "m") + ("" if quadrant is None else f"_{'xyz'[quadrant[0]]}{'p' if quadrant[1] > 0 else 'm'}") + f"_{method}"
+    engagement = ca.Function(name + "_code", [P, S], [code])
+    c1, weight, _, _ = _plane_point(P, S, a, method)
+    if quadrant is not None:
+        c1 = _flip(c1, weight, a, quadrant)
+    vs = _unit(ca.cross(P - S, P - c1))
+    vs4 = -ca.dot(vs, c1)
+    # the plane's section in y = x / a: the circle of centre y0, radius rho
+    n = vs * A
+    h = -vs4 / ca.norm_2(n)
+    n = _unit(n)
+    y0 = h * n
+    rho = ca.sqrt(ca.fmax(1 - h**2, 1e-12))
+    e1 = _unit(S / A - P / A)
+    e2 = ca.cross(n, e1)
+    e2 = ca.if_else(ca.dot(c1 / A - P / A, e2) >= 0, e2, -e2)
+    r1 = ca.if_else(ca.fabs(p1e) < 1e-4, P, _tangent(P, y0, rho, e1, e2, a))
+    r2 = ca.if_else(ca.fabs(p2e) < 1e-4, S, _tangent(S, y0, rho, e1, e2, a))
+    chord = ca.norm_2(r1 - r2)
+    n_max = max_segments(a)
+    count = ca.fmin(ca.fmax(ca.floor(chord / SEGMENT_LENGTH), 1), n_max)
+    near, first, last = _polyline(r1, r2, a, vs, vs4, 0, count, n_max)
+    arc = near
+    if quadrant is not None:  # a wrong-way wrap goes round the far side (OpenSim's far_side_wrap)
+        wrong = ca.logic_or(ca.dot(_unit(P - r1), _unit(first - r1)) > 0, ca.dot(_unit(S - r2), _unit(last - r2)) > 0)
+        far = _polyline(r1, r2, a, vs, vs4, 1, count, n_max)[0]
+        arc = ca.if_else(ca.logic_and(count >= 2, wrong), far, near)
+    arc = ca.if_else(chord < SEGMENT_LENGTH, chord, arc)
+    wrapped = ca.norm_2(P - r1) + arc + ca.norm_2(r2 - S)
+    # the plane, tangent points and surface path are evaluated only where the segment wraps
+    path = ca.Function(name + "_path", [P, S], [ca.vertcat(wrapped, r1, r2, arc)])
+    none = ca.Function(name + "_none", [P, S], [ca.SX.zeros(8)])
+    switch = ca.Function.conditional(name + "_switch", [path], none)
+    Pm, Sm = ca.MX.sym("P", 3), ca.MX.sym("S", 3)
+    c = engagement(Pm, Sm)
+    out = switch(ca.if_else(c == 2, 0, 1), Pm, Sm)
+    return ca.Function(name, [Pm, Sm], [c, out[0], out[1:4], out[4:7], out[7]], ["P", "S"], ["code", "wrapped_length", "r1", "r2", "arc"], {"never_inline": True})
+
+
+def ellipsoid_arc(P, S, radii, quadrant=None, method="hybrid", samples=2):
+    """(3, samples) points of the wrapped path's surface part in {W} (m), for drawing: the
+    polyline's rays at ``samples`` equal angles from ``r1`` to ``r2``."""
+    a = np.asarray(radii, float)
+    _, _, r1, r2, _ = ellipsoid_segment_fun(tuple(a), quadrant, method)(P, S)
+    c1, weight, _, _ = _plane_point(P, S, a, method)
+    if quadrant is not None:
+        c1 = _flip(c1, weight, a, quadrant)
+    vs = _unit(ca.cross(P - S, P - c1))
+    vs4 = -ca.dot(vs, c1)
+    phi, at = _ray_points(r1, r2, a, vs, vs4, 0, samples)
+    return ca.horzcat(r1, *[at(k * phi / (samples - 1)) for k in range(1, samples - 1)], r2)
+
+
+@dataclass(frozen=True)
+class Ellipsoid:
+    """An OpenSim ``WrapEllipsoid`` fixed in a link, wrapped by OpenSim's rules
+    (:mod:`hand_ocp.opensim_ellipsoid`).
+
+    Attributes
+    ----------
+    name, body : str
+    rotation : numpy.ndarray, shape (3, 3)
+        link <- {W}, {W} the ellipsoid's principal axes.
+    translation : numpy.ndarray, shape (3,)
+        The centre in the link frame, m.
+    radii : numpy.ndarray, shape (3,)
+        Semi-axes along x, y, z of {W}, m (OpenSim's ``dimensions``).
+    quadrant : tuple of (int, int) or None
+        ``(axis, sign)`` of a constrained wrap (``-y`` is ``(1, -1)``): the path passes on
+        that side; None for ``all``.
+    method : {"hybrid", "midpoint"}
+        The ``PathWrap``'s method.
+    """
+
+    name: str
+    body: str
+    rotation: np.ndarray
+    translation: np.ndarray
+    radii: np.ndarray
+    quadrant: tuple = None
+    method: str = "hybrid"
+
+    def __post_init__(self):
+        for key in ("rotation", "translation", "radii"):
+            object.__setattr__(self, key, readonly(getattr(self, key)))
+        if self.method not in METHODS:
+            raise ValueError(f"wrap method must be one of {METHODS}, got {self.method!r}")
+
+    def _fun(self):
+        return ellipsoid_segment_fun(tuple(float(x) for x in self.radii), self.quadrant, self.method)
+
+    def segment(self, P, S):
+        """``(code, wrapped_length)`` of the segment P -> S given in {W} (code 2: wraps)."""
+        code, wrapped = self._fun()(P, S)[:2]
+        return ca.if_else(code == 2, 2, 0), wrapped
+
+    def wrap(self, P, S):
+        """``(code, arc, r1, r2)`` of the segment P -> S in {W}, for a path with several wrap objects."""
+        code, _, r1, r2, arc = self._fun()(P, S)
+        return code, arc, r1, r2
+
+    def arc(self, P, S, samples):
+        """(3, samples) points of the wrapped path's surface part, {W}."""
+        return ellipsoid_arc(P, S, self.radii, self.quadrant, self.method, samples)

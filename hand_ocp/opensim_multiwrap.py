@@ -1,0 +1,264 @@
+"""OpenSim's wrapping of a path over several wrap objects (``GeometryPath::applyWrapObjects``).
+
+With more than one wrap object on a path, OpenSim 4.6 wraps them in turn, in the order of the
+path's ``PathWrapSet``, and repeats the round up to 8 times. Read from its source and written
+here afresh:
+
+1. In a round, each wrap object in turn removes its two tangent points from the path, then
+   tries every segment of the current path within its point range (the other objects' tangent
+   points included; not the surface piece between two tangent points of one object). The first
+   segment that cuts it is wrapped (``mandatoryWrap``); failing that, of the segments a
+   constrained cylinder may wrap (``wrapped``), the one that lengthens the path least. Its
+   tangent points are inserted into that segment. Cylinders refine their tangent points as on a
+   multi-wrap path (:func:`hand_ocp.opensim_wrapping.cylinder_wrap_fun`).
+2. After each round the path's length is summed; the rounds stop when it changed by less than
+   0.5 mm.
+3. After the first round, if the first object did not wrap and the second had an end inside
+   it, the two swap places for the later rounds and the first one's points are removed.
+4. **Where a tangent point is.** A tangent point's location in ground is cached by OpenSim
+   (``Point::getLocationInGround``) the first time it is asked for in a state, and moving the
+   point later (``PathWrapPoint::setLocation``) does not refresh that cache. So the length
+   summed after each round, and the straight lengths that compare ``wrapped`` segments, use
+   the location a tangent point had in the first round it was on the path, while each wrap
+   computation starts from the point's current location and the surface lengths are the
+   latest. hand_ocp reproduces this: it is what OpenSim computes (on arm26's TRIlong it moves
+   the length by up to 4.7 mm from a path whose tangent points were all current).
+
+The rounds are a ``casadi.MX`` Function whose later rounds are evaluated only while the length
+still changes (short-circuit ``if_else``), each round an ``SX`` Function of the path's state;
+the moment arms are exact derivatives of the length so computed.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import casadi as ca
+import numpy as np
+
+#: OpenSim's rounds over the wrap objects and its stopping rule (m).
+MAX_ROUNDS, CONVERGED = 8, 0.0005
+#: The tag of an empty slot of the path.
+EMPTY = -1000
+
+
+def _round_fun(obstacles, ranges, n_points, order):
+    """One round over the wrap objects in ``order``: ``V -> V'`` on the packed path state.
+
+    The state ``V`` holds ``M = n_points + 2 n`` slots (in use from the front): location (3),
+    cached ground location (3), tag (fixed point ``k``: ``-(k + 1)``; tangent point of object
+    ``w``: ``w``; empty: :data:`EMPTY`) and surface length; then per object the cached ground
+    locations of its two tangent points and whether they are set; then the round's length and
+    each position's result code. ``G`` holds each object's body placement ``(p, R)``.
+    """
+    n = len(obstacles)
+    M = n_points + 2 * n
+    V = ca.SX.sym("V", _size(n_points, n))
+    G = ca.SX.sym("G", 12 * n)
+    x, xs, tag, arc, cache, has = _unpack(V, n_points, n)
+    frames = [(G[12 * w : 12 * w + 3], ca.reshape(G[12 * w + 3 : 12 * w + 12], 3, 3)) for w in range(n)]
+    results = [ca.SX(0)] * n
+    for position, w in enumerate(order):
+        ob = obstacles[w]
+        p, R = frames[w]
+        RW, tW = ca.DM(ob.rotation), ca.DM(ob.translation)
+
+        def to_W(X):
+            return ca.mtimes(RW.T, ca.mtimes(R.T, X - p) - tW)
+
+        def from_W(Y):
+            return p + ca.mtimes(R, tW + ca.mtimes(RW, Y))
+
+        x, xs, tag, arc = _removed(x, xs, tag, arc, w)  # 1. this object's tangent points out
+        empty = (ca.SX.zeros(3), ca.SX.zeros(3), ca.SX(EMPTY), ca.SX(0))
+        # 2. the slots of the range's first and last points
+        start, end = ranges[w]
+        s_slot = sum(ca.if_else(tag[i] == -(start + 1), i, 0) for i in range(M))
+        e_slot = sum(ca.if_else(tag[i] == -(end + 1), i, 0) for i in range(M))
+        # 3. every segment in the range, in order: the first mandatory wrap, else the least lengthening
+        done, best_j, best_change = ca.SX(0), ca.SX(-1), ca.SX(np.inf)
+        best = (ca.SX(0), ca.SX.zeros(3), ca.SX.zeros(3))
+        result = ca.SX(0)
+        # with its own points removed at most M - 2 slots are in use, and the range's last point is
+        # at most 2 (n - 1) slots after its place among the fixed points
+        for j in range(start, min(M - 3, end + 2 * (n - 1))):
+            same = ca.logic_and(ca.logic_and(tag[j] >= 0, tag[j + 1] >= 0), tag[j] == tag[j + 1])
+            tried = ca.logic_and(ca.logic_and(j >= s_slot, j < e_slot), ca.logic_and(ca.logic_not(same), ca.logic_not(done)))
+            code, length, r1, r2 = ob.wrap(to_W(x[j]), to_W(x[j + 1]))
+            R1, R2 = from_W(r1), from_W(r2)
+            change = ca.norm_2(xs[j] - R1) + length + ca.norm_2(R2 - xs[j + 1]) - ca.norm_2(xs[j] - xs[j + 1])
+            take = ca.logic_and(tried, ca.logic_or(code == 2, ca.logic_and(code == 1, change < best_change)))
+            best_j = ca.if_else(take, j, best_j)
+            best_change = ca.if_else(ca.logic_and(take, code == 1), change, best_change)
+            best = tuple(ca.if_else(take, a, b) for a, b in zip((length, R1, R2), best))
+            result = ca.if_else(tried, code, result)
+            done = ca.logic_or(done, ca.logic_and(tried, code == 2))
+        results[position] = result
+        # 4. insert the tangent points after slot best_j; their cached ground locations are
+        #    those of the first round they were on the path
+        length, R1, R2 = best
+        wrapped = best_j >= 0
+        C1 = ca.if_else(has[w], cache[w][0], R1)
+        C2 = ca.if_else(has[w], cache[w][1], R2)
+        cache[w] = (ca.if_else(wrapped, C1, cache[w][0]), ca.if_else(wrapped, C2, cache[w][1]))
+        has[w] = ca.logic_or(has[w], wrapped)
+        new1, new2 = (R1, C1, ca.SX(w), ca.SX(0)), (R2, C2, ca.SX(w), length)
+        slots = list(zip(x, xs, tag, arc))
+        out = []
+        for i in range(M):
+            moved = slots[i - 2] if i >= 2 else empty
+            keep = ca.logic_or(ca.logic_not(wrapped), i <= best_j)
+            here = [ca.if_else(i == best_j + 1, a, ca.if_else(i == best_j + 2, b, c)) for a, b, c in zip(new1, new2, moved)]
+            out.append(tuple(ca.if_else(keep, a, b) for a, b in zip(slots[i], here)))
+        x, xs, tag, arc = (list(col) for col in zip(*out))
+    total = 0
+    for i in range(M - 1):
+        on_surface = ca.logic_and(tag[i] >= 0, tag[i] == tag[i + 1])
+        total += ca.if_else(tag[i + 1] == EMPTY, 0, ca.if_else(on_surface, arc[i + 1], ca.norm_2(xs[i + 1] - xs[i])))
+    V_out = _pack(x, xs, tag, arc, cache, has, total, results)
+    name = "opensim_wrap_round_" + "_".join(str(w) for w in order)
+    return ca.Function(name, [V, G], [V_out], ["V", "G"], ["V_next"])
+
+
+def _removed(x, xs, tag, arc, w):
+    """The slots with object ``w``'s two (adjacent) tangent points taken out, if there."""
+    M = len(tag)
+    first, found = ca.SX(M), ca.SX(0)
+    for i in range(M):
+        first = ca.if_else(ca.logic_and(tag[i] == w, ca.logic_not(found)), i, first)
+        found = ca.logic_or(found, tag[i] == w)
+    slots = list(zip(x, xs, tag, arc))
+    empty = (ca.SX.zeros(3), ca.SX.zeros(3), ca.SX(EMPTY), ca.SX(0))
+    out = [tuple(ca.if_else(i < first, a, b) for a, b in zip(slots[i], slots[i + 2] if i + 2 < M else empty)) for i in range(M)]
+    return (list(col) for col in zip(*out))
+
+
+def _size(n_points, n):
+    M = n_points + 2 * n
+    return 8 * M + 7 * n + 1 + n
+
+
+def _unpack(V, n_points, n):
+    M = n_points + 2 * n
+    x = [V[3 * i : 3 * i + 3] for i in range(M)]
+    xs = [V[3 * M + 3 * i : 3 * M + 3 * i + 3] for i in range(M)]
+    tag = [V[6 * M + i] for i in range(M)]
+    arc = [V[7 * M + i] for i in range(M)]
+    base = 8 * M
+    cache = [(V[base + 7 * w : base + 7 * w + 3], V[base + 7 * w + 3 : base + 7 * w + 6]) for w in range(n)]
+    has = [V[base + 7 * w + 6] for w in range(n)]
+    return x, xs, tag, arc, cache, has
+
+
+def _pack(x, xs, tag, arc, cache, has, total, results):
+    parts = list(x) + list(xs) + [ca.vertcat(*tag), ca.vertcat(*arc)]
+    for c, h in zip(cache, has):
+        parts += [c[0], c[1], h]
+    return ca.vertcat(*parts, total, *results)
+
+
+@functools.lru_cache(maxsize=None)
+def _path_fun(obstacles, ranges, n_points):
+    n = len(obstacles)
+    M = n_points + 2 * n
+    X = ca.MX.sym("X", 3, n_points)
+    G = ca.MX.sym("G", 12 * n)
+    # the path's fixed points in their slots, the rest empty
+    x = [X[:, i] if i < n_points else ca.MX.zeros(3) for i in range(M)]
+    tag = [-(i + 1) if i < n_points else EMPTY for i in range(M)]
+    V = ca.vertcat(*x, *x, ca.DM(tag), ca.MX.zeros(M), ca.MX.zeros(7 * n + 1 + n))
+    first = _round_fun(obstacles, ranges, n_points, tuple(range(n)))
+    V = first(V, G)
+    res = _size(n_points, n) - n
+    swap = ca.logic_and(V[res] == 0, V[res + 1] == -1)
+    # the swap removes object 0's tangent points; each switch evaluates only its chosen case
+    Vs, Gs = ca.SX.sym("V", V.numel()), ca.SX.sym("G", G.numel())
+    keep = ca.Function("opensim_wrap_keep", [Vs], [Vs])
+    V = ca.Function.conditional("opensim_wrap_swap", [keep], _remove_fun(n_points, n, 0))(swap, V)
+    swapped = _round_fun(obstacles, ranges, n_points, tuple([1, 0] + list(range(2, n))))
+    stay = ca.Function("opensim_wrap_stay", [Vs, Gs], [Vs])
+    later = ca.Function.conditional("opensim_wrap_round", [first, swapped], stay)  # case 2: converged
+    length = V[res - 1]
+    stopped = ca.MX(0)
+    for _ in range(1, MAX_ROUNDS):
+        V = later(ca.if_else(stopped, 2, swap), V, G)
+        stopped = ca.logic_or(stopped, ca.fabs(V[res - 1] - length) < CONVERGED)
+        length = V[res - 1]
+    # the path's points as drawn: the cached ground locations, empty slots at the last point
+    drawn = [V[3 * M : 3 * M + 3]]
+    for i in range(1, M):
+        drawn.append(ca.if_else(V[6 * M + i] == EMPTY, drawn[-1], V[3 * M + 3 * i : 3 * M + 3 * i + 3]))
+    return ca.Function("opensim_multiwrap_path", [X, G], [length, ca.horzcat(*drawn)], ["X", "G"], ["length", "points"], {"never_inline": True})
+
+
+@functools.lru_cache(maxsize=None)
+def _remove_fun(n_points, n, w):
+    """The state with object ``w``'s tangent points removed from the path."""
+    M = n_points + 2 * n
+    V = ca.SX.sym("V", _size(n_points, n))
+    x, xs, tag, arc, cache, has = _unpack(V, n_points, n)
+    x, xs, tag, arc = _removed(x, xs, tag, arc, w)
+    rest = V[8 * M :]
+    return ca.Function(f"opensim_wrap_remove_{w}", [V], [ca.vertcat(*x, *xs, ca.vertcat(*tag), ca.vertcat(*arc), rest)])
+
+
+class _Key:
+    """A hashable handle on a path's wrap objects (frozen dataclasses holding arrays)."""
+
+    def __init__(self, obstacles):
+        self.obstacles = tuple(obstacles)
+        self._key = tuple((type(o).__name__, o.name, o.body, o.rotation.tobytes(), o.translation.tobytes(), repr(_params(o))) for o in self.obstacles)
+
+    def __hash__(self):
+        return hash(self._key)
+
+    def __eq__(self, other):
+        return isinstance(other, _Key) and self._key == other._key
+
+    def __iter__(self):
+        return iter(self.obstacles)
+
+    def __len__(self):
+        return len(self.obstacles)
+
+    def __getitem__(self, k):
+        return self.obstacles[k]
+
+
+def _params(o):
+    return {k: (v.tobytes() if isinstance(v, np.ndarray) else v) for k, v in vars(o).items() if k not in ("name", "body", "rotation", "translation")}
+
+
+def path_length(X, wraps, placements):
+    """Length of a path through world points ``X`` (list of SX (3, 1)) over several wrap objects,
+    by OpenSim's rounds (see the module docstring).
+
+    Parameters
+    ----------
+    X : list of casadi.SX, shape (3, 1)
+        The path's points in the base frame, m.
+    wraps : tuple of hand_ocp.opensim_wrapping.PathWrap
+        Two or more, in the ``PathWrapSet``'s order.
+    placements : dict
+        ``body -> (p, R)`` of the links, SX.
+
+    Returns
+    -------
+    casadi.SX
+        m (a call of the cached ``opensim_multiwrap_path`` Function).
+    """
+    return _call(X, wraps, placements)[0]
+
+
+def path_points(X, wraps, placements):
+    """(3, n_points + 2 n) points of the wrapped path for drawing, m: its points and the tangent
+    points where OpenSim has them (the surface pieces drawn as chords), repeated at the end."""
+    return _call(X, wraps, placements)[1]
+
+
+def _call(X, wraps, placements):
+    obstacles = _Key(pw.obstacle for pw in wraps)
+    ranges = tuple((pw.start, pw.end) for pw in wraps)
+    fun = _path_fun(obstacles, ranges, len(X))
+    G = ca.vertcat(*[ca.vertcat(placements[pw.obstacle.body][0], ca.reshape(placements[pw.obstacle.body][1], 9, 1)) for pw in wraps])
+    return fun(ca.horzcat(*X), G)
