@@ -271,8 +271,7 @@ def ellipsoid_segment_fun(radii, quadrant=None, method="hybrid"):
     y0 = h * n
     rho = ca.sqrt(ca.fmax(1 - h**2, 1e-12))
     e1 = _unit(S / A - P / A)
-    e2 = ca.cross(n, e1)
-    e2 = ca.if_else(ca.dot(c1 / A - P / A, e2) >= 0, e2, -e2)
+    e2 = ca.cross(n, e1)  # in the plane, towards c1: n is (P - S) x (P - c1) mapped by diag(a) (det > 0)
     r1 = ca.if_else(ca.fabs(p1e) < 1e-4, P, _tangent(P, y0, rho, e1, e2, a))
     r2 = ca.if_else(ca.fabs(p2e) < 1e-4, S, _tangent(S, y0, rho, e1, e2, a))
     chord = ca.norm_2(r1 - r2)
