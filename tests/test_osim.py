@@ -480,6 +480,28 @@ def test_ellipsoids_wrap_where_opensim_does_and_stay_finite_where_opensim_fails(
     assert (~np.isfinite(L[:, ref["muscles"].index("ell_py")])).sum() == 3
 
 
+def test_the_view_draws_a_path_over_several_wrap_objects_where_opensim_has_its_points(arm):
+    """TRIlong at shoulder 1.874 rad, elbow 0.824 rad, over TRIlongglen then TRIlonghh. The
+    points are those OpenSim 4.6's GeometryPath.getCurrentPath gave there (getLocationInGround,
+    its cached locations, printed to 1e-9 m; ground is the base frame). The ellipsoid's tangent
+    points are within OpenSim's tangent-search tolerance (ELLIPSOID_TOL); the surface parts are
+    chords, so the drawn length is l_mt less each arc's excess over its chord."""
+    from hand_ocp.viewer import scene
+
+    opensim = np.array([[-0.05365, 0.78627, 0.14723], [-0.049028347, 0.787230405, 0.151681422], [-0.04538527, 0.787394313, 0.152272326],
+                        [-0.023333909, 0.7856042, 0.142161773], [-0.014548654, 0.786104277, 0.14262061], [0.099950027, 0.800914432, 0.171611717],
+                        [0.208429101, 0.829538278, 0.172435445], [0.243444351, 0.855571028, 0.173586262], [0.273444067, 0.865939541, 0.174947932]])  # fmt: skip
+    q = np.array([1.874, 0.824])
+    i = arm.path_names.index("TRIlong")
+    drawn = scene.path_polylines(arm, q, 12)[i]
+    assert drawn.shape == (scene.path_point_counts(arm)[i], 3) == (11, 3)
+    np.testing.assert_allclose(drawn[:9], opensim, rtol=0, atol=ELLIPSOID_TOL)
+    np.testing.assert_array_equal(drawn[9:], drawn[[8, 8]])  # unused slots at the end
+    excess = (0.003874 - np.linalg.norm(opensim[2] - opensim[1])) + (0.013530 - np.linalg.norm(opensim[4] - opensim[3]))
+    chords = np.linalg.norm(np.diff(drawn, axis=0), axis=1).sum()
+    assert abs(arm.musculotendon_length(q)[i] - chords - excess) <= 2e-6  # OpenSim's lengths printed to 1e-6 m
+
+
 def test_opensim_derivatives_are_interpolating_quintics_of_q_then_of_v(arm):
     """OpenSim's Static Optimization takes u from an interpolating quintic GCV spline of q and
     udot from another of u; SciPy's natural quintic interpolant is the independent check."""
