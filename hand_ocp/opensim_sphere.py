@@ -1,9 +1,27 @@
-"""OpenSim's path wrapping over a ``WrapSphere``: the great circle, as CasADi expressions.
+"""OpenSim's path wrapping over a ``WrapSphere``, as CasADi expressions.
 
-OpenSim's ``WrapSphere::wrapLine`` wraps a segment that crosses the sphere twice, with neither
-end inside, along the great circle through its ends: the plane through ``P``, ``S`` and the
-centre. It is computed here as the shortest tangent-arc-tangent path among the planes that
-contain ``P`` and ``S`` (:func:`sphere_segment`), which for a sphere is that plane.
+The rules, read from OpenSim 4.6's ``WrapSphere::wrapLine`` and written here afresh on
+``casadi.SX``. In the sphere frame {W} (centre at the origin, radius ``R``), for a straight
+segment from ``P`` to ``S``:
+
+1. *Engagement.* No wrap when an end is inside (``insideRadius``) or unless the segment crosses
+   the sphere twice.
+2. *Tangent candidates.* In the plane through ``P``, ``S`` and the centre, the two tangent
+   points from each end.
+3. *Unconstrained:* the pair whose radial directions are most nearly parallel (the short way),
+   returned as ``wrapped``, not ``mandatoryWrap`` (on a path with several segments in range the
+   least lengthening one is taken).
+4. *Constrained* (quadrant ``+y``, ...): with an end on the active side, ``mandatoryWrap`` where
+   the line's closest point to the centre is inside the sphere and its parameter ``tt``, in
+   metres along the unit direction ``S -> P`` (OpenSim compares it with 0 and 1), lies between;
+   else ``wrapped`` where the ends are on opposite sides and that closest point is on the
+   inactive one; else no wrap. With an end off the active side, each end's tangent point is the
+   one further along the mean direction from the ends to the centre, both swapped for the
+   others when the path would then lean against the active axis, and the wrap goes the far way
+   round when the tangent points' sum and the path's directions disagree.
+5. *Surface length* ``R phi``, ``phi`` the angle between the tangent points; on the far side
+   OpenSim takes ``phi - 2 pi``, a negative length: hand_ocp reproduces it, because the
+   lengths must be OpenSim's (docs/osim.md).
 """
 
 from __future__ import annotations
@@ -21,15 +39,9 @@ def _unit(v):
     return v / ca.norm_2(v)
 
 
-#: Gauss-Legendre nodes for the arc length along a great circle of a sphere.
-ARC_NODES = 16
-#: Newton steps on the plane's angle (from the starting plane; quadratic convergence).
-PLANE_NEWTON_STEPS = 5
-
-
 @dataclass(frozen=True)
 class Sphere:
-    """An OpenSim ``WrapSphere`` fixed in a link (quadrant ``all``).
+    """An OpenSim ``WrapSphere`` fixed in a link.
 
     Attributes
     ----------
@@ -40,6 +52,8 @@ class Sphere:
         The centre in the link frame, m.
     radius : float
         m.
+    quadrant : tuple of (int, int) or None
+        ``(axis, sign)`` of a constrained sphere (``+y`` is ``(1, 1)``), None for ``all``.
     """
 
     name: str
@@ -47,6 +61,7 @@ class Sphere:
     rotation: np.ndarray
     translation: np.ndarray
     radius: float
+    quadrant: tuple = None
 
     def __post_init__(self):
         for key in ("rotation", "translation"):
@@ -58,110 +73,85 @@ class Sphere:
 
     def segment(self, P, S):
         """``(code, wrapped_length)`` of the segment P -> S given in {W}; see :func:`sphere_segment`."""
-        return sphere_segment(P, S, self.radius)[:2]
+        return sphere_segment(P, S, self.radius, self.quadrant)[:2]
 
     def wrap(self, P, S):
         """``(code, arc, r1, r2)`` of the segment P -> S in {W}, for a path with several wrap objects."""
-        code, wrapped, r1, r2 = sphere_segment(P, S, self.radius)
-        inside = ca.logic_or(ca.norm_2(P) < self.radius, ca.norm_2(S) < self.radius)
-        return ca.if_else(inside, -1, code), wrapped - ca.norm_2(P - r1) - ca.norm_2(r2 - S), r1, r2
+        code, wrapped, r1, r2 = sphere_segment(P, S, self.radius, self.quadrant)
+        return code, wrapped - ca.norm_2(P - r1) - ca.norm_2(r2 - S), r1, r2
 
     def arc(self, P, S, samples):
-        """(3, samples) points of the wrapped path's surface part, {W}: the great circle's arc."""
-        return sphere_segment(P, S, self.radius, samples=samples)[1]
+        """(3, samples) points of the wrapped path's surface part, {W}: the great circle's arc
+        (the far way round where OpenSim's length is that of the far side)."""
+        return sphere_segment(P, S, self.radius, self.quadrant, samples)[1]
 
 
-def _section_path(P, S, w, D, samples=0):
-    """Length of the shortest path from P to S in the plane through P, S and direction ``w``,
-    around the ellipsoid ``diag(D)`` on the ``w`` side: tangent, arc of the section, tangent,
-    and its tangent points. With ``samples``, the ``(3, samples)`` points of the arc from the
-    first tangent point to the second instead (for drawing).
-
-    In the coordinates ``y = x / D`` the ellipsoid is the unit sphere and the section a circle;
-    affine maps keep tangency, so the tangent points are those of the circle, mapped back.
-    """
-    Dm = ca.DM(D)
-    Pp, Sp, wp = P / Dm, S / Dm, w / Dm
-    e1 = _unit(Sp - Pp)
-    e2 = _unit(wp - ca.dot(wp, e1) * e1)
-    n = ca.cross(e1, e2)
-    h = ca.dot(n, Pp)
-    y0 = h * n
-    rho = ca.sqrt(ca.fmax(1 - h**2, 1e-12))
-
-    def tangent_angle(X):
-        x1, x2 = ca.dot(X - y0, e1), ca.dot(X - y0, e2)
-        base, half = ca.atan2(x2, x1), ca.acos(ca.fmin(rho / ca.sqrt(x1**2 + x2**2), 1.0))
-        return ca.if_else(ca.sin(base + half) > ca.sin(base - half), base + half, base - half)
-
-    t1, t2 = tangent_angle(Pp), tangent_angle(Sp)
-    span = ca.fmod(t1 - t2 + 4 * np.pi, 2 * np.pi)
-    if samples:
-        ts = [t1 - span * k / (samples - 1) for k in range(samples)]
-        return ca.horzcat(*[Dm * (y0 + rho * (ca.cos(t) * e1 + ca.sin(t) * e2)) for t in ts])
-    nodes, weights = np.polynomial.legendre.leggauss(ARC_NODES)
-    arc = 0
-    for x, wk in zip(nodes, weights):
-        t = t2 + span * (1 + x) / 2
-        arc += wk * span / 2 * rho * ca.norm_2(Dm * (-ca.sin(t) * e1 + ca.cos(t) * e2))
-    T1 = Dm * (y0 + rho * (ca.cos(t1) * e1 + ca.sin(t1) * e2))
-    T2 = Dm * (y0 + rho * (ca.cos(t2) * e1 + ca.sin(t2) * e2))
-    return ca.norm_2(P - T1) + arc + ca.norm_2(T2 - S), T1, T2
-
-
-def _plane_search(D):
-    """``(P, S, psi) -> (L, dL/dpsi, d2L/dpsi2, T1, T2)`` for the plane at angle psi (see :func:`sphere_segment`)."""
-    P, S, b1, b2 = (ca.SX.sym(n, 3) for n in ("P", "S", "b1", "b2"))
-    psi = ca.SX.sym("psi")
-    L, T1, T2 = _section_path(P, S, ca.cos(psi) * b1 + ca.sin(psi) * b2, D)
-    g = ca.gradient(L, psi)
-    return ca.Function("section_path", [P, S, b1, b2, psi], [L, g, ca.gradient(g, psi), T1, T2])
+def _tangents(X, n, R):
+    """The two tangent points from ``X`` in the plane of normal ``n`` through the centre."""
+    d = ca.norm_2(X)
+    y = -X / d
+    z = ca.cross(n, y)
+    a = ca.asin(R / d)
+    reach = d * ca.cos(a)
+    return X + reach * (ca.cos(a) * y - ca.sin(a) * z), X + reach * (ca.cos(a) * y + ca.sin(a) * z)
 
 
 def sphere_segment(P, S, radius, quadrant=None, samples=0):
-    """The wrap of the segment ``P -> S`` over a sphere: the great-circle path.
-
-    Engagement is OpenSim's ``WrapSphere``'s: the segment wraps when neither end is inside and
-    it crosses the sphere twice. The path lies in the plane through ``P``, ``S`` and the centre:
-    among the planes containing ``P`` and ``S`` it is the one whose section gives the shortest
-    tangent-arc-tangent path, found by Newton steps on the plane's angle from the plane through
-    the surface point outward of the chord's midpoint (the centre's plane, so no step moves it).
-    With ``quadrant`` (``(axis, sign)``) that starting point is mirrored to the constrained side
-    when it lies on the other, and the path goes round that side.
+    """OpenSim's wrap of the segment ``P -> S`` over a sphere (see the module docstring).
 
     Returns
     -------
     code : casadi.SX
-        2 where the segment wraps, else 0.
+        2 (``mandatoryWrap``), 1 (``wrapped``), 0 (no wrap) or -1 (an end inside).
     wrapped_length : casadi.SX
-        m; with ``samples``, the (3, samples) points of the arc instead (for drawing).
+        ``|P r1| + R phi + |r2 S|``, m; with ``samples``, the (3, samples) points of the arc
+        instead (for drawing).
     r1, r2 : casadi.SX, shape (3, 1)
-        The tangent points, {W}, m (without ``samples``).
+        The tangent points, {W}, m.
     """
-    D = np.full(3, float(radius))
-    Dm = ca.DM(D)
-    inside, collinear, crosses, l_mid = engagement_terms(P, S, D)
-    wraps = ca.logic_and(ca.logic_not(inside), ca.logic_and(ca.logic_not(collinear), crosses))
-    d = _unit(S - P)
-    mid = S + l_mid * (P - S)  # the chord's midpoint, inside
-    w0 = mid / Dm**2
-    w0 = w0 - ca.dot(w0, d) * d  # the surface normal there, across the chord: lean outwards
-    if quadrant is not None:  # OpenSim's flip: a surface point on the wrong side is mirrored
+    R = float(radius)
+    crosses = engagement_terms(P, S, np.full(3, R))[2]
+    inside = ca.logic_or(ca.norm_2(P) < R, ca.norm_2(S) < R)
+    d = _unit(P - S)
+    n = _unit(ca.cross(d, _unit(S)))
+    r1a, r1b = _tangents(P, n, R)
+    r2a, r2b = _tangents(S, n, R)
+    u1a, u1b, u2a, u2b = (_unit(x) for x in (r1a, r1b, r2a, r2b))
+    j1, j2, j3, j4 = ca.dot(u1a, u2a), ca.dot(u1a, u2b), ca.dot(u1b, u2a), ca.dot(u1b, u2b)
+    first, second, third = ca.logic_and(j1 > j2, ca.logic_and(j1 > j3, j1 > j4)), ca.logic_and(j2 > j3, j2 > j4), j3 > j4
+    r1 = ca.if_else(ca.logic_or(first, second), r1a, r1b)
+    r2 = ca.if_else(first, r2a, ca.if_else(second, r2b, ca.if_else(third, r2a, r2b)))
+    code, far = ca.if_else(crosses, 1, 0), ca.SX(0)
+    if quadrant is not None:
         axis, sign = quadrant
-        a2, b2_, c2 = ca.sumsqr(w0 / Dm), 2 * ca.dot(mid / Dm, w0 / Dm), ca.sumsqr(mid / Dm) - 1
-        c = mid + (-b2_ + ca.sqrt(ca.fmax(b2_**2 - 4 * a2 * c2, 0))) / (2 * a2) * w0
-        flipped = ca.vertcat(*[-c[k] if k == axis else c[k] for k in range(3)])
-        c = ca.if_else(sign * c[axis] < 0, flipped, c)
-        w0 = (c - mid) - ca.dot(c - mid, d) * d
-    b1 = _unit(w0)
-    b2 = ca.cross(d, b1)
-    search = _plane_search(tuple(D))
-    psi = ca.SX(0)
-    for _ in range(PLANE_NEWTON_STEPS):
-        _, g, H, _, _ = search(P, S, b1, b2, psi)
-        step = ca.if_else(H > 0, g / H, 0.1 * ca.sign(g))
-        psi = psi - ca.fmin(ca.fmax(step, -0.3), 0.3)
+
+        def on(x):  # DSIGN(x) == sign, DSIGN(0) = +1
+            return x >= 0 if sign > 0 else x < 0
+
+        tt = ca.dot(P, d)  # OpenSim's closest-point parameter: metres along S -> P
+        mm = P - tt * d
+        either = ca.logic_or(on(P[axis]), on(S[axis]))
+        mandatory = ca.logic_and(ca.sumsqr(mm) < R**2, ca.logic_and(tt > 0, tt < 1))
+        maybe = ca.logic_and(on(P[axis]) != on(S[axis]), ca.logic_not(on(mm[axis])))
+        code = ca.if_else(crosses, ca.if_else(either, ca.if_else(mandatory, 2, ca.if_else(maybe, 1, 0)), 1), 0)
+        toward = _unit(-P - S)
+        c1 = ca.if_else(ca.dot(u1a, toward) > ca.dot(u1b, toward), r1a, r1b)
+        o1 = ca.if_else(ca.dot(u1a, toward) > ca.dot(u1b, toward), r1b, r1a)
+        c2 = ca.if_else(ca.dot(u2a, toward) > ca.dot(u2b, toward), r2a, r2b)
+        o2 = ca.if_else(ca.dot(u2a, toward) > ca.dot(u2b, toward), r2b, r2a)
+        against = sign * ((c1 - P) + (c2 - S))[axis] < 0
+        c1, c2 = ca.if_else(against, o1, c1), ca.if_else(against, o2, c2)
+        constrained = ca.logic_not(ca.logic_and(on(P[axis]), on(S[axis])))
+        r1, r2 = ca.if_else(constrained, c1, r1), ca.if_else(constrained, c2, r2)
+        far = ca.logic_and(constrained, ca.dot(r1 + r2, (r1 - P) + (r2 - S)) < 0)
+    phi = ca.acos(ca.fmin(ca.fmax(ca.dot(_unit(r1), _unit(r2)), -1), 1))
+    phi = ca.if_else(far, phi - 2 * np.pi, phi)
+    code = ca.if_else(inside, -1, code)
     if samples:
-        return ca.if_else(wraps, 2, 0), _section_path(P, S, ca.cos(psi) * b1 + ca.sin(psi) * b2, D, samples)
-    L, _, _, T1, T2 = search(P, S, b1, b2, psi)
-    return ca.if_else(wraps, 2, 0), L, T1, T2
+        axis3 = _unit(ca.cross(r1, r2))
+        pts = []  # a turn by phi about r1 x r2: the far way round where phi < 0
+        for k in range(samples):
+            t = phi * k / (samples - 1)
+            pts.append(ca.cos(t) * r1 + ca.sin(t) * ca.cross(axis3, r1) + (1 - ca.cos(t)) * ca.dot(axis3, r1) * axis3)
+        return code, ca.horzcat(*pts), r1, r2
+    return code, ca.norm_2(P - r1) + R * phi + ca.norm_2(r2 - S), r1, r2

@@ -16,8 +16,8 @@ The XML is parsed with the standard library (``opensim``'s bundled libcasadi cla
 * **Muscles** of the four common types: max isometric force, optimal fibre length, tendon
   slack and pennation used as given, in hand_ocp's rigid-tendon Hill model (approximated).
 * **Paths**: ``PathPoint``, ``ConditionalPathPoint``, ``MovingPathPoint`` (one coordinate);
-  ``WrapCylinder`` (any quadrant), ``WrapSphere`` (``all``) and ``WrapEllipsoid`` (any
-  quadrant, methods hybrid and midpoint), one or several per path, by OpenSim's rules.
+  ``WrapCylinder``, ``WrapSphere`` and ``WrapEllipsoid`` (any quadrant; ellipsoids'
+  methods hybrid and midpoint), one or several per path, by OpenSim's rules.
 
 Anything else is refused with a one-line :class:`OsimError` naming the element; with
 ``unsupported_wraps="drop"`` an unsupported wrap is left out instead (a warning, and the
@@ -406,12 +406,10 @@ def _wrap_object(el, body, link_from_body, where):
     R = L[:3, :3] @ body_fixed_xyz(_numbers(el, "xyz_body_rotation", 3, where, [0, 0, 0]))
     t = L[:3, :3] @ _numbers(el, "translation", 3, where, [0, 0, 0]) + L[:3, 3]
     if el.tag == "WrapSphere":  # OpenSim's sphere path is the great circle: the ellipsoid's, radii equal
-        if quadrant is not None:
-            return f"a WrapSphere with quadrant {_text(el, 'quadrant')!r} {NOT_YET} (quadrant 'all' is)"
         radius = _number(el, "radius", where)
         if not radius > 0:
             raise OsimError(f"{where}: radius must be > 0 m, got {radius}")
-        return Sphere(el.get("name"), body, R, t, radius)
+        return Sphere(el.get("name"), body, R, t, radius, quadrant)
     if el.tag == "WrapEllipsoid":
         radii = _numbers(el, "dimensions", 3, where)
         if not np.all(radii > 0):

@@ -169,7 +169,7 @@ def test_a_sphere_gives_the_great_circle_path():
     rp, rs = np.linalg.norm(P), np.linalg.norm(S)
     angle = math.acos(P @ S / (rp * rs)) - math.acos(R / rp) - math.acos(R / rs)
     expected = math.sqrt(rp**2 - R**2) + math.sqrt(rs**2 - R**2) + R * angle
-    assert float(wraps) == 2  # mandatory: the segment cuts the sphere
+    assert float(wraps) == 1  # OpenSim's unconstrained sphere says "wrapped", not "mandatoryWrap"
     assert abs(float(length) - expected) <= 1e-12
 
 
@@ -465,6 +465,29 @@ def test_every_cylinder_and_sphere_case_of_a_full_turn_equals_opensim(sweep):
         assert wraps.sum() > 50, name
         if name in ("cyl_all", "cyl_py", "cyl_mx"):
             assert (~wraps).sum() > 50, name  # clear too (cyl_px, its origin on the inactive side, always wraps)
+
+
+def test_constrained_spheres_equal_opensim_the_far_side_negative_length_included():
+    """Four constrained quadrants over a full turn, and a case whose ends are near the sphere with
+    one on the inactive side: "wrapped" and far-side wraps, where OpenSim 4.6 takes the surface
+    length R (phi - 2 pi), a negative number, so the path is shorter than the straight line.
+    Made, with OpenSim's lengths, by ``tests/data/osim/make_wrap_sweep.py --spheres``."""
+    ref = json.loads((SINGLE / "sphere_quadrants_reference.json").read_text())
+    model = Hand.from_osim(SINGLE / "sphere_quadrants.osim")
+    q = np.array(ref["theta_rad"])[:, None]
+    assert model.path_names == ref["muscles"]
+    L, FD = np.array(ref["lengths_m"]), np.array(ref["fd_minus_dl_dq_m"])
+    l, J = model.musculotendon_length(q), model.moment_arms(q)[:, :, 0]
+    placements = model.body_placements(q)
+    for i, p in enumerate(model.muscle_paths):
+        X = [np.einsum("tij,j->ti", placements[pt.body][:, :3, :3], pt.position) + placements[pt.body][:, :3, 3] for pt in p.points]
+        straight = np.linalg.norm(X[1] - X[0], axis=1)
+        assert np.abs(l[:, i] - L[:, i]).max() <= LENGTH_TOL, p.name
+        assert np.abs(J[:, i] - FD[:, i]).max() <= 1e-7, p.name  # h = 1e-6 rad, steps straddling a wrap's onset
+        assert (L[:, i] - straight > 1e-9).sum() > 90, p.name
+    far = ref["muscles"].index("sph_py_far")
+    X = [np.einsum("tij,j->ti", placements[pt.body][:, :3, :3], pt.position) + placements[pt.body][:, :3, 3] for pt in model.muscle_paths[far].points]
+    assert (L[:, far] < np.linalg.norm(X[1] - X[0], axis=1) - 1e-9).sum() > 100  # OpenSim's far side: shorter than straight
 
 
 def test_ellipsoids_wrap_where_opensim_does_and_stay_finite_where_opensim_fails(sweep):
@@ -768,7 +791,7 @@ def test_check_loads_a_model_and_says_what_it_holds_or_why_not(tmp_path, capsys)
     assert "needs at least 2 points" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("model", [ARM26, SINGLE / "custom_joints.osim", SINGLE / "wrap_sweep.osim"])
+@pytest.mark.parametrize("model", [ARM26, SINGLE / "custom_joints.osim", SINGLE / "wrap_sweep.osim", SINGLE / "sphere_quadrants.osim"])
 def test_import_osim_writes_files_that_load_as_the_same_model(tmp_path, capsys, model):
     """import-osim's URDF + version-2 muscle file rebuild the imported model: lengths, moment
     arms and inverse dynamics equal Hand.from_osim's; gravity and passive torques come along

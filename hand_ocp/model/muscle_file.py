@@ -295,9 +295,9 @@ def _parse_opensim_wrap(ctx, raw, n_points, where):
         return PathWrap(Ellipsoid(name, body, R, t, radii, quadrant, method), start, end)
     if kind == "sphere":
         radius = _scalar(_require(raw, "radius", ww), f"{ww}, field 'radius'")
-        if not radius > 0 or quadrant is not None:
-            raise MuscleFileError(f"{ww}: a sphere needs a positive radius (m) and quadrant 'all'")
-        return PathWrap(Sphere(name, body, R, t, radius), start, end)
+        if not radius > 0:
+            raise MuscleFileError(f"{ww}: a sphere needs a positive radius (m)")
+        return PathWrap(Sphere(name, body, R, t, radius, quadrant), start, end)
     raise MuscleFileError(f"{ww}, field 'type': 'cylinder', 'ellipsoid' or 'sphere', got {kind!r}")
 
 
