@@ -417,7 +417,9 @@ def path_polyline(path, placements, angle=None, samples=12):
     Returns
     -------
     casadi.SX, shape (3, n_points + samples n_obstacles)
-        m, in the base frame, in path order.
+        m, in the base frame, in path order. A path over several OpenSim wrap objects:
+        (3, n_points + 2 n_wraps), its points and tangent points with chords between
+        (:func:`hand_ocp.opensim_multiwrap.path_points`).
     """
     X = [point_in_world(pt, placements, angle) for pt in path.points]
     if len(path.wraps) > 1:
