@@ -242,8 +242,9 @@ def ellipsoid_segment_fun(radii, quadrant=None, method="hybrid"):
     Returns
     -------
     casadi.Function
-        ``ellipsoid_segment(P[3], S[3]) -> (code, wrapped_length, r1[3], r2[3], arc)``, with
-        ``P``, ``S`` the segment's ends in {W} (m). ``code``: 2 where the segment wraps
+        ``ellipsoid_segment(P[3], S[3]) -> (code, wrapped_length, r1[3], r2[3], arc, plane[5])``, with
+        ``P``, ``S`` the segment's ends in {W} (m); ``plane`` is ``(vs[3], vs4, far_side)``, the
+        plane ``vs . x + vs4 = 0`` and the far-side flag, for drawing. ``code``: 2 where the segment wraps
         (OpenSim's ``mandatoryWrap``), -1 where an end is inside (``insideRadius``), else 0.
         ``wrapped_length = |P r1| + arc + |r2 S|`` (m), ``r1``, ``r2`` the tangent points in {W}
         (m) and ``arc`` the surface length (m), meaningful where ``code == 2``. It is never
@@ -278,34 +279,31 @@ def ellipsoid_segment_fun(radii, quadrant=None, method="hybrid"):
     n_max = max_segments(a)
     count = ca.fmin(ca.fmax(ca.floor(chord / SEGMENT_LENGTH), 1), n_max)
     near, first, last = _polyline(r1, r2, a, vs, vs4, 0, count, n_max)
-    arc = near
+    arc, far_side = near, ca.SX(0)
     if quadrant is not None:  # a wrong-way wrap goes round the far side (OpenSim's far_side_wrap)
         wrong = ca.logic_or(ca.dot(_unit(P - r1), _unit(first - r1)) > 0, ca.dot(_unit(S - r2), _unit(last - r2)) > 0)
-        far = _polyline(r1, r2, a, vs, vs4, 1, count, n_max)[0]
-        arc = ca.if_else(ca.logic_and(count >= 2, wrong), far, near)
+        far_side = ca.logic_and(count >= 2, wrong)
+        arc = ca.if_else(far_side, _polyline(r1, r2, a, vs, vs4, 1, count, n_max)[0], near)
     arc = ca.if_else(chord < SEGMENT_LENGTH, chord, arc)
     wrapped = ca.norm_2(P - r1) + arc + ca.norm_2(r2 - S)
     # the plane, tangent points and surface path are evaluated only where the segment wraps
-    path = ca.Function(name + "_path", [P, S], [ca.vertcat(wrapped, r1, r2, arc)])
-    none = ca.Function(name + "_none", [P, S], [ca.SX.zeros(8)])
+    path = ca.Function(name + "_path", [P, S], [ca.vertcat(wrapped, r1, r2, arc, vs, vs4, far_side)])
+    none = ca.Function(name + "_none", [P, S], [ca.SX.zeros(13)])
     switch = ca.Function.conditional(name + "_switch", [path], none)
     Pm, Sm = ca.MX.sym("P", 3), ca.MX.sym("S", 3)
     c = engagement(Pm, Sm)
     out = switch(ca.if_else(c == 2, 0, 1), Pm, Sm)
-    return ca.Function(name, [Pm, Sm], [c, out[0], out[1:4], out[4:7], out[7]], ["P", "S"], ["code", "wrapped_length", "r1", "r2", "arc"], {"never_inline": True})
+    outputs = [c, out[0], out[1:4], out[4:7], out[7], out[8:13]]
+    return ca.Function(name, [Pm, Sm], outputs, ["P", "S"], ["code", "wrapped_length", "r1", "r2", "arc", "plane"], {"never_inline": True})
 
 
 def ellipsoid_arc(P, S, radii, quadrant=None, method="hybrid", samples=2):
     """(3, samples) points of the wrapped path's surface part in {W} (m), for drawing: the
-    polyline's rays at ``samples`` equal angles from ``r1`` to ``r2``."""
+    polyline's rays at ``samples`` equal angles from ``r1`` to ``r2``, in the segment's plane and
+    on its side (the far side where OpenSim's path goes round it)."""
     a = np.asarray(radii, float)
-    _, _, r1, r2, _ = ellipsoid_segment_fun(tuple(a), quadrant, method)(P, S)
-    c1, weight, _, _ = _plane_point(P, S, a, method)
-    if quadrant is not None:
-        c1 = _flip(c1, weight, a, quadrant)
-    vs = _unit(ca.cross(P - S, P - c1))
-    vs4 = -ca.dot(vs, c1)
-    phi, at = _ray_points(r1, r2, a, vs, vs4, 0, samples)
+    _, _, r1, r2, _, plane = ellipsoid_segment_fun(tuple(a), quadrant, method)(P, S)
+    phi, at = _ray_points(r1, r2, a, plane[0:3], plane[3], plane[4], samples)
     return ca.horzcat(r1, *[at(k * phi / (samples - 1)) for k in range(1, samples - 1)], r2)
 
 
@@ -354,7 +352,7 @@ class Ellipsoid:
 
     def wrap(self, P, S):
         """``(code, arc, r1, r2)`` of the segment P -> S in {W}, for a path with several wrap objects."""
-        code, _, r1, r2, arc = self._fun()(P, S)
+        code, _, r1, r2, arc, _ = self._fun()(P, S)
         return code, arc, r1, r2
 
     def arc(self, P, S, samples):

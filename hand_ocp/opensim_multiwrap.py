@@ -31,6 +31,7 @@ the moment arms are exact derivatives of the length so computed.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 
 import casadi as ca
@@ -157,7 +158,6 @@ def _pack(x, xs, tag, arc, cache, has, total, results):
     return ca.vertcat(*parts, total, *results)
 
 
-@functools.lru_cache(maxsize=None)
 def _path_fun(obstacles, ranges, n_points):
     n = len(obstacles)
     M = n_points + 2 * n
@@ -202,31 +202,13 @@ def _remove_fun(n_points, n, w):
     return ca.Function(f"opensim_wrap_remove_{w}", [V], [ca.vertcat(*x, *xs, ca.vertcat(*tag), ca.vertcat(*arc), rest)])
 
 
-class _Key:
-    """A hashable handle on a path's wrap objects (frozen dataclasses holding arrays)."""
-
-    def __init__(self, obstacles):
-        self.obstacles = tuple(obstacles)
-        self._key = tuple((type(o).__name__, o.name, o.body, o.rotation.tobytes(), o.translation.tobytes(), repr(_params(o))) for o in self.obstacles)
-
-    def __hash__(self):
-        return hash(self._key)
-
-    def __eq__(self, other):
-        return isinstance(other, _Key) and self._key == other._key
-
-    def __iter__(self):
-        return iter(self.obstacles)
-
-    def __len__(self):
-        return len(self.obstacles)
-
-    def __getitem__(self, k):
-        return self.obstacles[k]
+#: The rounds' Functions, one per distinct (wrap objects, ranges, number of points).
+_PATHS = {}
 
 
-def _params(o):
-    return {k: (v.tobytes() if isinstance(v, np.ndarray) else v) for k, v in vars(o).items() if k not in ("name", "body", "rotation", "translation")}
+def _key(o):
+    """A hashable description of a wrap object (a frozen dataclass holding arrays)."""
+    return (type(o).__name__,) + tuple((f.name, v.tobytes() if isinstance(v, np.ndarray) else v) for f in dataclasses.fields(o) for v in [getattr(o, f.name)])
 
 
 def path_length(X, wraps, placements):
@@ -257,8 +239,11 @@ def path_points(X, wraps, placements):
 
 
 def _call(X, wraps, placements):
-    obstacles = _Key(pw.obstacle for pw in wraps)
+    obstacles = tuple(pw.obstacle for pw in wraps)
     ranges = tuple((pw.start, pw.end) for pw in wraps)
-    fun = _path_fun(obstacles, ranges, len(X))
+    key = (tuple(_key(o) for o in obstacles), ranges, len(X))
+    if key not in _PATHS:
+        _PATHS[key] = _path_fun(obstacles, ranges, len(X))
+    fun = _PATHS[key]
     G = ca.vertcat(*[ca.vertcat(placements[pw.obstacle.body][0], ca.reshape(placements[pw.obstacle.body][1], 9, 1)) for pw in wraps])
     return fun(ca.horzcat(*X), G)

@@ -195,7 +195,7 @@ def test_an_ellipsoid_wrap_in_a_principal_plane_is_opensims_polyline_by_construc
 
     a, b, c = 0.03, 0.015, 0.02
     P, S = np.array([-0.05, 0.002, 0.0]), np.array([0.06, 0.004, 0.0])
-    code, length, r1, r2, _ = ellipsoid_segment_fun((a, b, c))(P, S)
+    code, length, r1, r2 = ellipsoid_segment_fun((a, b, c))(P, S)[:4]
 
     def tangent(X):  # the polar line X.x/a^2 + X.y/b^2 = 1 meets the ellipse twice: the +y one
         u, v = X[0] / a**2, X[1] / b**2
