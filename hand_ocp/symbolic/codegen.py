@@ -59,9 +59,18 @@ def compiled(fun):
     return ca.external(fun.name(), str(library))
 
 
+#: Flags for hand_ocp's own kernels (:func:`compiled_source`): no ``-march=native`` and no
+#: fused multiply-adds, so a kernel does the same IEEE operations in the same order on every
+#: machine of an architecture and its answers are reproducible to the bit (a solver that
+#: converges on one CPU converges on the cluster's). Generated model code keeps
+#: :func:`compile_shared`'s defaults.
+PORTABLE_FLAGS = ("-O2", "-ffp-contract=off")
+
+
 def compiled_source(name, source, key=None):
-    """A shared library compiled from C ``source``, cached on disk, loaded with ``ctypes``:
-    hand_ocp's own numerical kernels (:mod:`hand_ocp.smoothing_spline`, the frame solver).
+    """A shared library compiled from C ``source`` with :data:`PORTABLE_FLAGS`, cached on
+    disk, loaded with ``ctypes``: hand_ocp's own numerical kernels
+    (:mod:`hand_ocp.smoothing_spline`, the frame solver).
 
     ``source`` is the text, or a callable ``source(directory) -> text`` for a source that is
     generated (and may write files it includes into ``directory``) only when it must be
@@ -69,13 +78,13 @@ def compiled_source(name, source, key=None):
     """
     if key is None:
         key = source
-    digest = hashlib.sha256(key.encode()).hexdigest()[:16]
+    digest = hashlib.sha256((key + " ".join(PORTABLE_FLAGS)).encode()).hexdigest()[:16]
     directory = cache_root() / f"native-{name}-{digest}"
     library = directory / f"{name}.so"
 
     def build(tmp):
         (tmp / f"{name}.c").write_text(source(tmp) if callable(source) else source)
-        compile_shared(tmp / f"{name}.c", tmp / library.name)
+        compile_shared(tmp / f"{name}.c", tmp / library.name, flags=PORTABLE_FLAGS)
 
     store.cached_directory(directory, build, lambda m: _say(None, m), f"compiled {name}", _locked)
     return ctypes.CDLL(str(library))
