@@ -13,8 +13,10 @@ here afresh:
    multi-wrap path (:func:`hand_ocp.opensim_wrapping.cylinder_wrap_fun`).
 2. After each round the path's length is summed; the rounds stop when it changed by less than
    0.5 mm.
-3. After the first round, if the first object did not wrap and the second had an end inside
-   it, the two swap places for the later rounds and the first one's points are removed.
+3. After the first round, if the last segment the first object tried did not wrap it and the
+   last one the second object tried had an end inside it, the two swap places for the later
+   rounds and the first one's tangent points are removed (it may have wrapped an earlier
+   segment). ``tests/data/osim/wrap_order.osim`` takes this branch.
 4. **Where a tangent point is.** A tangent point's location in ground is cached by OpenSim
    (``Point::getLocationInGround``) the first time it is asked for in a state, and moving the
    point later (``PathWrapPoint::setLocation``) does not refresh that cache. So the length

@@ -490,6 +490,30 @@ def test_constrained_spheres_equal_opensim_the_far_side_negative_length_included
     assert (L[:, far] < np.linalg.norm(X[1] - X[0], axis=1) - 1e-9).sum() > 100  # OpenSim's far side: shorter than straight
 
 
+def test_the_order_swap_after_the_first_round_equals_opensim():
+    """Two wrap objects on origin -> via -> insertion: B wraps origin -> via and, near theta =
+    90 deg, holds the insertion inside it; A, listed first, misses both straight segments. So
+    OpenSim swaps them after its first round (``GeometryPath::applyWrapObjects``), then A is cut
+    by a segment from B's tangent point; in the ``ab_rem`` cases A had wrapped origin -> via and
+    the swap removes its tangent points; ``ba_cut`` lists the objects the other way (no swap).
+    Without the swap, or without the removal, hand_ocp's lengths move by 0.2-3.5 mm here.
+    Made, with OpenSim 4.6's lengths, by ``tests/data/osim/make_wrap_sweep.py --order``."""
+    ref = json.loads((SINGLE / "wrap_order_reference.json").read_text())
+    model = Hand.from_osim(SINGLE / "wrap_order.osim")
+    theta = np.array(ref["theta_rad"])
+    assert model.path_names == ref["muscles"]
+    L, FD = np.array(ref["lengths_m"]), np.array(ref["fd_minus_dl_dq_m"])
+    l, J = model.musculotendon_length(theta[:, None]), model.moment_arms(theta[:, None])[:, :, 0]
+    # the insertion (0.1, 0, 0.015) on the arm inside B (centre (0, 0.1, 0.01), radius 0.02;
+    # the cylinder's axis is z): the postures where the swap's condition can hold
+    insertion = np.stack([0.1 * np.cos(theta), 0.1 * np.sin(theta), np.full_like(theta, 0.015)], axis=1)
+    inside = np.linalg.norm(insertion[:, :2] - [0.0, 0.1], axis=1) < 0.02
+    assert inside.sum() > 30
+    for i, name in enumerate(ref["muscles"]):
+        assert np.abs(l[:, i] - L[:, i]).max() <= LENGTH_TOL, name
+        assert np.abs(J[:, i] - FD[:, i]).max() <= 1e-7, name  # h = 1e-6 rad, as for the spheres above
+
+
 def test_ellipsoids_wrap_where_opensim_does_and_stay_finite_where_opensim_fails(sweep):
     ref, L, l, _, straight = sweep
     for name in ("ell_all", "ell_py"):
@@ -791,7 +815,7 @@ def test_check_loads_a_model_and_says_what_it_holds_or_why_not(tmp_path, capsys)
     assert "needs at least 2 points" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("model", [ARM26, SINGLE / "custom_joints.osim", SINGLE / "wrap_sweep.osim", SINGLE / "sphere_quadrants.osim"])
+@pytest.mark.parametrize("model", [ARM26, SINGLE / "custom_joints.osim", SINGLE / "wrap_sweep.osim", SINGLE / "sphere_quadrants.osim", SINGLE / "wrap_order.osim"])
 def test_import_osim_writes_files_that_load_as_the_same_model(tmp_path, capsys, model):
     """import-osim's URDF + version-2 muscle file rebuild the imported model: lengths, moment
     arms and inverse dynamics equal Hand.from_osim's; gravity and passive torques come along
