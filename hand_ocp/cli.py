@@ -277,7 +277,7 @@ def cmd_kinematics(args):
     from hand_ocp.kinematics import MarkerData
     from hand_ocp.reports import pipeline
 
-    hand = _hand(args)
+    hand = _muscle_hand(args)
     names, X, rate, start = io.read_markers(args.markers, units=args.units)
     thickness = io.read_thickness(args.thickness) if args.thickness else None
     if thickness and args.method != "thesis":
@@ -485,7 +485,7 @@ COMMANDS = {
         _arg("--threshold", type=float, default=1e-3, help="reserves above this (N·m) are explained"),
         _ALLOW_FAILURES,
     ]),
-    "kinematics": (cmd_kinematics, "joint angles from markers (thesis method or optimal marker IK), written as an OpenSim .mot", (_model_options,), [
+    "kinematics": (cmd_kinematics, "joint angles from markers (thesis method or optimal marker IK), written as an OpenSim .mot", (_muscle_model_options,), [
         _arg("--markers", required=True, help=".c3d (ezc3d), .trc or .csv (time + <marker>_x/_y/_z)"),
         _arg("--method", choices=("optimal", "thesis"), default="optimal",
              help="optimal: marker least squares with joint limits (default); thesis: the surface-to-skeleton mapping of Algorithm 2.2"),

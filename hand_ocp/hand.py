@@ -74,7 +74,7 @@ class Hand:
     """
 
     def __init__(self, urdf_text, *, urdf_path=None, dofs=None, gravity=DEFAULT_GRAVITY, side="right", description="", muscles=None,
-                 reference_lengths=None, geometry=None, passive="thesis", tendon_slack="flexor_range", muscle_paths=None, import_report=(), coordinate_map=None):  # fmt: skip
+                 reference_lengths=None, geometry=None, passive="thesis", tendon_slack="flexor_range", muscle_paths=None, import_report=(), coordinate_map=None, markers=None):  # fmt: skip
         d = self.__dict__
         d["side"] = checks.side(side)
         d["description"] = description
@@ -107,8 +107,8 @@ class Hand:
         d["muscle_file"] = None if muscles is None else Path(muscles)
         d["_init"] = dict(urdf_text=urdf_text, urdf_path=urdf_path, dofs=dofs, gravity=gravity, side=side, description=description,
                           muscles=muscles, reference_lengths=reference_lengths, geometry=geometry, passive=self.passive_parameters, tendon_slack=tendon_slack,
-                          muscle_paths=muscle_paths, import_report=import_report, coordinate_map=coordinate_map)  # fmt: skip
-        d["import_report"] = tuple(import_report)
+                          muscle_paths=muscle_paths, import_report=import_report, coordinate_map=coordinate_map, markers=markers)  # fmt: skip
+        d["import_report"], d["_markers"] = tuple(import_report), None if markers is None else tuple(markers)
         paths = () if muscle_paths is None else tuple(muscle_paths)
         if muscles is not None:
             links = [f.name for f in model.frames if f.type == pin.FrameType.BODY]
@@ -192,8 +192,8 @@ class Hand:
         gravity unless ``gravity`` is given; passive joint torques ``"none"`` unless asked for);
         :attr:`import_report` lists what was mapped, approximated or dropped."""
         imported = osim.read(path, unsupported_wraps=unsupported_wraps)
-        hand = cls(imported.urdf_text, gravity=imported.gravity if gravity is None else gravity, description=f"OpenSim model {imported.name} ({Path(path).name})",
-                   passive=passive, tendon_slack="rest", muscle_paths=imported.paths, import_report=imported.report, coordinate_map=imported.coordinate_map)  # fmt: skip
+        hand = cls(imported.urdf_text, gravity=imported.gravity if gravity is None else gravity, description=f"OpenSim model {imported.name} ({Path(path).name})", passive=passive, tendon_slack="rest",
+                   muscle_paths=imported.paths, import_report=imported.report, coordinate_map=imported.coordinate_map, markers=[kinematics.Marker(*m) for m in imported.markers])  # fmt: skip
         if hand.joint_names != list(imported.coordinates):
             raise osim.OsimError(f"{Path(path).name}: the kinematic tree orders the coordinates {hand.joint_names}, not as the file's {list(imported.coordinates)} ({osim.NOT_YET})")
         return hand
@@ -396,10 +396,10 @@ class Hand:
     # -- skeletal kinematics (model 1) -------------------------------------------------
     @property
     def marker_set(self):
-        """The Fig 2.7 markers on this hand (:func:`hand_ocp.kinematics.default_marker_set`), a tuple."""
-        if "marker_set" not in self._derived:
+        """An imported model's ``MarkerSet``, else the Fig 2.7 markers (:func:`hand_ocp.kinematics.default_marker_set`), a tuple."""
+        if self._markers is None and "marker_set" not in self._derived:
             self._derived["marker_set"] = tuple(kinematics.default_marker_set(self))
-        return self._derived["marker_set"]
+        return self._markers if self._markers is not None else self._derived["marker_set"]
 
     @cached_function(key=_marker_key)
     def marker_positions_fun(self, markers=None):
@@ -532,10 +532,10 @@ class Hand:
         it for the FDS and FDP only and by Eq 3.28 for the rest (``"flexor_range"``, the default)."""
         if "hill" not in self._derived:
             self._require_muscles()
-            model, span, ranged = self.pinocchio_model, None, None
+            span, ranged = None, None
             given = all(p.hill is not None and "tendon_slack_length" in p.hill for p in self.muscle_paths)
             if self.tendon_slack != "rest" and not given:  # the span only calibrates slack lengths not given
-                span = musculotendon_dynamics.length_span(self.musculotendon_length_fun(compiled=True), model.lowerPositionLimit, model.upperPositionLimit)
+                span = musculotendon_dynamics.length_span(self.musculotendon_length_fun(compiled=True), *self.limits)
             if self.tendon_slack == "flexor_range":
                 ranged = np.array([p.muscle in musculotendon_dynamics.RANGED_MUSCLES for p in self.muscle_paths])
             self._derived["hill"] = musculotendon_dynamics.HillParameters.from_paths(self.muscle_paths, self.musculotendon_length(self.rest_posture), span, ranged)

@@ -15,6 +15,8 @@ The XML is parsed with the standard library (``opensim``'s bundled libcasadi cla
   (:class:`hand_ocp.coordinate_map.CoordinateMap`). Locked coordinates are fixed at their default.
 * **Muscles** of the four common types: max isometric force, optimal fibre length, tendon
   slack and pennation used as given, in hand_ocp's rigid-tendon Hill model (approximated).
+* **Markers** of the ``MarkerSet`` (on bodies or ground), for marker inverse kinematics in
+  the ground frame (:func:`hand_ocp.kinematics.markers_to_angles`).
 * **Paths**: ``PathPoint``, ``ConditionalPathPoint``, ``MovingPathPoint`` (one coordinate);
   ``WrapCylinder``, ``WrapSphere`` and ``WrapEllipsoid`` (any quadrant; ellipsoids'
   methods hybrid and midpoint), one or several per path, by OpenSim's rules.
@@ -43,6 +45,7 @@ from hand_ocp.opensim_ellipsoid import METHODS as ELLIPSOID_METHODS
 from hand_ocp.opensim_ellipsoid import Ellipsoid
 from hand_ocp.opensim_sphere import Sphere
 from hand_ocp.opensim_wrapping import Cylinder, PathWrap, parse_quadrant
+from hand_ocp.osim_xml import OsimError, axis_rotation, body_fixed_xyz, body_of, children, number, numbers, pose, text
 
 MUSCLE_TYPES = ("Thelen2003Muscle", "Millard2012EquilibriumMuscle", "DeGrooteFregly2016Muscle", "Schutte1993Muscle", "Schutte1993Muscle_Deprecated")
 #: What hand_ocp's rigid-tendon Hill model approximates, per OpenSim muscle type.
@@ -54,10 +57,6 @@ APPROXIMATED = {
     "Schutte1993Muscle_Deprecated": "Schutte's curves and tendon",
 }
 NOT_YET = "not supported yet"
-
-
-class OsimError(ValueError):
-    """A ``.osim`` file hand_ocp cannot read; the message names the element."""
 
 
 @dataclass(frozen=True)
@@ -82,6 +81,8 @@ class Imported:
     coordinate_map : hand_ocp.coordinate_map.CoordinateMap or None
         The tree's joint angles as functions of the coordinates, where they are not the
         coordinates themselves.
+    markers : tuple of (str, str, numpy.ndarray)
+        The ``MarkerSet``: (name, body, location in the body's link frame, m (3,)).
     """
 
     name: str
@@ -91,66 +92,16 @@ class Imported:
     coordinates: tuple
     report: tuple
     coordinate_map: object = None
+    markers: tuple = ()
 
 
 # -- small parsers ----------------------------------------------------------------------
-def _numbers(el, tag, n, where, default=None):
-    node = el.find(tag)
-    if node is None or node.text is None or not node.text.strip():
-        if default is not None:
-            return np.array(default, dtype=float)
-        raise OsimError(f"{where}: missing <{tag}>")
-    try:
-        values = np.array([float(x) for x in node.text.split()])
-    except ValueError:
-        raise OsimError(f"{where}: <{tag}> is not numbers: {node.text.strip()!r}") from None
-    if values.shape != (n,) or not np.all(np.isfinite(values)):
-        raise OsimError(f"{where}: <{tag}> needs {n} finite numbers, got {node.text.strip()!r}")
-    return values
-
-
-def _number(el, tag, where, default=None):
-    return float(_numbers(el, tag, 1, where, None if default is None else [default])[0])
-
-
-def _text(el, tag, default=""):
-    node = el.find(tag)
-    return default if node is None or node.text is None else node.text.strip()
-
-
-def body_fixed_xyz(angles):
-    """Rotation of OpenSim's body-fixed X-Y-Z sequence: ``Rx(a) Ry(b) Rz(c)``."""
-    return _axis_rotation((1, 0, 0), angles[0]) @ _axis_rotation((0, 1, 0), angles[1]) @ _axis_rotation((0, 0, 1), angles[2])
-
-
-def _axis_rotation(axis, angle):
-    k = np.asarray(axis, float) / np.linalg.norm(axis)
-    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-    return np.eye(3) + math.sin(angle) * K + (1 - math.cos(angle)) * K @ K
-
-
-def _pose(R, p):
-    T = np.eye(4)
-    T[:3, :3], T[:3, 3] = R, p
-    return T
-
-
-def _children(el, path):
-    node = el.find(path)
-    return [] if node is None else list(node)
-
-
-def _body_of(socket):
-    """Body name of a socket path such as ``/bodyset/r_humerus``, ``/ground`` or ``../base``."""
-    return socket.strip().rstrip("/").split("/")[-1]
-
-
 def _spec(fn, where):
     """An OpenSim function element as a :func:`hand_ocp.opensim_functions.function_expr` spec."""
     if fn.tag == "Constant":
-        return ("constant", _number(fn, "value", where))
+        return ("constant", number(fn, "value", where))
     if fn.tag == "LinearFunction":
-        return ("linear", *(float(v) for v in _numbers(fn, "coefficients", 2, where)))
+        return ("linear", *(float(v) for v in numbers(fn, "coefficients", 2, where)))
     if fn.tag == "PolynomialFunction":
         node = fn.find("coefficients")
         return ("polynomial", tuple(float(v) for v in (node.text or "").split()) or (1.0,))
@@ -160,44 +111,44 @@ def _spec(fn, where):
             raise OsimError(f"{where}: a SimmSpline needs at least 2 points with increasing, finite x")
         return ("spline", tuple(x), tuple(y))
     if fn.tag == "MultiplierFunction":
-        inner = [c for c in _children(fn, "function")]
+        inner = [c for c in children(fn, "function")]
         if not inner:
             raise OsimError(f"{where}: a MultiplierFunction without its function")
-        return ("multiplier", _number(fn, "scale", where, 1.0), _spec(inner[0], where))
+        return ("multiplier", number(fn, "scale", where, 1.0), _spec(inner[0], where))
     raise OsimError(f"{where}: function {fn.tag} {NOT_YET} (Constant, LinearFunction, PolynomialFunction, SimmSpline, MultiplierFunction are)")
 
 
 def _function(axis_el, where):
     """The spec of a TransformAxis' function."""
-    children = [c for c in axis_el if c.tag not in ("coordinates", "axis")]
-    if not children:
+    parts = [c for c in axis_el if c.tag not in ("coordinates", "axis")]
+    if not parts:
         raise OsimError(f"{where}: no transform function")
-    return _spec(children[0], where)
+    return _spec(parts[0], where)
 
 
 # -- bodies and joints ------------------------------------------------------------------
 def _frame(joint_el, socket, where):
     """(body, 4x4 pose of the frame in that body) of a joint's parent or child socket."""
-    name = _text(joint_el, socket)
+    name = text(joint_el, socket)
     if not name:
         raise OsimError(f"{where}: missing <{socket}>")
-    for f in _children(joint_el, "frames"):
+    for f in children(joint_el, "frames"):
         if f.get("name") == name:
             if f.tag != "PhysicalOffsetFrame":
                 raise OsimError(f"{where}: frame {name} is a {f.tag}, {NOT_YET}")
-            body = _body_of(_text(f, "socket_parent"))
-            R = body_fixed_xyz(_numbers(f, "orientation", 3, where, [0, 0, 0]))
-            return body, _pose(R, _numbers(f, "translation", 3, where, [0, 0, 0]))
-    return _body_of(name), np.eye(4)
+            body = body_of(text(f, "socket_parent"))
+            R = body_fixed_xyz(numbers(f, "orientation", 3, where, [0, 0, 0]))
+            return body, pose(R, numbers(f, "translation", 3, where, [0, 0, 0]))
+    return body_of(name), np.eye(4)
 
 
 def _coordinates(joint_el, where):
     out = []
-    for c in _children(joint_el, "coordinates"):
+    for c in children(joint_el, "coordinates"):
         name = c.get("name")
-        lo, hi = _numbers(c, "range", 2, f"{where} coordinate {name}", [-math.pi, math.pi])
-        locked = _text(c, "locked", "false").lower() == "true"
-        out.append(dict(name=name, default=_number(c, "default_value", where, 0.0), range=(lo, hi), locked=locked))
+        lo, hi = numbers(c, "range", 2, f"{where} coordinate {name}", [-math.pi, math.pi])
+        locked = text(c, "locked", "false").lower() == "true"
+        out.append(dict(name=name, default=number(c, "default_value", where, 0.0), range=(lo, hi), locked=locked))
     return out
 
 
@@ -229,14 +180,14 @@ def _motion(joint_el, kind, coords, where):
         return [(moving, np.array(axis), coords[k]["name"], ("linear", 1.0, 0.0)) for moving, axis, k in axes]
     if kind != "CustomJoint":
         raise OsimError(f"{where}: {kind} {NOT_YET} ({', '.join(['WeldJoint', *_FIXED_AXES, 'CustomJoint'])} are)")
-    axes = {ax.get("name"): ax for ax in _children(joint_el, "SpatialTransform")}
+    axes = {ax.get("name"): ax for ax in children(joint_el, "SpatialTransform")}
     steps = []
     for name in ("translation1", "translation2", "translation3", "rotation1", "rotation2", "rotation3"):
         if name not in axes:
             continue
         ax, aw = axes[name], f"{where} {name}"
         spec = _function(ax, aw)
-        axis = _numbers(ax, "axis", 3, aw)
+        axis = numbers(ax, "axis", 3, aw)
         if not np.linalg.norm(axis) > 0:
             raise OsimError(f"{aw}: the axis must not be zero")
         axis, moving = axis / np.linalg.norm(axis), "prismatic" if name.startswith("translation") else "revolute"
@@ -244,7 +195,7 @@ def _motion(joint_el, kind, coords, where):
             if spec[1] != 0.0:
                 steps.append(("fixed", _offset(moving, axis, spec[1])))
             continue
-        names = _text(ax, "coordinates").split()
+        names = text(ax, "coordinates").split()
         if len(names) != 1:
             raise OsimError(f"{aw}: a function of {len(names)} coordinates {NOT_YET} (one is)")
         steps.append((moving, axis, names[0], spec))
@@ -253,12 +204,12 @@ def _motion(joint_el, kind, coords, where):
 
 def _offset(moving, axis, value):
     """The fixed transform of a revolute (prismatic) axis held at ``value`` rad (m)."""
-    return _pose(np.eye(3), value * axis) if moving == "prismatic" else _pose(_axis_rotation(axis, value), np.zeros(3))
+    return pose(np.eye(3), value * axis) if moving == "prismatic" else pose(axis_rotation(axis, value), np.zeros(3))
 
 
 def _joints(model_el):
     joints = []
-    for j in _children(model_el, "JointSet/objects"):
+    for j in children(model_el, "JointSet/objects"):
         where = f"{j.tag} {j.get('name')}"
         coords = _coordinates(j, where)
         parent, X_parent = _frame(j, "socket_parent_frame", where)
@@ -273,29 +224,29 @@ def _joints(model_el):
                   for st in motion]  # fmt: skip
         joints.append(dict(name=j.get("name"), type=j.tag, parent=parent, child=child, X_parent=X_parent, X_child=X_child, motion=motion, coordinates=coords))
     couplers = {}
-    for c in _children(model_el, "ConstraintSet/objects"):
+    for c in children(model_el, "ConstraintSet/objects"):
         cw = f"{c.tag} {c.get('name')}"
         if c.tag != "CoordinateCouplerConstraint":
             raise OsimError(f"{cw}: constraints other than CoordinateCouplerConstraint are {NOT_YET}")
-        if _text(c, "isEnforced", "true").lower() == "false":
+        if text(c, "isEnforced", "true").lower() == "false":
             continue
-        independent, dependent = _text(c, "independent_coordinate_names").split(), _text(c, "dependent_coordinate_name")
-        fn = [x for x in _children(c, "coupled_coordinates_function")]
+        independent, dependent = text(c, "independent_coordinate_names").split(), text(c, "dependent_coordinate_name")
+        fn = [x for x in children(c, "coupled_coordinates_function")]
         if len(independent) != 1 or not dependent or not fn:
             raise OsimError(f"{cw}: one independent coordinate, a dependent one and a coupled_coordinates_function are needed ({NOT_YET} otherwise)")
-        couplers[dependent] = (independent[0], ("multiplier", _number(c, "scale_factor", cw, 1.0), _spec(fn[0], cw)))
+        couplers[dependent] = (independent[0], ("multiplier", number(c, "scale_factor", cw, 1.0), _spec(fn[0], cw)))
     return joints, couplers
 
 
 def _bodies(model_el):
     bodies = {}
-    for b in _children(model_el, "BodySet/objects"):
+    for b in children(model_el, "BodySet/objects"):
         where = f"Body {b.get('name')}"
-        inertia = _numbers(b, "inertia", 6, where, [0] * 6)
+        inertia = numbers(b, "inertia", 6, where, [0] * 6)
         Ixx, Iyy, Izz, Ixy, Ixz, Iyz = inertia
-        bodies[b.get("name")] = dict(mass=_number(b, "mass", where, 0.0), com=_numbers(b, "mass_center", 3, where, [0, 0, 0]),
+        bodies[b.get("name")] = dict(mass=number(b, "mass", where, 0.0), com=numbers(b, "mass_center", 3, where, [0, 0, 0]),
                                      inertia=np.array([[Ixx, Ixy, Ixz], [Ixy, Iyy, Iyz], [Ixz, Iyz, Izz]]),
-                                     wraps=_children(b, "WrapObjectSet/objects"))  # fmt: skip
+                                     wraps=children(b, "WrapObjectSet/objects"))  # fmt: skip
     return bodies
 
 
@@ -389,10 +340,10 @@ def _urdf(name, bodies, joints, link_from_body):
 
 
 # -- muscles ----------------------------------------------------------------------------
-def _quadrant(text, where):
+def _quadrant(value, where):
     """OpenSim's quadrant: None for ``all``, else ``(axis, sign)``."""
     try:
-        return parse_quadrant(text)
+        return parse_quadrant(value)
     except ValueError as exc:
         raise OsimError(f"{where}: {exc}") from None
 
@@ -401,21 +352,21 @@ def _wrap_object(el, body, link_from_body, where):
     """A :class:`Cylinder` or :class:`Ellipsoid` in link coordinates, or the reason it is not supported."""
     if el.tag not in ("WrapCylinder", "WrapEllipsoid", "WrapSphere"):
         return f"{el.tag} {NOT_YET}"
-    quadrant = _quadrant(_text(el, "quadrant", "all"), where)
+    quadrant = _quadrant(text(el, "quadrant", "all"), where)
     L = link_from_body[body]
-    R = L[:3, :3] @ body_fixed_xyz(_numbers(el, "xyz_body_rotation", 3, where, [0, 0, 0]))
-    t = L[:3, :3] @ _numbers(el, "translation", 3, where, [0, 0, 0]) + L[:3, 3]
+    R = L[:3, :3] @ body_fixed_xyz(numbers(el, "xyz_body_rotation", 3, where, [0, 0, 0]))
+    t = L[:3, :3] @ numbers(el, "translation", 3, where, [0, 0, 0]) + L[:3, 3]
     if el.tag == "WrapSphere":  # OpenSim's sphere path is the great circle: the ellipsoid's, radii equal
-        radius = _number(el, "radius", where)
+        radius = number(el, "radius", where)
         if not radius > 0:
             raise OsimError(f"{where}: radius must be > 0 m, got {radius}")
         return Sphere(el.get("name"), body, R, t, radius, quadrant)
     if el.tag == "WrapEllipsoid":
-        radii = _numbers(el, "dimensions", 3, where)
+        radii = numbers(el, "dimensions", 3, where)
         if not np.all(radii > 0):
             raise OsimError(f"{where}: dimensions must be > 0 m, got {radii}")
         return Ellipsoid(el.get("name"), body, R, t, radii, quadrant)
-    radius, length = _number(el, "radius", where), _number(el, "length", where, 1.0)
+    radius, length = number(el, "radius", where), number(el, "length", where, 1.0)
     if not radius > 0 or not length > 0:
         raise OsimError(f"{where}: radius and length must be > 0 m, got {radius}, {length}")
     return Cylinder(el.get("name"), body, R, t, radius, length, quadrant)
@@ -429,13 +380,13 @@ def _hill(m, where, source):
     def value(key, *tags):
         for tag in tags or (key,):
             if m.find(tag) is not None:
-                return _number(m, tag, where)
+                return number(m, tag, where)
         return MUSCLE_DEFAULTS[key]  # OpenSim's default: the file omits default values
 
     hill = {key: value(key, *tags) for key, tags in (("max_isometric_force", ()), ("optimal_fiber_length", ()), ("tendon_slack_length", ()),
                                                      ("pennation_angle", ("pennation_angle_at_optimal", "pennation_angle")), ("max_contraction_velocity", ()))}  # fmt: skip
     hill["source"] = f"OpenSim {m.tag} in {source}"
-    hill["passive_fiber_force"] = _text(m, "ignore_passive_fiber_force", "false").lower() != "true"
+    hill["passive_fiber_force"] = text(m, "ignore_passive_fiber_force", "false").lower() != "true"
     for key in ("max_isometric_force", "optimal_fiber_length", "tendon_slack_length"):
         if not hill[key] > 0:
             raise OsimError(f"{where}: {key} must be > 0, got {hill[key]}")
@@ -446,13 +397,13 @@ def _moving_point(pp, body, L, coordinates, where):
     """A ``MovingPathPoint``: x, y, z functions of one coordinate (constants where absent)."""
     names, specs = set(), []
     for k, axis in enumerate("xyz"):
-        fn = _children(pp, f"{axis}_location")
+        fn = children(pp, f"{axis}_location")
         if not fn:
             specs.append(("constant", 0.0))
             continue
         specs.append(_spec(fn[0], f"{where} {axis}_location"))
         if specs[-1][0] != "constant":
-            names.add(_body_of(_text(pp, f"socket_{axis}_coordinate") or _text(pp, f"{axis}_coordinate")))
+            names.add(body_of(text(pp, f"socket_{axis}_coordinate") or text(pp, f"{axis}_coordinate")))
     if len(names) != 1:
         raise OsimError(f"{where}: its location must move with exactly one coordinate ({NOT_YET} for {len(names)})")
     (name,) = names
@@ -464,10 +415,10 @@ def _moving_point(pp, body, L, coordinates, where):
 def _condition(pp, coordinates, where):
     """``(coordinate, lo, hi)`` of a ``ConditionalPathPoint``; ``True``/``False`` when its
     coordinate is locked (always on / never on at the default value)."""
-    name = _body_of(_text(pp, "socket_coordinate") or _text(pp, "coordinate"))
+    name = body_of(text(pp, "socket_coordinate") or text(pp, "coordinate"))
     if name not in coordinates:
         raise OsimError(f"{where}: its coordinate {name!r} is not a coordinate of the model")
-    lo, hi = _numbers(pp, "range", 2, where)
+    lo, hi = numbers(pp, "range", 2, where)
     locked, default = coordinates[name]
     if locked:
         return bool(lo - 1e-5 <= default <= hi + 1e-5)
@@ -477,10 +428,10 @@ def _condition(pp, coordinates, where):
 def _muscle(m, bodies, wrap_objects, link_from_body, unsupported_wraps, source, report, coordinates):
     where = f"{m.tag} {m.get('name')}"
     points = []
-    for pp in _children(m, "GeometryPath/PathPointSet/objects"):
+    for pp in children(m, "GeometryPath/PathPointSet/objects"):
         if pp.tag not in ("PathPoint", "ConditionalPathPoint", "MovingPathPoint"):
             raise OsimError(f"{where}: {pp.tag} {pp.get('name')} {NOT_YET} (PathPoint, ConditionalPathPoint and MovingPathPoint are)")
-        body = _body_of(_text(pp, "socket_parent_frame") or _text(pp, "body"))
+        body = body_of(text(pp, "socket_parent_frame") or text(pp, "body"))
         if body not in link_from_body:
             raise OsimError(f"{where}: path point {pp.get('name')} is on {body!r}, which is not a body of the model ({NOT_YET} for offset frames)")
         L = link_from_body[body]
@@ -489,19 +440,19 @@ def _muscle(m, bodies, wrap_objects, link_from_body, unsupported_wraps, source, 
             continue
         active = _condition(pp, coordinates, f"{where} {pp.tag} {pp.get('name')}") if pp.tag == "ConditionalPathPoint" else None
         if active is not False:
-            points.append(Point(body, L[:3, :3] @ _numbers(pp, "location", 3, where) + L[:3, 3], active=active or None))
+            points.append(Point(body, L[:3, :3] @ numbers(pp, "location", 3, where) + L[:3, 3], active=active or None))
     if len(points) < 2:
         raise OsimError(f"{where}: a path needs at least 2 path points, got {len(points)}")
     wraps = []
-    for pw in _children(m, "GeometryPath/PathWrapSet/objects"):
-        name = _text(pw, "wrap_object")
+    for pw in children(m, "GeometryPath/PathWrapSet/objects"):
+        name = text(pw, "wrap_object")
         if name not in wrap_objects:
             raise OsimError(f"{where}: PathWrap {pw.get('name')} names wrap object {name!r}, which no body has")
         el, body = wrap_objects[name]
-        if _text(el, "active", "true").lower() == "false":
+        if text(el, "active", "true").lower() == "false":
             report.append(("PathWrap", f"{m.get('name')}/{name}", "mapped", "inactive wrap object: ignored, as OpenSim does"))
             continue
-        cyl, method = _wrap_object(el, body, link_from_body, f"{el.tag} {name}"), _text(pw, "method", "hybrid").lower()
+        cyl, method = _wrap_object(el, body, link_from_body, f"{el.tag} {name}"), text(pw, "method", "hybrid").lower()
         if isinstance(cyl, Ellipsoid):  # the method is the PathWrap's; axial reuses the previous evaluation's points
             cyl = dataclasses.replace(cyl, method=method) if method in ELLIPSOID_METHODS else f"with PathWrap method {method!r} {NOT_YET} (hybrid and midpoint are)"
         if isinstance(cyl, str):
@@ -511,7 +462,7 @@ def _muscle(m, bodies, wrap_objects, link_from_body, unsupported_wraps, source, 
             continue
         if any(p.active for p in points):
             raise OsimError(f"{where}: wrap object {name} on a path with a ConditionalPathPoint {NOT_YET}")
-        lo, hi = (int(x) for x in _numbers(pw, "range", 2, where, [-1, -1]))
+        lo, hi = (int(x) for x in numbers(pw, "range", 2, where, [-1, -1]))
         start, end = (lo - 1 if lo >= 1 else 0), (hi - 1 if hi >= 1 else len(points) - 1)
         if not 0 <= start < end < len(points):
             raise OsimError(f"{where}: PathWrap {pw.get('name')} range {lo} {hi} is outside its {len(points)} points")
@@ -527,6 +478,24 @@ def _muscle(m, bodies, wrap_objects, link_from_body, unsupported_wraps, source, 
 
 
 # -- the model --------------------------------------------------------------------------
+def _markers(model, link_from_body, report):
+    """The ``MarkerSet``: (name, body, location in its link frame) per marker, file order."""
+    out = []
+    for mk in children(model, "MarkerSet/objects"):
+        where = f"{mk.tag} {mk.get('name')}"
+        if mk.tag != "Marker":
+            raise OsimError(f"{where}: only Marker is read in a MarkerSet")
+        body = body_of(text(mk, "socket_parent_frame") or text(mk, "body"))
+        if body not in link_from_body:
+            raise OsimError(f"{where}: it is on {body!r}, which is not a body of the model ({NOT_YET} for offset frames)")
+        if any(name == mk.get("name") for name, _, _ in out):
+            raise OsimError(f"{where}: two markers have this name")
+        L = link_from_body[body]
+        out.append((mk.get("name"), body, L[:3, :3] @ numbers(mk, "location", 3, where) + L[:3, 3]))
+        report.append(("Marker", mk.get("name"), "mapped", f"on {body} (for marker IK: Hand.from_osim, hand-ocp kinematics --osim)"))
+    return tuple(out)
+
+
 def _parse(path):
     path = Path(path)
     try:
@@ -557,7 +526,7 @@ def read(path, unsupported_wraps="error"):
     if unsupported_wraps not in ("error", "drop"):
         raise ValueError(f"unsupported_wraps must be 'error' or 'drop', got {unsupported_wraps!r}")
     path, model = _parse(path)
-    gravity = tuple(float(g) for g in _numbers(model, "gravity", 3, "Model", [0, -9.80665, 0]))
+    gravity = tuple(float(g) for g in numbers(model, "gravity", 3, "Model", [0, -9.80665, 0]))
     bodies, (joints, couplers) = _bodies(model), _joints(model)
     coords, cmap = _plan(joints, couplers)
     link_from_body = {"ground": np.eye(4)}
@@ -566,7 +535,7 @@ def read(path, unsupported_wraps="error"):
         if j["child"] in link_from_body or j["child"] not in bodies:
             raise OsimError(f"{j['type']} {j['name']}: child {j['child']!r} is ground, unknown or already has a parent joint (closed loops are {NOT_YET})")
         X = j["X_child"]
-        link_from_body[j["child"]] = _pose(X[:3, :3].T, -X[:3, :3].T @ X[:3, 3])
+        link_from_body[j["child"]] = pose(X[:3, :3].T, -X[:3, :3].T @ X[:3, 3])
         steps = [f"{st[0]} {st[2]} about {np.round(st[1], 6).tolist()}" for st in j["motion"] if st[0] != "fixed"]
         report.append((j["type"], j["name"], "mapped", "; ".join(steps) or "fixed"))
     missing = [b for b in bodies if b not in link_from_body]
@@ -578,7 +547,7 @@ def read(path, unsupported_wraps="error"):
     wrap_objects = {el.get("name"): (el, b) for b, data in bodies.items() for el in data["wraps"]}
     coordinate_info = {c["name"]: (c["locked"], c["default"]) for j in joints for c in j["coordinates"]}
     paths = []
-    for f in _children(model, "ForceSet/objects"):
+    for f in children(model, "ForceSet/objects"):
         if f.tag in MUSCLE_TYPES:
             paths.append(_muscle(f, bodies, wrap_objects, link_from_body, unsupported_wraps, path.name, report, coordinate_info))
         else:
@@ -594,4 +563,5 @@ def read(path, unsupported_wraps="error"):
         theta = cmap.theta(q)[[emitted.index(n) for n in order]]
         cmap = coordinate_map.CoordinateMap(cmap.names, cmap.lower, cmap.upper, ca.Function("theta", [q], [theta], ["q"], ["theta"]))
         report.append(("CoordinateSet", "", "mapped", f"{len(order)} joint angles as functions of {len(coords)} coordinates (splines, scales, couplers)"))
-    return Imported(model.get("name") or path.stem, urdf_text, tuple(paths), gravity, coords, tuple(report), cmap)
+    markers = _markers(model, link_from_body, report)
+    return Imported(model.get("name") or path.stem, urdf_text, tuple(paths), gravity, coords, tuple(report), cmap, markers)

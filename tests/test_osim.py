@@ -293,6 +293,8 @@ def _edited(tmp_path, old, new):
         ("<tendon_slack_length>0.098000000000000004</tendon_slack_length>", "<tendon_slack_length>nan</tendon_slack_length>", "TRIlat: <tendon_slack_length> needs 1 finite"),
         ("<ConstraintSet name=\"constraintset\">", "<ConstraintSet name=\"constraintset\"><objects><CoordinateCouplerConstraint name=\"c\"/></objects>", "CoordinateCouplerConstraint c: one independent coordinate, a dependent one"),
         ("<ConstraintSet name=\"constraintset\">", "<ConstraintSet name=\"constraintset\"><objects><PointConstraint name=\"p\"/></objects>", "PointConstraint p: constraints other than CoordinateCouplerConstraint are not supported yet"),
+        ("<Marker name=\"r_acromion\">", "<Marker name=\"r_radius_styloid\">", "Marker r_radius_styloid: two markers have this name"),
+        ("<socket_parent_frame>/bodyset/base</socket_parent_frame>\n\t\t\t\t\t<!--The fixed location", "<socket_parent_frame>/bodyset/base/offset</socket_parent_frame>\n\t\t\t\t\t<!--The fixed location", "Marker r_acromion: it is on 'offset'"),
     ],
 )
 def test_what_cannot_be_imported_is_refused_by_name(tmp_path, old, new, message):
@@ -301,6 +303,63 @@ def test_what_cannot_be_imported_is_refused_by_name(tmp_path, old, new, message)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             osim.read(path, unsupported_wraps="drop")
+
+
+
+@pytest.fixture(scope="module")
+def ik_ref():
+    return json.loads((SINGLE / "arm26_ik_reference.json").read_text())
+
+
+def test_the_marker_set_is_imported_where_opensim_places_its_markers(arm, ik_ref):
+    """arm26's MarkerSet (one marker on the base, one on each arm segment) at 100 postures of a
+    shoulder-elbow motion, against OpenSim 4.6's ``Marker.getLocationInGround``
+    (``tests/data/osim/make_ik_reference.py``)."""
+    assert [(m.name, m.body) for m in arm.marker_set] == [("r_acromion", "base"), ("r_humerus_epicondyle", "r_humerus"), ("r_radius_styloid", "r_ulna_radius_hand")]
+    assert [m.name for m in arm.marker_set] == ik_ref["markers"]
+    X = arm.marker_positions(np.array(ik_ref["q_true_rad"]))
+    assert np.abs(X - np.array(ik_ref["markers_true_m"])).max() <= 1e-12  # m: rounding of 0.3 m chains
+    rows = [r for r in arm.import_report if r[0] == "Marker"]
+    assert [r[1] for r in rows] == ik_ref["markers"] and all(r[2] == "mapped" for r in rows)
+
+
+def test_marker_ik_in_the_ground_frame_equals_opensims_inverse_kinematics(arm, ik_ref):
+    """The markers with a seeded 2 mm error, written as a TRC by OpenSim's TRCFileAdapter and
+    solved by its InverseKinematicsTool (weights 1, accuracy 1e-10): both minimise the same
+    sum of squared marker errors, so they must find the same angles. 1e-7 rad moves a marker
+    0.3 m from its joint by 30 nm (measured: frame mode 3.3e-9 rad, trajectory mode with its
+    default smoothness 1e-10, 3.7e-8 rad)."""
+    from hand_ocp import io
+    from hand_ocp.kinematics import MarkerData
+
+    names, X, rate, start = io.read_markers(SINGLE / "arm26_ik_markers.trc")
+    assert names == ik_ref["markers"] and rate == ik_ref["rate_hz"] and X.shape == (100, 3, 3)
+    q_ik, q_true = np.array(ik_ref["q_opensim_ik_rad"]), np.array(ik_ref["q_true_rad"])
+    assert np.abs(q_ik - q_true).max() > 1e-2  # the noise moved OpenSim's answer: the comparison is not the trivial one
+    for mode in ("frame", "trajectory"):
+        res = arm.markers_to_angles(MarkerData(names, X, rate, start), mode=mode)
+        assert np.abs(res.q - q_ik).max() <= 1e-7, mode
+    cost = lambda q: ((arm.marker_positions(q) - X) ** 2).sum(axis=(1, 2))  # noqa: E731  m^2
+    res = arm.markers_to_angles(MarkerData(names, X, rate, start), mode="frame")
+    assert np.all(cost(res.q) <= cost(q_ik) + 1e-15)  # no worse than OpenSim's optimum anywhere
+    assert np.array_equal(res.base_pose, np.tile(np.eye(4), (100, 1, 1)))  # the model's ground is the laboratory frame
+    with pytest.raises(ValueError, match="no BH cluster: use method='optimal'"):
+        arm.markers_to_angles(MarkerData(names, X, rate, start), method="thesis")
+    with pytest.raises(ValueError, match="estimate_base=True"):
+        arm.markers_to_angles(MarkerData(names, X, rate, start), estimate_base=True)
+
+
+def test_the_kinematics_command_takes_an_osim_model_and_its_markers(tmp_path, ik_ref):
+    from hand_ocp import io
+    from hand_ocp.cli import main
+
+    out = tmp_path / "ik"
+    assert main(["kinematics", "--osim", str(ARM26), "--markers", str(SINGLE / "arm26_ik_markers.trc"), "--mode", "frame", "--out", str(out)]) == 0
+    _, q, missing = io.read_motion(out.with_suffix(".mot"), ik_ref["coordinates"])
+    assert not missing
+    # the .mot holds degrees with 8 decimals (5e-9 deg, 1e-10 rad), beside the solvers' 3.3e-9 rad
+    assert np.abs(q - np.array(ik_ref["q_opensim_ik_rad"])).max() <= 1e-7
+    assert main(["kinematics", "--osim", str(ARM26), "--markers", str(SINGLE / "arm26_ik_markers.trc"), "--method", "thesis", "--out", str(tmp_path / "t")]) == 2
 
 
 def test_an_unsupported_wrap_is_an_error_unless_dropped_and_bad_files_are_one_line_errors(tmp_path):
@@ -605,7 +664,8 @@ def test_reserves_take_opensims_optimal_force_and_bounds_per_dof(arm):
 def test_a_multi_axis_custom_joint_written_by_opensim_equals_opensim():
     """custom_joints.osim, written by OpenSim's printToXML (tests/data/osim/make_custom_joints.py):
     a CustomJoint with two rotations (one with an intercept), a constant twist and constant
-    translations, offset frames, a PinJoint, a locked PinJoint, default muscle values omitted."""
+    translations, offset frames, a PinJoint, a locked PinJoint, default muscle values omitted,
+    a marker on every body."""
     ref = json.loads((SINGLE / "custom_joints_reference.json").read_text())
     model = Hand.from_osim(SINGLE / "custom_joints.osim")
     assert model.joint_names == ref["coordinates"] == ["mcp_flex", "mcp_abd", "pip_coord_0"]  # dip is locked
@@ -623,6 +683,9 @@ def test_a_multi_axis_custom_joint_written_by_opensim_equals_opensim():
     # the lengths and -dl/dq above include its motion
     moving = next(p for p in model.muscle_paths[1].points if p.functions)
     assert moving.coordinate == "pip_coord_0" and np.linalg.norm(moving.local(1.2) - moving.local(0.0)) > 2e-3
+    # a marker on ground and one on each body, whose link frames are offset child frames
+    assert [m.name for m in model.marker_set] == ref["markers"]
+    assert np.abs(model.marker_positions(q) - np.array(ref["markers_m"])).max() <= 1e-12  # m: rounding of 0.1 m chains
 
 
 @pytest.mark.parametrize("name, coordinates", [("universal", ["shoulder_coord_0", "shoulder_coord_1", "elbow_coord_0"]),
@@ -836,6 +899,8 @@ def test_import_osim_writes_files_that_load_as_the_same_model(tmp_path, capsys, 
     assert np.abs(files.moment_arms(q) - direct.moment_arms(q)).max() <= 1e-12
     assert np.abs(files.joint_torque(q, v, a) - direct.joint_torque(q, v, a)).max() <= 1e-12
     np.testing.assert_array_equal(files.hill_parameters.tendon_slack_length, direct.hill_parameters.tendon_slack_length)
+    markers = [line for line in (out / "import_report.md").read_text().splitlines() if line.startswith("| Marker |")]
+    assert len(markers) == len(direct.marker_set) and all("| not written |" in line for line in markers)  # the files carry no markers, and say so
 
 
 def test_import_osim_refuses_joint_angles_that_are_functions_of_the_coordinates(tmp_path, capsys):

@@ -9,6 +9,10 @@ Both estimators share one marker set (Fig 2.7), one {BH} per frame from the BH c
     :mod:`hand_ocp.kinematics.optimal`: weighted marker least squares with joint limits, per
     frame or over the whole trajectory with a smoothness term, warm-started from the thesis
     method.
+
+A model whose marker set has no BH cluster (an OpenSim model's ``MarkerSet``,
+:meth:`hand_ocp.Hand.from_osim`) is solved in its own ground frame, which is then the
+laboratory frame, as OpenSim's inverse kinematics does: optimal method only, no {BH}.
 """
 
 from __future__ import annotations
@@ -42,14 +46,15 @@ def _gaps(mask_missing):
     return runs
 
 
-def markers_to_angles(hand, markers, method="optimal", marker_set=None, mode="trajectory", smoothness=1e-10, weights=None, marker_map=None, thickness=None, bt_reference=None, d_fit_degree=2, estimate_base=True, locked=(), max_iter=300, progress=None):
+def markers_to_angles(hand, markers, method="optimal", marker_set=None, mode="trajectory", smoothness=1e-10, weights=None, marker_map=None, thickness=None, bt_reference=None, d_fit_degree=2, estimate_base=None, locked=(), max_iter=300, progress=None):
     """Joint angles from marker trajectories.
 
     Parameters
     ----------
     hand : Hand
     markers : MarkerData
-        World positions, m; must contain the BH cluster (BH0, BHx, BHy) in every frame.
+        World positions, m; must contain the BH cluster (BH0, BHx, BHy) in every frame, unless
+        the marker set has none (a model in its ground frame, such as an OpenSim model's).
     method : {"optimal", "thesis"}
         ``"thesis"``: the surface-to-skeleton mapping of Algorithm 2.2 (closed form, see
         :func:`thesis_inverse`); the angles that need a missing marker are NaN in those
@@ -67,9 +72,10 @@ def markers_to_angles(hand, markers, method="optimal", marker_set=None, mode="tr
         Thesis method: frames of the reference posture for {BT} (default: all frames).
     d_fit_degree : int or None
         Thesis method: degree of the ``d_k(q_k)`` polynomials (None: no fit).
-    estimate_base : bool
-        Optimal method: refine {BH} of every frame with all base-fixed markers (default) or
-        keep the BH-cluster frame of Algorithm 2.1.
+    estimate_base : bool, optional
+        Optimal method: refine {BH} of every frame with all base-fixed markers (the default on
+        a hand) or keep the BH-cluster frame of Algorithm 2.1. A model in its ground frame has
+        no {BH} to refine (default False; True is refused).
     locked : sequence of str
         Optimal method: joints held at zero (reduced models).
     max_iter : int
@@ -87,13 +93,22 @@ def markers_to_angles(hand, markers, method="optimal", marker_set=None, mode="tr
     if mode not in ("trajectory", "frame"):
         raise ValueError(f"mode must be 'trajectory' or 'frame', got {mode!r}")
     marker_set = hand.marker_set if marker_set is None else marker_set
-    names, X, known = _checked_markers(hand, markers, marker_map, marker_set)
+    ground = not set(BH_CLUSTER) <= {m.name for m in marker_set}
+    if ground and method == "thesis":
+        raise ValueError("the thesis method (Algorithm 2.2) needs a hand's Fig 2.7 markers; this model's markers have no BH cluster: use method='optimal'")
+    if ground and estimate_base:
+        raise ValueError("estimate_base=True refines {BH} from the BH cluster; this model's markers have none (it is solved in its ground frame)")
+    estimate_base = not ground if estimate_base is None else estimate_base
+    names, X, known = _checked_markers(hand, markers, marker_map, marker_set, ground)
     tic = time.perf_counter()
     used = [known[n] for n in names]
     idx = {n: i for i, n in enumerate(names)}
-    bh0 = known["BH0"].position if known["BH0"].body == "hand_base" else np.zeros(3)
-    base = base_pose_from_cluster(X[:, idx["BH0"]], X[:, idx["BHx"]], X[:, idx["BHy"]], bh0)
-    X_bh = np.einsum("tij,tnj->tni", base[:, :3, :3].transpose(0, 2, 1), X - base[:, None, :3, 3])
+    if ground:  # the model's ground is the laboratory frame
+        base, X_bh = np.tile(np.eye(4), (X.shape[0], 1, 1)), X
+    else:
+        bh0 = known["BH0"].position if known["BH0"].body == "hand_base" else np.zeros(3)
+        base = base_pose_from_cluster(X[:, idx["BH0"]], X[:, idx["BHx"]], X[:, idx["BHy"]], bh0)
+        X_bh = np.einsum("tij,tnj->tni", base[:, :3, :3].transpose(0, 2, 1), X - base[:, None, :3, 3])
     mask = ~np.isnan(X_bh).any(axis=2)
     never = [n for i, n in enumerate(names) if not mask[:, i].any()]
     if never and method == "optimal":
@@ -101,7 +116,7 @@ def markers_to_angles(hand, markers, method="optimal", marker_set=None, mode="tr
                          "remove them from the file, or use method='thesis', which leaves the angles that need them NaN")  # fmt: skip
     t = markers.t
     thesis = None
-    if method == "thesis" or set(BT_CLUSTER) <= set(known):
+    if not ground and (method == "thesis" or set(BT_CLUSTER) <= set(known)):
         try:
             thesis = thesis_inverse(hand, X_bh, names, thickness=thickness, bt_reference=bt_reference, d_fit_degree=d_fit_degree, marker_set=marker_set)
         except ValueError:
@@ -130,10 +145,10 @@ def markers_to_angles(hand, markers, method="optimal", marker_set=None, mode="tr
     return KinematicsResult(t, q, names, error, X_hat, base, status, timing, method, **extras)
 
 
-def _checked_markers(hand, markers, marker_map, marker_set):
+def _checked_markers(hand, markers, marker_map, marker_set, ground=False):
     """``(names, positions (T, n, 3), {name: Marker})`` after every check of the input."""
     base_joint = [f.parentJoint for f in hand.pinocchio_model.frames if f.name == "hand_base"]
-    if base_joint != [0]:
+    if not ground and base_joint != [0]:
         raise ValueError("markers_to_angles works on hand models whose base link is {BH} ('hand_base'), such as Hand.default(); "
                          "the upper-limb model would also need the arm's markers")  # fmt: skip
     names = list(markers.names)
@@ -153,7 +168,7 @@ def _checked_markers(hand, markers, marker_map, marker_set):
         raise ValueError(f"marker positions must have shape (T, {len(names)}, 3), got {X.shape}")
     if np.isinf(X).any():
         raise ValueError("marker positions contain inf")
-    for name in BH_CLUSTER:
+    for name in () if ground else BH_CLUSTER:
         if name not in names:
             raise ValueError(f"marker {name} of the hand-base cluster is missing (needed for {{BH}}, Algorithm 2.1)")
         bad = np.nonzero(np.isnan(X[:, names.index(name)]).any(axis=1))[0]
@@ -173,7 +188,7 @@ def _thesis_result(hand, thesis, used, names, mask):
     X_hat = np.stack([ch.point(fk, m.body, m.position) for m in used], axis=1)
     lost = np.isnan(q).any(axis=1)
     status = ["gap: " + ",".join(n for i, n in enumerate(names) if not mask[k, i]) if lost[k] else "ok" for k in range(q.shape[0])]
-    lo, hi = hand.pinocchio_model.lowerPositionLimit, hand.pinocchio_model.upperPositionLimit
+    lo, hi = hand.limits
     with np.errstate(invalid="ignore"):
         outside = (q < lo - RANGE_TOLERANCE) | (q > hi + RANGE_TOLERANCE)
     rom = {n: np.nonzero(outside[:, j])[0] for j, n in enumerate(hand.joint_names) if outside[:, j].any()}

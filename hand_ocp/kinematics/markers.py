@@ -96,7 +96,7 @@ class KinematicsResult:
         Model marker positions ``X_hat_i`` in {BH}, m (also where the measurement was missing;
         NaN where the thesis method has no angles for the marker's bone).
     base_pose : numpy.ndarray, shape (T, 4, 4)
-        ``W_T_BH``: from the BH cluster (Algorithm 2.1), refined by the optimal method when ``estimate_base``.
+        ``W_T_BH``: from the BH cluster (Algorithm 2.1), refined by the optimal method when ``estimate_base``; the identity for a model in its ground frame (no BH cluster).
     status : list of str
         Per frame: IPOPT's return status (optimal) or ``"ok"`` / ``"gap: <markers>"`` (thesis).
     timing : dict

@@ -61,8 +61,8 @@ def _marker_problem(hand, markers, estimate_base, locked):
     cost = ca.Function("marker_cost", [zs, Xm, Wm], [ca.sum2(Wm * ca.sum1(residual**2))])
     weighted = ca.Function("marker_residual", [zs, Xm, Wm], [ca.vec(ca.repmat(ca.sqrt(Wm), 3, 1) * residual)])
     base_lo = [-CAYLEY_BOUND] * 3 + [-SHIFT_BOUND] * 3
-    lo = np.concatenate([hand.pinocchio_model.lowerPositionLimit, base_lo])[: nq + nb]
-    hi = np.concatenate([hand.pinocchio_model.upperPositionLimit, np.negative(base_lo)])[: nq + nb]
+    lo = np.concatenate([hand.limits[0], base_lo])[: nq + nb]
+    hi = np.concatenate([hand.limits[1], np.negative(base_lo)])[: nq + nb]
     for name in locked:
         lo[hand.joint_names.index(name)] = hi[hand.joint_names.index(name)] = 0.0
     return _MarkerProblem(nq + nb, n, lo, hi, weighted, cost)

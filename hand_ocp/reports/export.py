@@ -112,7 +112,8 @@ def write_osim_import(imported, source, out):
         raise ValueError(f"{Path(source).name}: its joint angles are functions of its coordinates (splines, scaled functions, couplers); "
                          "a URDF and a muscle file cannot carry that: use Hand.from_osim or --osim directly")  # fmt: skip
     header = f"Imported from {Path(source).name} by hand-ocp import-osim (docs/osim.md).\nimport_report.md lists what was mapped, approximated or dropped."
-    rows = ["| element | name | status | detail |", "|---|---|---|---|"] + [f"| {k} | {n} | {st} | {d} |" for k, n, st, d in imported.report]
+    report = [(k, n, "not written", "markers have no place in a URDF or a muscle file: use --osim for marker IK") if k == "Marker" else (k, n, st, d) for k, n, st, d in imported.report]
+    rows = ["| element | name | status | detail |", "|---|---|---|---|"] + [f"| {k} | {n} | {st} | {d} |" for k, n, st, d in report]
     files = {"model.urdf": imported.urdf_text, "muscles.toml": muscle_file.dumps_v2(imported.paths, imported.gravity, header=header),
              "import_report.md": f"# Import of {Path(source).name}\n\n" + "\n".join(rows) + "\n"}  # fmt: skip
     with io.atomic_directory(out) as tmp:

@@ -126,13 +126,14 @@ def kinematics_summary(res, X):
     """Marker-IK result as text: RMS and max E_i per marker (mm), missing frames, gaps, singular
     frames and angles outside the range of motion (``X``: the measured markers (T, n, 3))."""
     from_thesis = res.method == "thesis"
-    lines = [f"{'marker':<6} {'RMS E_i [mm]':>12} {'max E_i [mm]':>12} {'missing frames':>15}"]
+    w = max([6] + [len(n) for n in res.marker_names])
+    lines = [f"{'marker':<{w}} {'RMS E_i [mm]':>12} {'max E_i [mm]':>12} {'missing frames':>15}"]
     for i, name in enumerate(res.marker_names):
         e = res.marker_error[:, i]
         seen = np.isfinite(e)
         rms = np.sqrt(np.mean(e[seen] ** 2)) * 1e3 if seen.any() else float("nan")
         mx = np.max(e[seen]) * 1e3 if seen.any() else float("nan")
-        lines.append(f"{name:<6} {rms:12.3f} {mx:12.3f} {int(np.isnan(X[:, i]).any(axis=1).sum()):15d}")
+        lines.append(f"{name:<{w}} {rms:12.3f} {mx:12.3f} {int(np.isnan(X[:, i]).any(axis=1).sum()):15d}")
     for name, runs in res.gaps.items():
         lines.append(f"gap: {name} missing in frames " + ", ".join(f"{a}-{b - 1}" for a, b in runs) + (" (the angles that need it are NaN there in the .mot)" if from_thesis else " (bridged)"))
     for code, frames in res.singular.items():

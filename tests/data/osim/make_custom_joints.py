@@ -14,10 +14,12 @@ A finger-like chain written by OpenSim itself (``Model.printToXML``):
 * ``pip`` (``PinJoint``, ``proximal`` to ``middle``), offset frames;
 * ``dip`` (``PinJoint``, ``middle`` to ``distal``), its coordinate locked at 0.3 rad;
 * three muscles over the chain, via points on every body; the flexor has a
-  ``ConditionalPathPoint`` on the proximal phalanx, on the path for PIP flexion in [0.8, 1.8] rad.
+  ``ConditionalPathPoint`` on the proximal phalanx, on the path for PIP flexion in [0.8, 1.8] rad;
+* a marker on ground and one on each body (whose link frames are the offset child frames).
 
-The reference: lengths and ``-dl/dq`` (central differences, h = 1e-6) at 200 seeded postures,
-and inverse dynamics (gravity on, muscles off) at 5 seeded states.
+The reference: lengths, ``-dl/dq`` (central differences, h = 1e-6) and the markers' ground
+locations at 200 seeded postures, and inverse dynamics (gravity on, muscles off) at 5 seeded
+states.
 """
 
 import json
@@ -82,6 +84,9 @@ def build():
             frame = m.getGround() if body == "ground" else bodies[body]
             mus.addNewPathPoint(f"{name}-P{k + 1}", frame, osim.Vec3(*loc))
         m.addForce(mus)
+    for name, body, loc in (("knuckle", "ground", (0.07, 0.02, 0.0)), ("proximal_dorsum", "proximal", (0.02, 0.01, 0.002)),
+                            ("middle_dorsum", "middle", (0.012, 0.008, -0.001)), ("nail", "distal", (0.01, 0.005, 0.0))):
+        m.addMarker(osim.Marker(name, m.getGround() if body == "ground" else bodies[body], osim.Vec3(*loc)))
     m.finalizeConnections()
     return m
 
@@ -132,6 +137,12 @@ def reference(path, seed, n=200):
 
     Q = rng.uniform(lo, hi, size=(n, len(coords)))
     L = [lengths(q).tolist() for q in Q]
+    ms = model.getMarkerSet()
+    markers = [ms.get(i) for i in range(ms.getSize())]
+    M = []
+    for q in Q:
+        lengths(q)
+        M.append([mk.getLocationInGround(state).to_numpy().tolist() for mk in markers])
     FD = []
     for q in Q:
         cols = [-(lengths(q + H * e) - lengths(q - H * e)) / (2 * H) for e in np.eye(len(coords))]
@@ -155,7 +166,8 @@ def reference(path, seed, n=200):
         ID["udot_rad_s2"].append(ud.tolist())
         ID["tau"].append([tau.get(_u_index(model, state, c)) for c in coords])
     return {"source": f"OpenSim {osim.__version__}, {Path(path).name}", "coordinates": [c.getName() for c in coords], "muscles": [mu.getName() for mu in muscles],
-            "q_rad": Q.tolist(), "lengths_m": L, "fd_minus_dl_dq_m": FD, "fd_step": H, "inverse_dynamics": ID}
+            "q_rad": Q.tolist(), "lengths_m": L, "fd_minus_dl_dq_m": FD, "fd_step": H, "inverse_dynamics": ID,
+            "markers": [mk.getName() for mk in markers], "markers_m": M}
 
 
 def main():
