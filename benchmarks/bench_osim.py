@@ -10,7 +10,11 @@ Measured in one run:
   (muscle x coordinate), with the default hand's per-entry cost beside them; arm26 has all
   four wrap objects, TRIlong over three at once (OpenSim's rounds), BIClong over an ellipsoid;
 * ``dependent.osim`` (joint angles that are splines and polynomials of 3 coordinates, a
-  coupler): import, lengths and moment arms per entry, inverse dynamics per state.
+  coupler): import, lengths and moment arms per entry, inverse dynamics per state;
+* marker IK with arm26's MarkerSet on the 100-frame TRC of ``tests/data/osim/arm26_ik_markers.trc``
+  (a realistic noise of 2 mm), trajectory mode (one NLP) and frame mode (one IPOPT call per
+  frame), second calls. OpenSim 4.6's ``InverseKinematicsTool`` reports 51 ms for the same
+  100 frames (its log, ``tests/data/osim/make_ik_reference.py``; run in its own process).
 """
 
 from __future__ import annotations
@@ -74,6 +78,16 @@ def main(argv=None):
           f"{1e6 * seconds / len(q_dep):.1f} us per posture ({1e9 * per_entry:.0f} ns per entry); inverse dynamics {1e6 * rnea / len(q_dep):.1f} us per state")  # fmt: skip
     summary["dependent.osim lengths+moment arms"] = (f"{1e9 * per_entry:.0f} ns/entry", "")
     summary["dependent.osim inverse dynamics"] = (f"{1e6 * rnea / len(q_dep):.1f} us/state", "")
+    from hand_ocp import io
+    from hand_ocp.kinematics import MarkerData
+
+    names, X, rate, t0 = io.read_markers(REFERENCE.parent / "arm26_ik_markers.trc")
+    trial = MarkerData(names, X, rate, t0)
+    for mode in ("trajectory", "frame"):
+        arm.markers_to_angles(trial, mode=mode)  # the first call builds the NLP
+        seconds, _ = median_time(lambda mode=mode: arm.markers_to_angles(trial, mode=mode), repeats=3)
+        print(f"arm26 marker IK, {len(X)} frames (TRC, 2 mm noise), {mode} mode: {1e3 * seconds:.0f} ms ({1e3 * seconds / len(X):.2f} ms/frame; OpenSim's IK tool: 0.51 ms/frame)")
+        summary[f"arm26 marker IK, {mode} mode, 100 frames"] = (f"{1e3 * seconds:.0f} ms", "")
     return summary
 
 

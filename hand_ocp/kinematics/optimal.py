@@ -184,8 +184,9 @@ def solve_optimal(hand, markers, X_bh, mask, t, weights=None, smoothness=1e-10, 
     if q0 is not None:
         z_init[:, : hand.nq] = np.asarray(q0, float)
     z_init = np.clip(z_init, prob.lower, prob.upper)
-    if mode == "frame":
-        Z, status = _solve_frames(prob, X, Wv, z_init, opts, warm=q0 is not None, progress=progress)
+    if mode == "frame":  # small NLPs one after another: the adaptive barrier takes half the iterations
+        frame_opts = {**opts, "ipopt": {**ipopt, "mu_strategy": "adaptive"}}
+        Z, status = _solve_frames(prob, X, Wv, z_init, frame_opts, warm=q0 is not None, progress=progress)
     else:
         Z, status = _solve_trajectory(prob, X, Wv, t, z_init, opts, smoothness, progress)
     B = _base_correction(Z, hand.nq) if estimate_base else np.tile(np.eye(4), (T, 1, 1))
