@@ -418,12 +418,12 @@ def path_polyline(path, placements, angle=None, samples=12):
     -------
     casadi.SX, shape (3, n_points + samples n_obstacles)
         m, in the base frame, in path order. A path over several OpenSim wrap objects:
-        (3, n_points + 2 n_wraps), its points and tangent points with chords between
-        (:func:`hand_ocp.opensim_multiwrap.path_points`).
+        (3, samples (n_points + 2 n_wraps)), its points and each wrap's surface part as
+        OpenSim draws them (:func:`hand_ocp.opensim_multiwrap.path_points`).
     """
     X = [point_in_world(pt, placements, angle) for pt in path.points]
     if len(path.wraps) > 1:
-        return opensim_multiwrap.path_points(X, path.wraps, placements)
+        return opensim_multiwrap.path_points(X, path.wraps, placements, samples)
     if path.wraps or any(pt.active is not None for pt in path.points):
         on = _active_flags(path, angle)
         return opensim_wrapping.path_polyline(X, on, (path.wraps[0], placements) if path.wraps else None, samples)

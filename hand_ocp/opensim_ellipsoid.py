@@ -358,3 +358,8 @@ class Ellipsoid:
     def arc(self, P, S, samples):
         """(3, samples) points of the wrapped path's surface part, {W}."""
         return ellipsoid_arc(P, S, self.radii, self.quadrant, self.method, samples)
+
+    def surface(self, P, S, r1, r2, samples):
+        """(3, samples) points of the surface part of :meth:`wrap`'s result, {W}: :meth:`arc`
+        (its ends are :meth:`wrap`'s tangent points ``r1``, ``r2``)."""
+        return self.arc(P, S, samples)

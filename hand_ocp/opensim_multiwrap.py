@@ -51,14 +51,15 @@ def _round_fun(obstacles, ranges, n_points, order):
     The state ``V`` holds ``M = n_points + 2 n`` slots (in use from the front): location (3),
     cached ground location (3), tag (fixed point ``k``: ``-(k + 1)``; tangent point of object
     ``w``: ``w``; empty: :data:`EMPTY`) and surface length; then per object the cached ground
-    locations of its two tangent points and whether they are set; then the round's length and
-    each position's result code. ``G`` holds each object's body placement ``(p, R)``.
+    locations of its two tangent points, whether they are set, and the ends and tangent points
+    (in {W}) of the segment it wrapped last (for drawing its surface part); then the round's
+    length and each position's result code. ``G`` holds each object's body placement ``(p, R)``.
     """
     n = len(obstacles)
     M = n_points + 2 * n
     V = ca.SX.sym("V", _size(n_points, n))
     G = ca.SX.sym("G", 12 * n)
-    x, xs, tag, arc, cache, has = _unpack(V, n_points, n)
+    x, xs, tag, arc, cache, has, seg = _unpack(V, n_points, n)
     frames = [(G[12 * w : 12 * w + 3], ca.reshape(G[12 * w + 3 : 12 * w + 12], 3, 3)) for w in range(n)]
     results = [ca.SX(0)] * n
     for position, w in enumerate(order):
@@ -80,27 +81,29 @@ def _round_fun(obstacles, ranges, n_points, order):
         e_slot = sum(ca.if_else(tag[i] == -(end + 1), i, 0) for i in range(M))
         # 3. every segment in the range, in order: the first mandatory wrap, else the least lengthening
         done, best_j, best_change = ca.SX(0), ca.SX(-1), ca.SX(np.inf)
-        best = (ca.SX(0), ca.SX.zeros(3), ca.SX.zeros(3))
+        best = (ca.SX(0), ca.SX.zeros(3), ca.SX.zeros(3), ca.SX.zeros(12))
         result = ca.SX(0)
         # with its own points removed at most M - 2 slots are in use, and the range's last point is
         # at most 2 (n - 1) slots after its place among the fixed points
         for j in range(start, min(M - 3, end + 2 * (n - 1))):
             same = ca.logic_and(ca.logic_and(tag[j] >= 0, tag[j + 1] >= 0), tag[j] == tag[j + 1])
             tried = ca.logic_and(ca.logic_and(j >= s_slot, j < e_slot), ca.logic_and(ca.logic_not(same), ca.logic_not(done)))
-            code, length, r1, r2 = ob.wrap(to_W(x[j]), to_W(x[j + 1]))
+            P, S = to_W(x[j]), to_W(x[j + 1])
+            code, length, r1, r2 = ob.wrap(P, S)
             R1, R2 = from_W(r1), from_W(r2)
             change = ca.norm_2(xs[j] - R1) + length + ca.norm_2(R2 - xs[j + 1]) - ca.norm_2(xs[j] - xs[j + 1])
             take = ca.logic_and(tried, ca.logic_or(code == 2, ca.logic_and(code == 1, change < best_change)))
             best_j = ca.if_else(take, j, best_j)
             best_change = ca.if_else(ca.logic_and(take, code == 1), change, best_change)
-            best = tuple(ca.if_else(take, a, b) for a, b in zip((length, R1, R2), best))
+            best = tuple(ca.if_else(take, a, b) for a, b in zip((length, R1, R2, ca.vertcat(P, S, r1, r2)), best))
             result = ca.if_else(tried, code, result)
             done = ca.logic_or(done, ca.logic_and(tried, code == 2))
         results[position] = result
         # 4. insert the tangent points after slot best_j; their cached ground locations are
         #    those of the first round they were on the path
-        length, R1, R2 = best
+        length, R1, R2, ends = best
         wrapped = best_j >= 0
+        seg[w] = ca.if_else(wrapped, ends, seg[w])
         C1 = ca.if_else(has[w], cache[w][0], R1)
         C2 = ca.if_else(has[w], cache[w][1], R2)
         cache[w] = (ca.if_else(wrapped, C1, cache[w][0]), ca.if_else(wrapped, C2, cache[w][1]))
@@ -118,7 +121,7 @@ def _round_fun(obstacles, ranges, n_points, order):
     for i in range(M - 1):
         on_surface = ca.logic_and(tag[i] >= 0, tag[i] == tag[i + 1])
         total += ca.if_else(tag[i + 1] == EMPTY, 0, ca.if_else(on_surface, arc[i + 1], ca.norm_2(xs[i + 1] - xs[i])))
-    V_out = _pack(x, xs, tag, arc, cache, has, total, results)
+    V_out = _pack(x, xs, tag, arc, cache, has, seg, total, results)
     name = "opensim_wrap_round_" + "_".join(str(w) for w in order)
     return ca.Function(name, [V, G], [V_out], ["V", "G"], ["V_next"])
 
@@ -136,9 +139,14 @@ def _removed(x, xs, tag, arc, w):
     return (list(col) for col in zip(*out))
 
 
+#: Per object in the path state: two cached tangent points (6), set (1), the last wrapped
+#: segment's ends and tangent points in {W} (12).
+PER_OBJECT = 19
+
+
 def _size(n_points, n):
     M = n_points + 2 * n
-    return 8 * M + 7 * n + 1 + n
+    return 8 * M + PER_OBJECT * n + 1 + n
 
 
 def _unpack(V, n_points, n):
@@ -148,19 +156,21 @@ def _unpack(V, n_points, n):
     tag = [V[6 * M + i] for i in range(M)]
     arc = [V[7 * M + i] for i in range(M)]
     base = 8 * M
-    cache = [(V[base + 7 * w : base + 7 * w + 3], V[base + 7 * w + 3 : base + 7 * w + 6]) for w in range(n)]
-    has = [V[base + 7 * w + 6] for w in range(n)]
-    return x, xs, tag, arc, cache, has
+    at = [base + PER_OBJECT * w for w in range(n)]
+    cache = [(V[k : k + 3], V[k + 3 : k + 6]) for k in at]
+    has = [V[k + 6] for k in at]
+    seg = [V[k + 7 : k + 19] for k in at]
+    return x, xs, tag, arc, cache, has, seg
 
 
-def _pack(x, xs, tag, arc, cache, has, total, results):
+def _pack(x, xs, tag, arc, cache, has, seg, total, results):
     parts = list(x) + list(xs) + [ca.vertcat(*tag), ca.vertcat(*arc)]
-    for c, h in zip(cache, has):
-        parts += [c[0], c[1], h]
+    for c, h, e in zip(cache, has, seg):
+        parts += [c[0], c[1], h, e]
     return ca.vertcat(*parts, total, *results)
 
 
-def _path_fun(obstacles, ranges, n_points):
+def _path_fun(obstacles, ranges, n_points, samples):
     n = len(obstacles)
     M = n_points + 2 * n
     X = ca.MX.sym("X", 3, n_points)
@@ -168,7 +178,7 @@ def _path_fun(obstacles, ranges, n_points):
     # the path's fixed points in their slots, the rest empty
     x = [X[:, i] if i < n_points else ca.MX.zeros(3) for i in range(M)]
     tag = [-(i + 1) if i < n_points else EMPTY for i in range(M)]
-    V = ca.vertcat(*x, *x, ca.DM(tag), ca.MX.zeros(M), ca.MX.zeros(7 * n + 1 + n))
+    V = ca.vertcat(*x, *x, ca.DM(tag), ca.MX.zeros(M), ca.MX.zeros(PER_OBJECT * n + 1 + n))
     first = _round_fun(obstacles, ranges, n_points, tuple(range(n)))
     V = first(V, G)
     res = _size(n_points, n) - n
@@ -186,11 +196,42 @@ def _path_fun(obstacles, ranges, n_points):
         V = later(ca.if_else(stopped, 2, swap), V, G)
         stopped = ca.logic_or(stopped, ca.fabs(V[res - 1] - length) < CONVERGED)
         length = V[res - 1]
-    # the path's points as drawn: the cached ground locations, empty slots at the last point
-    drawn = [V[3 * M : 3 * M + 3]]
-    for i in range(1, M):
-        drawn.append(ca.if_else(V[6 * M + i] == EMPTY, drawn[-1], V[3 * M + 3 * i : 3 * M + 3 * i + 3]))
-    return ca.Function("opensim_multiwrap_path", [X, G], [length, ca.horzcat(*drawn)], ["X", "G"], ["length", "points"], {"never_inline": True})
+    if not samples:
+        return ca.Function("opensim_multiwrap_path", [X, G], [length], ["X", "G"], ["length"], {"never_inline": True})
+    return ca.Function(f"opensim_multiwrap_drawn_{samples}", [X, G], [length, _drawn(V, G, obstacles, n_points, samples)], ["X", "G"], ["length", "points"], {"never_inline": True})
+
+
+def _drawn(V, G, obstacles, n_points, samples):
+    """The path as OpenSim draws it (``GeometryPath::generateDecorations``), ``samples`` columns
+    per slot: a fixed point at its cached ground location; in place of an object's two tangent
+    points, its surface part from the segment it wrapped last (``samples`` points from tangent
+    point to tangent point, then the last one again); empty slots at the last point."""
+    n = len(obstacles)
+    M = n_points + 2 * n
+    tag = [V[6 * M + i] for i in range(M)]
+    base = 8 * M
+    surfaces = []
+    for w, ob in enumerate(obstacles):
+        Ps, Ss, r1, r2 = (ca.SX.sym(k, 3) for k in ("P", "S", "r1", "r2"))
+        p, R = ca.SX.sym("p", 3), ca.SX.sym("R", 3, 3)
+        pts = ob.surface(Ps, Ss, r1, r2, samples)
+        world = ca.repmat(p, 1, samples) + ca.mtimes(R, ca.repmat(ca.DM(ob.translation), 1, samples) + ca.mtimes(ca.DM(ob.rotation), pts))
+        fun = ca.Function(f"opensim_wrap_surface_{w}", [Ps, Ss, r1, r2, p, R], [world])
+        e = V[base + PER_OBJECT * w + 7 : base + PER_OBJECT * w + 19]
+        surfaces.append(fun(e[0:3], e[3:6], e[6:9], e[9:12], G[12 * w : 12 * w + 3], ca.reshape(G[12 * w + 3 : 12 * w + 12], 3, 3)))
+    blocks, last = [], V[3 * M : 3 * M + 3]
+    for i in range(M):
+        point = ca.if_else(tag[i] == EMPTY, last, V[3 * M + 3 * i : 3 * M + 3 * i + 3]) if i else last
+        block = ca.repmat(point, 1, samples)
+        if i + 1 < M:  # the first of an object's two tangent points: its surface part
+            for w in range(n):
+                block = ca.if_else(ca.logic_and(tag[i] == w, tag[i + 1] == w), surfaces[w], block)
+        if i:  # the second: the surface part's end again
+            for w in range(n):
+                block = ca.if_else(ca.logic_and(tag[i] == w, tag[i - 1] == w), ca.repmat(surfaces[w][:, -1], 1, samples), block)
+        last = block[:, -1]
+        blocks.append(block)
+    return ca.horzcat(*blocks)
 
 
 @functools.lru_cache(maxsize=None)
@@ -198,7 +239,7 @@ def _remove_fun(n_points, n, w):
     """The state with object ``w``'s tangent points removed from the path."""
     M = n_points + 2 * n
     V = ca.SX.sym("V", _size(n_points, n))
-    x, xs, tag, arc, cache, has = _unpack(V, n_points, n)
+    x, xs, tag, arc = _unpack(V, n_points, n)[:4]
     x, xs, tag, arc = _removed(x, xs, tag, arc, w)
     rest = V[8 * M :]
     return ca.Function(f"opensim_wrap_remove_{w}", [V], [ca.vertcat(*x, *xs, ca.vertcat(*tag), ca.vertcat(*arc), rest)])
@@ -231,21 +272,24 @@ def path_length(X, wraps, placements):
     casadi.SX
         m (a call of the cached ``opensim_multiwrap_path`` Function).
     """
-    return _call(X, wraps, placements)[0]
+    return _call(X, wraps, placements, 0)[0]
 
 
-def path_points(X, wraps, placements):
-    """(3, n_points + 2 n) points of the wrapped path for drawing, m: its points and the tangent
-    points where OpenSim has them (the surface pieces drawn as chords), repeated at the end."""
-    return _call(X, wraps, placements)[1]
+def path_points(X, wraps, placements, samples):
+    """Points of the wrapped path for drawing as OpenSim draws it, m: casadi.SX of shape
+    (3, samples (n_points + 2 n)), ``samples >= 2`` per slot of the path (see :func:`_drawn`):
+    its points, and each wrap object's surface part between its tangent points."""
+    if samples < 2:
+        raise ValueError(f"a surface part is drawn with at least 2 points, got samples={samples}")
+    return _call(X, wraps, placements, samples)[1]
 
 
-def _call(X, wraps, placements):
+def _call(X, wraps, placements, samples):
     obstacles = tuple(pw.obstacle for pw in wraps)
     ranges = tuple((pw.start, pw.end) for pw in wraps)
-    key = (tuple(_key(o) for o in obstacles), ranges, len(X))
+    key = (tuple(_key(o) for o in obstacles), ranges, len(X), samples)
     if key not in _PATHS:
-        _PATHS[key] = _path_fun(obstacles, ranges, len(X))
+        _PATHS[key] = _path_fun(obstacles, ranges, len(X), samples)
     fun = _PATHS[key]
     G = ca.vertcat(*[ca.vertcat(placements[pw.obstacle.body][0], ca.reshape(placements[pw.obstacle.body][1], 9, 1)) for pw in wraps])
-    return fun(ca.horzcat(*X), G)
+    return fun.call([ca.horzcat(*X), G])

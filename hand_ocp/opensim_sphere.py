@@ -85,6 +85,11 @@ class Sphere:
         (the far way round where OpenSim's length is that of the far side)."""
         return sphere_segment(P, S, self.radius, self.quadrant, samples)[1]
 
+    def surface(self, P, S, r1, r2, samples):
+        """(3, samples) points of the surface part of :meth:`wrap`'s result, {W}: :meth:`arc`
+        (its ends are :meth:`wrap`'s tangent points ``r1``, ``r2``)."""
+        return self.arc(P, S, samples)
+
 
 def _tangents(X, n, R):
     """The two tangent points from ``X`` in the plane of normal ``n`` through the centre."""

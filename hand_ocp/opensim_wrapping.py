@@ -100,6 +100,12 @@ class Cylinder:
         """(3, samples) points of the wrapped path's surface part, {W}: the helix from Q to T."""
         return cylinder_segment(P, S, self.radius, self.length, self.quadrant, samples)[1]
 
+    def surface(self, P, S, r1, r2, samples):
+        """(3, samples) points of the surface part of :meth:`wrap`'s result (tangent points
+        ``r1``, ``r2``, {W}): the helix between them, the way round :meth:`wrap` measures it."""
+        long_wrap = cylinder_segment(P, S, self.radius, self.length, self.quadrant, full=True)[4]
+        return helix_points(r1, r2, long_wrap, samples)
+
 
 @dataclass(frozen=True)
 class PathWrap:
@@ -263,14 +269,26 @@ def cylinder_segment(P, S, radius, length, quadrant=None, samples=0, full=False)
     theta = ca.if_else(long_wrap, 2 * np.pi - theta, theta)
     helix = ca.sqrt((r * theta) ** 2 + (T[2] - Q[2]) ** 2)
     wrapped_length = ca.norm_2(P - Q) + helix + ca.norm_2(T - S)
-    if samples:  # the helix, for drawing: Q turned by s theta about z and raised by s (z_T - z_Q)
-        sense = ca.if_else(long_wrap, -1, 1)
-        turn = lambda a: ca.vertcat(ca.cos(a) * Q[0] - ca.sin(a) * Q[1], ca.sin(a) * Q[0] + ca.cos(a) * Q[1], 0)  # noqa: E731
-        wrapped_length = ca.horzcat(*[turn(sense * (k / (samples - 1)) * theta) + ca.vertcat(0, 0, Q[2] + k / (samples - 1) * (T[2] - Q[2])) for k in range(samples)])
+    if samples:  # the helix, for drawing
+        wrapped_length = helix_points(Q, T, long_wrap, samples)
     code = ca.if_else(ca.logic_and(outside, ca.logic_not(beyond)), code, 0)
     if full:  # for cylinder_wrap_fun: OpenSim's insideRadius and the long-way flag
         return ca.if_else(outside, code, -1), wrapped_length, Q, T, long_wrap
     return code, wrapped_length, Q, T
+
+
+def helix_points(Q, T, long_wrap, samples):
+    """(3, samples) points of the helix from ``Q`` to ``T`` on a cylinder about z of {W} (m):
+    ``Q`` turned by ``k theta / (samples - 1)`` about z and raised by as much of ``z_T - z_Q``,
+    ``k = 0 ... samples - 1``; ``theta`` the short way round (``atan2``), or the long way,
+    turning the other sense, where ``long_wrap`` (OpenSim's long-wrap flag) is set."""
+    e = ca.DM([0.0, 0.0, 1.0])
+    uQ, uT = ca.vertcat(Q[0], Q[1], 0), ca.vertcat(T[0], T[1], 0)
+    theta = ca.atan2(ca.dot(ca.cross(uQ, uT), e), ca.dot(uQ, uT))
+    theta = ca.if_else(long_wrap, 2 * np.pi - theta, theta)
+    sense = ca.if_else(long_wrap, -1, 1)
+    turn = lambda a: ca.vertcat(ca.cos(a) * Q[0] - ca.sin(a) * Q[1], ca.sin(a) * Q[0] + ca.cos(a) * Q[1], 0)  # noqa: E731
+    return ca.horzcat(*[turn(sense * (k / (samples - 1)) * theta) + ca.vertcat(0, 0, Q[2] + k / (samples - 1) * (T[2] - Q[2])) for k in range(samples)])
 
 
 #: OpenSim's ``_make_spiral_path`` on a path with several wrap objects: surface pieces of

@@ -362,6 +362,26 @@ def test_the_kinematics_command_takes_an_osim_model_and_its_markers(tmp_path, ik
     assert main(["kinematics", "--osim", str(ARM26), "--markers", str(SINGLE / "arm26_ik_markers.trc"), "--method", "thesis", "--out", str(tmp_path / "t")]) == 2
 
 
+def test_the_view_draws_an_imported_models_markers_against_the_measured_ones(tmp_path, arm):
+    """``hand-ocp view --osim --markers`` fits the file by marker IK in the model's ground and
+    draws the model's MarkerSet (where the fit puts it) beside the measured markers."""
+    from hand_ocp import io
+    from hand_ocp.cli import main
+    from hand_ocp.kinematics import MarkerData
+    from hand_ocp.viewer import files, scene
+
+    trc = SINGLE / "arm26_ik_markers.trc"
+    assert main(["view", "--osim", str(ARM26), "--markers", str(trc), "--html", str(tmp_path / "view.html")]) == 0
+    names, X, rate, start = io.read_markers(trc)
+    kin = arm.markers_to_angles(MarkerData(names, X, rate, start), mode="trajectory")
+    built = files.scene(arm, kinematics=(kin, names, X))
+    assert built["markers"]["names"] == [m.name for m in arm.marker_set] and len(arm.marker_set) == 3
+    half = 0.5 * built["scale"] + 1e-12  # the int16 quantisation of positions, m
+    assert np.abs(scene.unpack(built["markers"]["model"]) - arm.marker_positions(kin.q)).max() <= half
+    measured = np.stack([X[:, names.index(m.name)] for m in arm.marker_set], axis=1)  # ground is the base frame
+    assert np.abs(scene.unpack(built["markers"]["experimental"]) - measured).max() <= half
+
+
 def test_an_unsupported_wrap_is_an_error_unless_dropped_and_bad_files_are_one_line_errors(tmp_path):
     torus = torus_model(tmp_path)
     with pytest.raises(OsimError, match="TRIlong: wrap object TRI: WrapTorus not supported yet"):
@@ -586,26 +606,63 @@ def test_ellipsoids_wrap_where_opensim_does_and_stay_finite_where_opensim_fails(
     assert (~np.isfinite(L[:, ref["muscles"].index("ell_py")])).sum() == 3
 
 
-def test_the_view_draws_a_path_over_several_wrap_objects_where_opensim_has_its_points(arm):
-    """TRIlong at shoulder 1.874 rad, elbow 0.824 rad, over TRIlongglen then TRIlonghh. The
-    points are those OpenSim 4.6's GeometryPath.getCurrentPath gave there (getLocationInGround,
-    its cached locations, printed to 1e-9 m; ground is the base frame). The ellipsoid's tangent
-    points are within OpenSim's tangent-search tolerance (ELLIPSOID_TOL); the surface parts are
-    chords, so the drawn length is l_mt less each arc's excess over its chord."""
+def _on_polyline(points, X):
+    """For each of ``points`` (k, 3): its distance to the polyline ``X`` (n, 3) and the arc
+    length along ``X`` of its nearest point, m."""
+    a, d = X[:-1], np.diff(X, axis=0)
+    L2 = np.einsum("ij,ij->i", d, d)
+    start = np.r_[0.0, np.cumsum(np.sqrt(L2))[:-1]]
+    out = []
+    for p in points:
+        t = np.clip(np.einsum("ij,ij->i", p - a, d) / np.where(L2 > 0, L2, 1.0), 0.0, 1.0)
+        dist = np.linalg.norm(a + t[:, None] * d - p, axis=1)
+        k = int(np.argmin(dist))
+        out.append((dist[k], start[k] + t[k] * math.sqrt(L2[k])))
+    return np.array(out).T
+
+
+def test_the_view_draws_paths_over_several_wrap_objects_as_opensim_does(arm):
+    """OpenSim 4.6 draws a path (GeometryPath::generateDecorations) through its fixed points
+    and, for each wrap object on it, the surface points of its second tangent point
+    (drawn_reference.json, make_drawn_reference.py): arm26's TRIlong over two or three of its
+    wrap objects, and the six paths of wrap_order.osim. The view's polyline passes through all
+    of them in order: the fixed points exactly; the surface points within the chord error of
+    its arcs plus, where an ellipsoid is on the path, its tangent search's ELLIPSOID_TOL.
+
+    Not compared: the interior points OpenSim draws on a sphere, which its WrapSphere turns by
+    angle (i + 1) / (N - 1) taken as degrees, so they bunch at the first tangent point (a
+    drawing fault of OpenSim's; its length is the great circle's, as hand_ocp's).
+    """
     from hand_ocp.viewer import scene
 
-    opensim = np.array([[-0.05365, 0.78627, 0.14723], [-0.049028347, 0.787230405, 0.151681422], [-0.04538527, 0.787394313, 0.152272326],
-                        [-0.023333909, 0.7856042, 0.142161773], [-0.014548654, 0.786104277, 0.14262061], [0.099950027, 0.800914432, 0.171611717],
-                        [0.208429101, 0.829538278, 0.172435445], [0.243444351, 0.855571028, 0.173586262], [0.273444067, 0.865939541, 0.174947932]])  # fmt: skip
-    q = np.array([1.874, 0.824])
-    i = arm.path_names.index("TRIlong")
-    drawn = scene.path_polylines(arm, q, 12)[i]
-    assert drawn.shape == (scene.path_point_counts(arm)[i], 3) == (11, 3)
-    np.testing.assert_allclose(drawn[:9], opensim, rtol=0, atol=ELLIPSOID_TOL)
-    np.testing.assert_array_equal(drawn[9:], drawn[[8, 8]])  # unused slots at the end
-    excess = (0.003874 - np.linalg.norm(opensim[2] - opensim[1])) + (0.013530 - np.linalg.norm(opensim[4] - opensim[3]))
-    chords = np.linalg.norm(np.diff(drawn, axis=0), axis=1).sum()
-    assert abs(arm.musculotendon_length(q)[i] - chords - excess) <= 2e-6  # OpenSim's lengths printed to 1e-6 m
+    ref = json.loads((SINGLE / "drawn_reference.json").read_text())
+    samples = 96
+    models = {"arm26": arm, "wrap_order": Hand.from_osim(SINGLE / "wrap_order.osim")}
+    for key, model in models.items():
+        for entry in ref[key]:
+            q, i = np.array(entry["q_rad"]), model.path_names.index(entry["muscle"])
+            path = model.muscle_paths[i]
+            X = scene.path_polylines(model, q, samples)[i]
+            assert X.shape == (scene.path_point_counts(model, samples)[i], 3)
+            kinds, P = entry["kinds"], np.array(entry["points_m"])
+            by_object = {w.obstacle.name: w.obstacle for w in path.wraps}
+            compared = []
+            for k, kind in enumerate(kinds):
+                ob = by_object.get(kind.removeprefix("surface "))
+                ends = k == 0 or kinds[k - 1] != kind or k + 1 == len(kinds) or kinds[k + 1] != kind
+                if not isinstance(ob, opensim_sphere.Sphere) or ends:
+                    compared.append(k)
+            dist, along = _on_polyline(P[compared], X)
+            # the chord error of arcs of `samples` points over at most half a turn, on the
+            # largest object of the path: a (pi / (samples - 1))^2 / 8
+            a = max(float(np.max(getattr(w.obstacle, "radii", [getattr(w.obstacle, "radius", 0.0)]))) for w in path.wraps)
+            bound = a * (math.pi / (samples - 1)) ** 2 / 8
+            if any(type(w.obstacle).__name__ == "Ellipsoid" for w in path.wraps):
+                bound += ELLIPSOID_TOL
+            fixed = [n for n, k in enumerate(compared) if kinds[k] == "fixed"]
+            assert dist[fixed].max() <= 1e-12, (key, entry["muscle"], q)
+            assert dist.max() <= bound, (key, entry["muscle"], q, dist.max(), bound)
+            assert np.all(np.diff(along) >= -bound), (key, entry["muscle"], q)  # in OpenSim's order
 
 
 def test_opensim_derivatives_are_interpolating_quintics_of_q_then_of_v(arm):
@@ -823,7 +880,7 @@ def test_the_view_draws_opensim_paths_as_computed(sweep):
         drawn = [np.linalg.norm(np.diff(p, axis=0), axis=1).sum() for p in scene.path_polylines(fingers, q)]
         assert np.abs(np.array(drawn) - fingers.musculotendon_length(q)).max() <= 1e-12
     built = scene.build(fingers, np.array([0.0, 0.1]), np.array([[0.3, 0.1, 0.5], [0.3, 0.1, 1.2]]))
-    assert built["markers"]["names"] == [] and len(built["paths"]) == 3
+    assert built["markers"]["names"] == [m.name for m in fingers.marker_set] and len(fingers.marker_set) == 4 and len(built["paths"]) == 3
 
 
 def test_a_user_urdf_needs_no_actuator_limits(tmp_path):

@@ -80,8 +80,9 @@ def path_polylines_fun(hand, samples=ARC_SAMPLES):
 
 def path_point_counts(hand, samples=ARC_SAMPLES):
     """Number of drawn points of each path: its bounding points plus ``samples`` per obstacle
-    (per segment of an OpenSim wrap's range)."""
-    return [len(p.points) + 2 * len(p.wraps) if len(p.wraps) > 1 else len(p.points) + samples * (len(p.obstacles) + sum(w.end - w.start for w in p.wraps)) for p in hand.muscle_paths]
+    (per segment of an OpenSim wrap's range); ``samples`` per slot of a path over several
+    OpenSim wrap objects (:func:`hand_ocp.opensim_multiwrap.path_points`)."""
+    return [samples * (len(p.points) + 2 * len(p.wraps)) if len(p.wraps) > 1 else len(p.points) + samples * (len(p.obstacles) + sum(w.end - w.start for w in p.wraps)) for p in hand.muscle_paths]
 
 
 def path_polylines(hand, q, samples=ARC_SAMPLES):
@@ -187,8 +188,14 @@ def geometry(hand, q):
         "body_R": np.stack([body_T[n][:, :3, :3].reshape(-1, 9) for n in names], axis=1),
         "points": points,
         "obstacles": _obstacle_poses(body_T, _obstacles(hand)),
-        "markers": np.atleast_3d(hand.marker_positions(q)).reshape(q.shape[0], -1, 3) if hand.geometry is not None else np.zeros((q.shape[0], 0, 3)),
+        "markers": np.atleast_3d(hand.marker_positions(q, model_markers(hand))).reshape(q.shape[0], -1, 3) if model_markers(hand) else np.zeros((q.shape[0], 0, 3)),
     }
+
+
+def model_markers(hand):
+    """The model's markers the view draws: :attr:`Hand.marker_set` (a generated hand's Fig 2.7
+    set, an imported model's ``MarkerSet``), or ``()`` for a user URDF, which has none."""
+    return tuple(hand.marker_set) if hand.geometry is not None or hand.import_report else ()
 
 
 def position_scale(*arrays):
@@ -250,7 +257,7 @@ def build(hand, t, q, activations=None, forces=None, experimental_markers=None, 
         "joints": hand.joint_names, "q_deg": pack(np.degrees(q)), "limits_deg": np.degrees(np.column_stack([lo, hi])).tolist(),
         "l_mt_mm": pack(hand.musculotendon_length(q).reshape(t.size, -1) * 1e3),
         "moment_arm_pattern": pattern.tolist(), "moment_arms_mm": pack(J[:, pattern[:, 0], pattern[:, 1]] * 1e3),
-        "markers": {"names": [m.name for m in hand.marker_set] if hand.geometry is not None else [], "model": pack(g["markers"], "i2", scale),
+        "markers": {"names": [m.name for m in model_markers(hand)], "model": pack(g["markers"], "i2", scale),
                     "experimental": None if exp is None else pack(exp, "i2", scale)},
     }  # fmt: skip
 
