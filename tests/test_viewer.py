@@ -345,3 +345,133 @@ def test_cli_view_of_markers_fits_them_and_draws_the_errors(hand, tmp_path, caps
     measured, model = scene.unpack(s["markers"]["experimental"]), scene.unpack(s["markers"]["model"])
     error = np.linalg.norm(measured - model, axis=-1)
     assert np.isfinite(error).all() and 1e-5 < np.median(error) < 3e-3  # noise 0.5 mm per axis: errors of about a millimetre
+
+
+# -- an imported model's wrap objects ------------------------------------------------------------
+@pytest.fixture(scope="module")
+def arm():
+    from hand_ocp import Hand
+    from hand_ocp.data import osim_model
+
+    return Hand.from_osim(osim_model("arm26"))
+
+
+def test_projected_ellipse_is_the_shadow_of_the_ellipsoid():
+    """Closed forms (a sphere: a circle of radius r; seen along a principal axis: the other
+    two semi-axes) and, for a seeded random pose, the extent of 20000 surface points projected
+    along each screen direction equals the ellipse's support function (to the sampling's 1e-3)."""
+    V = png.view_matrix({"right": [1.0, 0.0, 0.0], "up": [0.0, 1.0, 0.0]}, yaw=0.0, pitch=0.0)
+    axes, _ = scene.projected_ellipse(np.zeros(3), np.eye(3), [0.02] * 3, V, 1000.0)
+    np.testing.assert_allclose(axes, [20.0, 20.0], rtol=0, atol=1e-9)
+    axes, angle = scene.projected_ellipse(np.zeros(3), np.eye(3), [0.01, 0.03, 0.05], V, 1000.0)
+    np.testing.assert_allclose(axes, [30.0, 10.0], rtol=0, atol=1e-9)
+    assert abs(abs(angle) - math.pi / 2) < 1e-12  # the major axis is screen-vertical
+    rng = np.random.default_rng(5)
+    Rq, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    V = png.view_matrix({"right": [1.0, 0.0, 0.0], "up": [0.0, 0.0, 1.0]})
+    radii = np.array([0.035, 0.02, 0.012])
+    axes, angle = scene.projected_ellipse(np.zeros(3), Rq, radii, V, 1.0)
+    u = rng.normal(size=(20000, 3))
+    X = (Rq @ (radii * (u / np.linalg.norm(u, axis=1, keepdims=True))).T).T
+    screen = np.column_stack([X @ V[0], -(X @ V[1])])  # y down, as the page draws
+    for phi in np.linspace(0, np.pi, 7):
+        d = np.array([np.cos(phi), np.sin(phi)])
+        local = np.array([np.cos(phi - angle), np.sin(phi - angle)])  # d in the ellipse's own axes
+        support = math.hypot(axes[0] * local[0], axes[1] * local[1])
+        assert abs((screen @ d).max() - support) <= 1e-3 * radii.max(), phi
+
+
+def test_an_imported_models_wrap_objects_are_in_the_scene_where_the_model_puts_them(arm, tmp_path):
+    """Each of arm26's four wrap objects once, with the file's shape (TRI r = 16 mm,
+    TRIlongglen r = 3 mm; TRIlonghh 35 x 20 x 20 mm, BIClonghh 25 x 20 x 20 mm), at the pose
+    the Pinocchio placements give, to half a quantisation step; and the picture is written."""
+    q = np.array([[0.3, 0.5], [1.2, 1.8]])
+    s = scene.build(arm, np.array([0.0, 0.1]), q)
+    shapes = {w["name"]: (w["kind"], w["radii"]) for w in s["wraps"]}
+    assert shapes == {"TRI": ("cylinder", [0.016, 0.016, 0.0]), "TRIlongglen": ("cylinder", [0.003, 0.003, 0.0]),
+                      "TRIlonghh": ("ellipsoid", [0.035, 0.02, 0.02]), "BIClonghh": ("ellipsoid", [0.025, 0.02, 0.02])}  # fmt: skip
+    C, R = scene.unpack(s["wrap_centre"]), scene.unpack(s["wrap_rotation"])
+    T = arm.body_placements(q)
+    for j, ob in enumerate(scene.wrap_objects(arm)):
+        M = T[ob.body]
+        assert np.abs(C[:, j] - (M[:, :3, 3] + M[:, :3, :3] @ ob.translation)).max() <= 0.5 * s["wrap_centre"]["scale"] + 1e-12
+        assert np.abs(R[:, j] - (M[:, :3, :3] @ ob.rotation).reshape(2, 9)).max() <= 0.5 / 32767 + 1e-12
+    assert viewer.picture(arm, q[1], tmp_path / "arm.png").stat().st_size > 0
+
+
+@needs_browser
+def test_the_page_draws_an_imported_models_wrap_objects_where_they_project(arm, tmp_path):
+    """Toggling the wrap surfaces changes the pixels along each cylinder's axis to 0.45 of its
+    length either side, and within 0.9 of an ellipsoid's shadow's semi-axes (projected here,
+    not by the page's code), and leaves those at 1.25 of the major one, outside every shadow, as
+    they were. Only pixels where nothing else is drawn are compared (a path in front hides a
+    surface); each object must have such pixels on both sides. Beside a cylinder, 3 px off its
+    drawn width at 0.2, 0.5 and 0.8 of its length, the pixels are as they were."""
+    q = np.array([[0.6, 1.2]])
+    out = viewer.export_html(arm, tmp_path / "arm.html", q=q, t=np.array([0.0]))
+    with browser.open_page(out.resolve().as_uri()) as pg:
+        on = browser.canvas_pixels(pg)
+        pg.locator("#show-cylinders").uncheck()
+        off = browser.canvas_pixels(pg)
+        cam = pg.evaluate("handView.camera()")
+        assert not pg.errors
+    background = np.array([250, 250, 248])
+    V, target, centre, sc = np.array(cam["V"]), np.array(cam["target"]), (cam["cx"], cam["cy"]), cam["scale"]
+    g = scene.geometry(arm, q)
+
+    def at(img, xy):
+        return img[int(round(xy[1])), int(round(xy[0]))].astype(int)
+
+    def free(xy):  # nothing but the wrap surfaces is drawn there
+        return np.abs(at(off, xy) - background).sum() <= 30
+
+    def changed(xy):
+        return np.abs(at(on, xy) - at(off, xy)).sum() > 30
+
+    def on_segment(xy, A, B, half_width):
+        t = np.clip(np.dot(xy - A, B - A) / max(np.dot(B - A, B - A), 1e-12), 0, 1)
+        return np.linalg.norm(A + t * (B - A) - xy) <= half_width
+
+    bars, ellipses = [], []  # as drawn: (name, end, end, half width px), (name, centre, semi-axes, major, minor)
+    for k, ob in enumerate(scene.wrap_objects(arm)):
+        kind, radii, length = scene.wrap_shape(ob)
+        c, R = g["wraps"][0, k, :3], g["wraps"][0, k, 3:].reshape(3, 3)
+        if kind == "cylinder":
+            bars.append((ob.name, *(png.project(c + e * 0.5 * length * R[:, 2], V, target, sc, centre)[:2] for e in (-1, 1)), radii[0] * sc))
+        else:
+            axes, angle = scene.projected_ellipse(c, R, radii, V, sc)
+            ellipses.append((ob.name, png.project(c, V, target, sc, centre)[:2], axes, np.array([np.cos(angle), np.sin(angle)]), np.array([-np.sin(angle), np.cos(angle)])))
+
+    def under_another(xy, name):  # within 2 px of another object's drawing
+        return any(on_segment(xy, A, B, w + 2) for n, A, B, w in bars if n != name) or any(
+            math.hypot(np.dot(xy - C, m) / (a[0] + 2), np.dot(xy - C, v) / (a[1] + 2)) <= 1 for n, C, a, m, v in ellipses if n != name)
+
+    sides, beside_tested = {}, 0
+    for k, ob in enumerate(scene.wrap_objects(arm)):
+        c, R = g["wraps"][0, k, :3], g["wraps"][0, k, 3:].reshape(3, 3)
+        C = png.project(c, V, target, sc, centre)[:2]
+        kind, radii, length = scene.wrap_shape(ob)
+        if kind == "cylinder":
+            points = {side: [png.project(c + side * f * length * R[:, 2], V, target, sc, centre)[:2] for f in np.linspace(0.05, 0.45, 9)] for side in (-1, 1)}
+            A, B = png.project(c - 0.5 * length * R[:, 2], V, target, sc, centre)[:2], png.project(c + 0.5 * length * R[:, 2], V, target, sc, centre)[:2]
+            normal = np.array([-(B - A)[1], (B - A)[0]]) / np.linalg.norm(B - A)
+            for side in (-1, 1):  # 3 px beside it, clear of every other object: as it was
+                for f in (-0.3, 0.0, 0.3):
+                    beside = A + (0.5 + f) * (B - A) + side * (radii[0] * sc + 3) * normal
+                    if free(beside) and not under_another(beside, ob.name):
+                        beside_tested += 1
+                        assert not changed(beside), (ob.name, "beside", side, f)
+        else:
+            axes, angle = scene.projected_ellipse(c, R, radii, V, sc)
+            major, minor = np.array([np.cos(angle), np.sin(angle)]), np.array([-np.sin(angle), np.cos(angle)])
+            points = {side: [C + side * f * a * d for f in np.linspace(0.1, 0.9, 9) for a, d in zip(axes, (major, minor))] for side in (-1, 1)}
+        for side, pts in points.items():
+            tested = [xy for xy in pts if free(xy)]
+            sides[(ob.name, side)] = len(tested)
+            assert all(changed(xy) for xy in tested), (ob.name, side)
+    assert min(sides.values()) >= 1 and beside_tested >= 2, (sides, beside_tested)
+    for name, C, axes, major, _ in ellipses:
+        for side in (-1, 1):
+            outside = C + side * 1.25 * axes[0] * major
+            if free(outside) and not under_another(outside, name):
+                assert not changed(outside), (name, "outside", side)

@@ -32,7 +32,8 @@ def project(X, V, target, scale, centre):
 
 
 def picture(hand, q, path, colour="fibre_length", size=(7.0, 7.0), dpi=110, title=None):
-    """Draw ``hand`` at ``q`` (rad, (nq,)): bones, cylinders and every path coloured by ``colour``.
+    """Draw ``hand`` at ``q`` (rad, (nq,)): bones, cylinders (an imported model's wrap objects)
+    and every path coloured by ``colour``.
 
     Parameters
     ----------
@@ -48,6 +49,7 @@ def picture(hand, q, path, colour="fibre_length", size=(7.0, 7.0), dpi=110, titl
     """
     import matplotlib.pyplot as plt
     from matplotlib.collections import LineCollection
+    from matplotlib.patches import Ellipse
 
     q = np.asarray(q, float).reshape(1, hand.nq)
     g = scene_module.geometry(hand, q)
@@ -75,6 +77,16 @@ def picture(hand, q, path, colour="fibre_length", size=(7.0, 7.0), dpi=110, titl
         half = 0.5 * scene_module.cylinder_length(ob[2])
         A, B = P(c - half * axis), P(c + half * axis)
         segs.append((0.5 * (A[2] + B[2]), (A[:2], B[:2]), (0.5, 0.5, 0.5, 0.2), max(1.0, 2 * abs(ob[2].radius) * scale)))
+    shadows = []  # spheres and ellipsoids: (centre px, semi-axes px, angle deg)
+    for k, ob in enumerate(scene_module.wrap_objects(hand)):
+        kind, radii, length = scene_module.wrap_shape(ob)
+        c, R = g["wraps"][0, k, :3], g["wraps"][0, k, 3:].reshape(3, 3)
+        if kind == "cylinder":
+            A, B = P(c - 0.5 * length * R[:, 2]), P(c + 0.5 * length * R[:, 2])
+            segs.append((0.5 * (A[2] + B[2]), (A[:2], B[:2]), (0.5, 0.5, 0.5, 0.2), max(1.0, 2 * radii[0] * scale)))
+        else:
+            axes, angle = scene_module.projected_ellipse(c, R, radii, V, scale)
+            shadows.append((P(c)[:2], axes, np.degrees(angle)))
     for i, X in enumerate(scene_module.split_paths(hand, g["points"][0])):  # the polylines geometry() evaluated
         S = P(X)
         rgba = cmap(np.clip((values[i] - lo) / (hi - lo), 0, 1))
@@ -84,6 +96,8 @@ def picture(hand, q, path, colour="fibre_length", size=(7.0, 7.0), dpi=110, titl
     fig = plt.figure(figsize=size, dpi=dpi)
     ax = fig.add_axes([0, 0.1, 1, 0.86])
     shrink = 0.86  # the axes' height fraction: data pixels -> figure pixels
+    for centre, axes, angle in shadows:  # under the lines
+        ax.add_patch(Ellipse(centre, 2 * axes[0], 2 * axes[1], angle=angle, facecolor=(0.5, 0.5, 0.5, 0.2), edgecolor="none"))
     ax.add_collection(LineCollection([s[1] for s in segs], colors=[s[2] for s in segs], linewidths=[s[3] * shrink * 72 / dpi for s in segs], capstyle="round"))
     ax.set_xlim(0, w)
     ax.set_ylim(h, 0)

@@ -1,4 +1,5 @@
-"""What the 3-D view draws: bones, musculotendon paths, wrapping cylinders, markers, per frame.
+"""What the 3-D view draws: bones, musculotendon paths, wrapping cylinders (an imported model's
+wrap objects: cylinders, spheres, ellipsoids), markers, per frame.
 
 A *scene* is a JSON-serialisable dict (format ``hand_ocp.view/1``) that the page
 (``page.html``) draws; :func:`build` makes one from a hand and a motion. Positions are the
@@ -144,6 +145,53 @@ def cylinder_length(obstacle):
     return 2 * abs(obstacle.radius) + 3e-3
 
 
+def wrap_objects(hand):
+    """The wrap objects of an imported model's paths, each once, in the order the paths first
+    use them: :class:`hand_ocp.opensim_wrapping.Cylinder`, :class:`hand_ocp.opensim_sphere.Sphere`,
+    :class:`hand_ocp.opensim_ellipsoid.Ellipsoid`."""
+    seen, out = set(), []
+    for path in hand.muscle_paths:
+        for pw in path.wraps:
+            key = (pw.obstacle.body, pw.obstacle.name)
+            if key not in seen:
+                seen.add(key)
+                out.append(pw.obstacle)
+    return out
+
+
+def wrap_shape(obstacle):
+    """``(kind, semi-axes (3,) m, length m)`` of a wrap object as drawn: ``"cylinder"`` (radius
+    twice, 0; OpenSim's display length), ``"sphere"`` or ``"ellipsoid"`` (its semi-axes, 0)."""
+    kind = type(obstacle).__name__.lower()
+    if kind == "cylinder":
+        return kind, [float(obstacle.radius)] * 2 + [0.0], float(obstacle.length)
+    return kind, [float(x) for x in obstacle.radii], 0.0
+
+
+def _wrap_poses(body_T, wraps):
+    """(T, n_wraps, 12): each wrap object's centre (m) and rotation base <- {W} (row-major)."""
+    T = next(iter(body_T.values())).shape[0]
+    out = np.zeros((T, len(wraps), 12))
+    for k, ob in enumerate(wraps):
+        M = body_T[ob.body]
+        out[:, k, :3] = M[:, :3, 3] + M[:, :3, :3] @ np.asarray(ob.translation, float)
+        out[:, k, 3:] = (M[:, :3, :3] @ np.asarray(ob.rotation, float)).reshape(T, 9)
+    return out
+
+
+def projected_ellipse(centre, rotation, radii, V, scale):
+    """Screen ellipse of an ellipsoid (centre m, rotation base <- {W}, semi-axes m) in the
+    orthographic view ``V`` (rows: screen right, up, toward the viewer) at ``scale`` px/m:
+    ``(semi-axes (2,) px, angle of the first from screen x, rad, y down)``. The shadow of
+    ``{x : x^T A^-1 x <= 1}``, ``A = R diag(a^2) R^T``, is ``{y : y^T (P A P^T)^-1 y <= 1}``."""
+    R, a = np.asarray(rotation, float).reshape(3, 3), np.asarray(radii, float)
+    P = np.asarray(V, float)[:2]
+    M = P @ (R * a**2) @ R.T @ P.T
+    lam, vec = np.linalg.eigh(M)
+    major = vec[:, 1]
+    return scale * np.sqrt(np.maximum(lam[::-1], 0.0)), -np.arctan2(major[1], major[0])
+
+
 def _obstacles(hand):
     out = []
     for i, path in enumerate(hand.muscle_paths):
@@ -176,7 +224,8 @@ def geometry(hand, q):
     -------
     dict of numpy.ndarray
         ``body_p`` (T, n_bodies, 3) m, ``body_R`` (T, n_bodies, 9), ``points`` (T, n_points, 3) m,
-        ``obstacles`` (T, n_obstacles, 6), ``markers`` (T, n_markers, 3) m.
+        ``obstacles`` (T, n_obstacles, 6), ``wraps`` (T, n_wraps, 12) (:func:`_wrap_poses`),
+        ``markers`` (T, n_markers, 3) m.
     """
     q = np.atleast_2d(np.asarray(q, float))
     body_T = hand.body_placements(q)
@@ -188,6 +237,7 @@ def geometry(hand, q):
         "body_R": np.stack([body_T[n][:, :3, :3].reshape(-1, 9) for n in names], axis=1),
         "points": points,
         "obstacles": _obstacle_poses(body_T, _obstacles(hand)),
+        "wraps": _wrap_poses(body_T, wrap_objects(hand)),
         "markers": np.atleast_3d(hand.marker_positions(q, model_markers(hand))).reshape(q.shape[0], -1, 3) if model_markers(hand) else np.zeros((q.shape[0], 0, 3)),
     }
 
@@ -229,7 +279,7 @@ def build(hand, t, q, activations=None, forces=None, experimental_markers=None, 
     exp = None if experimental_markers is None else np.asarray(experimental_markers, float)
     if exp is not None and exp.shape != g["markers"].shape:
         raise ValueError(f"experimental markers must have shape {g['markers'].shape} (T, n_markers, 3), got {exp.shape}")
-    scale = position_scale(g["body_p"], g["points"], g["obstacles"][..., :3], g["markers"], exp if exp is not None else ())
+    scale = position_scale(g["body_p"], g["points"], g["obstacles"][..., :3], g["wraps"][..., :3], g["markers"], exp if exp is not None else ())
     colours = {"fibre_length": hand.normalised_muscle_length(q).reshape(t.size, -1)}
     for key, value in (("activation", activations), ("force", forces)):
         if value is not None:
@@ -253,6 +303,8 @@ def build(hand, t, q, activations=None, forces=None, experimental_markers=None, 
         "points": pack(g["points"], "i2", scale),
         "obstacles": [{"path": i, "segment": n, "radius": abs(ob.radius), "length": cylinder_length(ob)} for i, n, ob in _obstacles(hand)],
         "obstacle_centre": pack(g["obstacles"][..., :3], "i2", scale), "obstacle_axis": pack(g["obstacles"][..., 3:], "i2", 1.0 / 32767),
+        "wraps": [dict(zip(("name", "kind", "radii", "length"), (ob.name, *wrap_shape(ob)))) for ob in wrap_objects(hand)],
+        "wrap_centre": pack(g["wraps"][..., :3], "i2", scale), "wrap_rotation": pack(g["wraps"][..., 3:], "i2", 1.0 / 32767),
         "colours": {k: {"label": COLOURS[k][0], "unit": COLOURS[k][1], "range": list(COLOURS[k][2] or _range(v)), "values": pack(v)} for k, v in colours.items()},
         "joints": hand.joint_names, "q_deg": pack(np.degrees(q)), "limits_deg": np.degrees(np.column_stack([lo, hi])).tolist(),
         "l_mt_mm": pack(hand.musculotendon_length(q).reshape(t.size, -1) * 1e3),
