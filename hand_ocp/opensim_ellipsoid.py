@@ -24,19 +24,21 @@ semi-axes ``a``), for a straight segment from ``P`` to ``S``:
    dividing plane by the fan's weight. The "midpoint" method takes the closest point of the
    chord's midpoint.
 3. *The plane* through ``P``, ``S`` and ``c1``. The tangent points from ``P`` and ``S`` to the
-   plane's section, on ``c1``'s side, are exact here (the section is an ellipse: in
-   ``y = x / a`` it is a circle). OpenSim finds them by a damped Gauss-Newton search that stops
-   at a squared residual of 1e-8 in its scaled units, which moves them by up to about 1e-6 m.
+   plane's section, on ``c1``'s side, are OpenSim's: its damped Gauss-Newton search
+   (``calcTangentPoint``) pass for pass, which stops at a squared residual of 1e-8 in its
+   scaled units (:func:`_gn_tangent`).
 4. *The surface path* is OpenSim's polyline: ``N = floor(|r1 - r2| / 1 mm)`` chords (at most
    499, none under 1 mm) between the points where rays from the plane's point on its most
    normal coordinate axis, at equal angles, meet the surface. A constrained ellipsoid whose
    first or last chord turns back goes the other way round.
 
-The closest point to a point ``u`` is ``x_k = a_k^2 u_k / (t + a_k^2)`` with ``t`` the root
-above ``-min a_k^2`` of ``sum (a_k u_k / (t + a_k^2))^2 = 1``, found here by Newton steps on
-``(sum (a_k u_k / (t + a_k^2))^2)^(-1/2) = 1``, which is nearly linear in ``t``, from ``t = 0``
-(the fan's chord points warm-start from their neighbour's root). OpenSim takes Newton steps on
-the polynomial form to ``|f| < 1e-9``: the same root.
+A closest point to a point ``u`` is ``x_k = a_k^2 u_k / (t + a_k^2)`` with ``t`` a root of
+``sum (a_k u_k / (t + a_k^2))^2 = 1``. The fan's blades take OpenSim's ``findClosestPoint``:
+Newton steps on the polynomial form from ``t = 0`` to ``|f| < 1e-9`` (:func:`_blade_fun`),
+which near the centre can reach another root than the closest point's. Frans' and the blend's
+points take the root above ``-min a_k^2`` (the closest point, the one OpenSim reaches there)
+by Newton steps on ``(sum (a_k u_k / (t + a_k^2))^2)^(-1/2) = 1``, nearly linear in ``t``.
+OpenSim's iterations are folded (``casadi.Function.fold``), so compiled code holds each once.
 
 Not reproduced: OpenSim's special cases for points within 2e-13 of a coordinate plane (a set
 of measure zero), and the "axial" method, which falls back on the previous evaluation's tangent
@@ -63,8 +65,10 @@ MU_BLEND_MIN, MU_BLEND_MAX = 0.7073, 0.9
 SV_BOUNDARY_BLEND = 0.3
 #: OpenSim's ``desiredSegLength``, m, and its cap on the number of surface chords.
 SEGMENT_LENGTH, MAX_SEGMENTS = 0.001, 499
-#: Newton steps of the closest-point root: from t = 0, and from the neighbouring blade's root.
-COLD_STEPS, WARM_STEPS = 14, 3
+#: Newton steps of the closest-point root from t = 0.
+COLD_STEPS = 14
+#: OpenSim's ``findClosestPoint``: at most 64 Newton steps per fan blade.
+BLADE_STEPS = 64
 METHODS = ("hybrid", "midpoint")
 
 
@@ -103,6 +107,48 @@ def _closest_in_plane(u, a, axis):
     return ca.vertcat(*out)
 
 
+def _blade_fun(a):
+    """One fan blade as OpenSim's ``findClosestPoint`` takes it (semi-axes ``a`` in OpenSim's
+    scaled units): Newton steps on ``f(t) = P^2 Q^2 R^2 - a^2 u^2 Q^2 R^2 - ...`` (``P = t + a^2``,
+    ...) from ``t = 0`` inside the ellipsoid (``max a |u|`` outside), until ``|f| < 1e-9`` or
+    :data:`BLADE_STEPS` steps; unconverged, the previous blade's point stands. From ``t = 0`` a
+    point near the centre can reach another root than the closest point's, as OpenSim does.
+
+    ``blade(state[6], x[3]) -> state'``: ``state`` the previous blade's point and the sum of
+    the unit vectors so far; ``x`` this blade's chord point.
+    """
+    a2 = [x**2 for x in a]
+    state, x = ca.SX.sym("state", 6), ca.SX.sym("x", 3)
+    prev, total = state[:3], state[3:]
+    c = [a2[k] * x[k] ** 2 for k in range(3)]
+    inside = ca.sumsqr(x / ca.DM(a)) < 1
+    t = ca.if_else(inside, 0, max(a) * ca.norm_2(x))
+    done = ca.SX(0)
+    for _ in range(BLADE_STEPS):
+        P, Q, R = t + a2[0], t + a2[1], t + a2[2]
+        f = (P * Q * R) ** 2 - c[0] * (Q * R) ** 2 - c[1] * (P * R) ** 2 - c[2] * (P * Q) ** 2
+        done = ca.logic_or(done, ca.fabs(f) < 1e-9)
+        fp = 2 * (P * Q * R * (Q * R + P * R + P * Q) - c[0] * Q * R * (Q + R) - c[1] * P * R * (P + R) - c[2] * P * Q * (P + Q))
+        t = ca.if_else(done, t, t - f / fp)
+    point = ca.if_else(done, ca.vertcat(*[a2[k] * x[k] / (t + a2[k]) for k in range(3)]), prev)
+    return ca.Function("opensim_fan_blade", [state, x], [ca.vertcat(point, total + _unit(point - x))])
+
+
+@functools.lru_cache(maxsize=None)
+def _fan_fun(a):
+    """The sum of OpenSim's 298 fan blades' unit vectors, chord point to closest point
+    (:func:`_blade_fun`, folded over the blades): ``fan(r1[3], chord[3], c0[3]) -> total[3]``,
+    scaled units; ``c0`` is OpenSim's point before the first blade (the closest point in the
+    section where the chord crosses x = 0)."""
+    r1, chord, c0 = (ca.MX.sym(k, 3) for k in ("r1", "chord", "c0"))
+    fractions = ca.DM(np.arange(1, FAN_SAMPLES - 1)[None, :] / FAN_SAMPLES)
+    X = ca.repmat(r1, 1, FAN_SAMPLES - 2) + ca.mtimes(chord, fractions)
+    blades = _blade_fun(a).fold(FAN_SAMPLES - 2)
+    out = blades(ca.vertcat(c0, ca.MX.zeros(3)), X)
+    name = "opensim_fan_" + "_".join(f"{x:.6g}" for x in a).replace(".", "p")
+    return ca.Function(name, [r1, chord, c0], [out[3:]], {"never_inline": True})
+
+
 def _plane_point(P, S, a, method):
     """OpenSim's ``c1`` (step 2), before the constrained flip, and the fan's weight."""
     d = P - S
@@ -128,12 +174,9 @@ def _plane_point(P, S, a, method):
     t_b, mu_b = pick(t), pick(mu)
     fade = ca.if_else(ca.logic_or(t_b < 0, t_b > 1), 0, ca.if_else(t_b < SV_BOUNDARY_BLEND, t_b / SV_BOUNDARY_BLEND, ca.if_else(t_b > 1 - SV_BOUNDARY_BLEND, (1 - t_b) / SV_BOUNDARY_BLEND, 1)))
     mu_b = ca.if_else(ca.logic_and(mu_b > MU_BLEND_MIN, fade < 1), MU_BLEND_MIN + fade * (mu_b - MU_BLEND_MIN), mu_b)
-    # the fan: one blade per chord point, each root warm-started from its neighbour's
-    total, root_t = ca.SX.zeros(3), ca.SX(0)
-    for i in range(1, FAN_SAMPLES - 1):
-        x = r1 + (i / FAN_SAMPLES) * chord
-        c, root_t = _closest(x, a, root_t, COLD_STEPS if i == 1 else WARM_STEPS)
-        total += _unit(c - x)
+    # the fan, in OpenSim's scaled units (3 / sum(a) per m; the unit vectors do not change)
+    scale = 3.0 / float(np.sum(a))
+    total = _fan_fun(tuple(float(x) * scale for x in a))(r1 * scale, chord * scale, _closest_in_plane(sv[0], a, 0) * scale)
     fan = _closest(mid + _unit(total) * (float(np.sum(a)) / 3), a)[0]  # a unit step in OpenSim's scaled units, 3 / sum(a) per m
     w = (mu_b - MU_BLEND_MIN) / (MU_BLEND_MAX - MU_BLEND_MIN)
     blended = _closest(w * frans + (1 - w) * fan, a)[0]
@@ -143,14 +186,15 @@ def _plane_point(P, S, a, method):
 
 
 def _flip(c1, weight, a, quadrant):
-    """OpenSim's flip of ``c1`` onto the active side of a constrained ellipsoid."""
+    """OpenSim's flip of ``c1`` onto the active side of a constrained ellipsoid: ``(c1, start)``,
+    ``start`` where its tangent-point search begins (``c1`` mirrored, before the pull)."""
     axis, sign = quadrant
     on = c1[axis] >= 0 if sign > 0 else c1[axis] < 0  # DSIGN(x) == sign, DSIGN(0) = +1
     pulled = ca.vertcat(*[-c1[k] * (1 - ca.fmin(weight, 1)) if k == axis else c1[k] for k in range(3)])
     mirrored = ca.vertcat(*[-c1[k] if k == axis else c1[k] for k in range(3)])
     # all fan: pulled onto the dividing plane, where OpenSim's closest point keeps to that plane's section
     flipped = ca.if_else(weight >= 1, _closest_in_plane(pulled, a, axis), ca.if_else(weight > 0, _closest(pulled, a)[0], mirrored))
-    return ca.if_else(on, c1, flipped)
+    return ca.if_else(on, c1, flipped), ca.if_else(on, c1, mirrored)
 
 
 def _tangent(X, y0, rho, e1, e2, a):
@@ -161,6 +205,80 @@ def _tangent(X, y0, rho, e1, e2, a):
     half = ca.acos(ca.fmin(rho / ca.sqrt(x1**2 + x2**2), 1.0))
     theta = ca.if_else(ca.sin(base + half) > ca.sin(base - half), base + half, base - half)
     return ca.DM(a) * (y0 + rho * (ca.cos(theta) * e1 + ca.sin(theta) * e2))
+
+
+#: OpenSim's ``calcTangentPoint``: it stops at this squared residual (its scaled units).
+TANGENT_TINY = 1e-8
+#: Passes of its search unrolled here: outer iterations, damping increases per iteration, step
+#: doublings per iteration (measured maxima over arm26 and the test sweeps: see docs/osim.md).
+GN_OUTER, GN_DAMPING, GN_DOUBLING = 10, 5, 9
+
+
+def _gn_residual(p, r, d1, a2, vs, vs4):
+    """``calcTangentPoint``'s four residuals: ``r`` in the plane, on the surface, the plane
+    ``nr . x + d1 = 0`` tangent at ``r`` and through ``p``; and their sum of squares."""
+    nr = 2 * r / a2
+    e = [ca.dot(vs, r) + vs4, ca.sum1(r**2 / a2) - 1, ca.dot(nr, r) + d1, ca.dot(nr, p) + d1]
+    return e, e[0] ** 2 + e[1] ** 2 + e[2] ** 2 + e[3] ** 2
+
+
+@functools.lru_cache(maxsize=None)
+def _gn_pass_fun(a):
+    """One outer iteration of OpenSim's ``calcTangentPoint`` for scaled semi-axes ``a`` (tuple):
+    ``z -> z'`` with ``z = (r[3], d1, e[4], ssq, ssqo, alpha, unfinished)`` and the constants
+    ``c = (p[3], vs[3], vs4)``; a pass where ``ssq <= TANGENT_TINY`` leaves ``z`` as it is."""
+    a2 = ca.DM(np.asarray(a, float) ** 2)
+    z, c = ca.SX.sym("z", 12), ca.SX.sym("c", 7)
+    r, d1, e, ssq, ssqo, alpha, unfinished = z[0:3], z[3], ca.vertsplit(z[4:8]), z[8], z[9], z[10], z[11]
+    p, vs, vs4 = c[0:3], c[3:6], c[6]
+    go = ssq > TANGENT_TINY
+    D = ca.vertcat(ca.horzcat(vs, 2 * r / a2, 2 * (2 * r) / a2, 2 * p / a2), ca.DM([[0, 0, 1, 1]]))  # d e_j / d (r, d1)_i
+    pr = p - r
+    pcos = ca.dot(pr / ca.fmax(ca.norm_2(pr), 1e-300), _unit(p))  # the centre is the origin
+    dd = ca.if_else(pcos > 0.1, 1 - pcos**100, 1)
+    v = -ca.mtimes(D, ca.vertcat(*e))
+    H = ca.mtimes(D, D.T)
+    diag = ca.diag(H)
+    vt = ca.SX.zeros(4)
+    for _ in range(GN_DAMPING):  # while the step makes it worse, more damping (the steps add up)
+        more = ca.logic_and(go, ssq >= ssqo)
+        step = dd * ca.solve(H + ca.diag(diag * alpha), v) / 16.0
+        e_try, ssq_try = _gn_residual(p, r + step[:3], d1 + step[3], a2, vs, vs4)
+        r, d1, vt = ca.if_else(more, r + step[:3], r), ca.if_else(more, d1 + step[3], d1), ca.if_else(more, step, vt)
+        e = [ca.if_else(more, x, y) for x, y in zip(e_try, e)]
+        ssqo, ssq, alpha = ca.if_else(more, ssq, ssqo), ca.if_else(more, ssq_try, ssq), ca.if_else(more, 4 * alpha, alpha)
+    unfinished = ca.logic_or(unfinished, ca.logic_and(go, ssq >= ssqo))
+    alpha = ca.if_else(go, alpha / 8, alpha)
+    fakt = ca.SX(0.5)
+    for _ in range(GN_DOUBLING):  # while it gets better, the step doubled (added again)
+        more = ca.logic_and(go, ssq <= ssqo)
+        e_try, ssq_try = _gn_residual(p, r + vt[:3] * 2 * fakt, d1 + vt[3] * 2 * fakt, a2, vs, vs4)
+        r, d1 = ca.if_else(more, r + vt[:3] * 2 * fakt, r), ca.if_else(more, d1 + vt[3] * 2 * fakt, d1)
+        fakt = ca.if_else(more, 2 * fakt, fakt)
+        e = [ca.if_else(more, x, y) for x, y in zip(e_try, e)]
+        ssqo, ssq = ca.if_else(more, ssq, ssqo), ca.if_else(more, ssq_try, ssq)
+    unfinished = ca.logic_or(unfinished, ca.logic_and(go, ssq <= ssqo))
+    e_back, ssq_back = _gn_residual(p, r - vt[:3] * fakt, d1 - vt[3] * fakt, a2, vs, vs4)  # the last doubling undone
+    r, d1 = ca.if_else(go, r - vt[:3] * fakt, r), ca.if_else(go, d1 - vt[3] * fakt, d1)
+    e = [ca.if_else(go, x, y) for x, y in zip(e_back, e)]
+    ssq = ca.if_else(go, ssq_back, ssq)
+    ssqo = ca.if_else(go, ssq_back, ssqo)
+    out = ca.vertcat(r, d1, *e, ssq, ssqo, alpha, unfinished)
+    return ca.Function("opensim_tangent_pass", [z, c], [out], ["z", "c"], ["z_next"])
+
+
+def _gn_tangent(p, start, a, vs, vs4):
+    """OpenSim's ``calcTangentPoint``, pass for pass (MX): the tangent point from ``p`` to the
+    plane's section, by its damped Gauss-Newton search from ``start`` (all in its scaled units):
+    :data:`GN_OUTER` passes of :func:`_gn_pass_fun`, folded, so compiled code holds the pass
+    once. Returns ``(r, unfinished)``; ``unfinished`` is 1 where the search would go on."""
+    a2 = ca.DM(np.asarray(a, float) ** 2)
+    d1 = -ca.dot(2 * start / a2, start)
+    e, ssq = _gn_residual(p, start, d1, a2, vs, vs4)
+    z0 = ca.vertcat(start, d1, *e, ssq, ssq, 0.01, 0)
+    c = ca.vertcat(p, vs, vs4)
+    z = _gn_pass_fun(tuple(float(x) for x in a)).fold(GN_OUTER)(z0, ca.repmat(c, 1, GN_OUTER))
+    return z[0:3], ca.logic_or(z[11], z[8] > TANGENT_TINY)
 
 
 def _ray_points(r1, r2, a, vs, vs4, far, n_points):
@@ -261,20 +379,23 @@ def ellipsoid_segment_fun(radii, quadrant=None, method="hybrid"):
     name = "ellipsoid_segment_" + "_".join(f"{x:.6g}" for x in a).replace(".", "p").replace("-", "m") + ("" if quadrant is None else f"_{'xyz'[quadrant[0]]}{'p' if quadrant[1] > 0 else 'm'}") + f"_{method}"
     engagement = ca.Function(name + "_code", [P, S], [code])
     c1, weight, _, _ = _plane_point(P, S, a, method)
+    start = c1
     if quadrant is not None:
-        c1 = _flip(c1, weight, a, quadrant)
+        c1, start = _flip(c1, weight, a, quadrant)
     vs = _unit(ca.cross(P - S, P - c1))
     vs4 = -ca.dot(vs, c1)
-    # the plane's section in y = x / a: the circle of centre y0, radius rho
-    n = vs * A
-    h = -vs4 / ca.norm_2(n)
-    n = _unit(n)
-    y0 = h * n
-    rho = ca.sqrt(ca.fmax(1 - h**2, 1e-12))
-    e1 = _unit(S / A - P / A)
-    e2 = ca.cross(n, e1)  # in the plane, towards c1: n is (P - S) x (P - c1) mapped by diag(a) (det > 0)
-    r1 = ca.if_else(ca.fabs(p1e) < 1e-4, P, _tangent(P, y0, rho, e1, e2, a))
-    r2 = ca.if_else(ca.fabs(p2e) < 1e-4, S, _tangent(S, y0, rho, e1, e2, a))
+    plane_fun = ca.Function(name + "_plane", [P, S], [vs, vs4, start])
+    # the tangent points by OpenSim's own search, in its scaled units (3 / sum(a) per m), in MX
+    f = 3.0 / float(np.sum(a))
+    Pm, Sm = ca.MX.sym("P", 3), ca.MX.sym("S", 3)
+    vs_m, vs4_m, start_m = plane_fun(Pm, Sm)
+    t1, open1 = _gn_tangent(f * Pm, f * start_m, f * a, vs_m, f * vs4_m)
+    t2, open2 = _gn_tangent(f * Sm, f * start_m, f * a, vs_m, f * vs4_m)
+    R1, R2, U1, U2 = ca.SX.sym("r1", 3), ca.SX.sym("r2", 3), ca.SX.sym("u1"), ca.SX.sym("u2")
+    vs, vs4 = ca.SX.sym("vs", 3), ca.SX.sym("vs4")  # the rest takes the plane as given (the fan is evaluated once)
+    r1 = ca.if_else(ca.fabs(p1e) < 1e-4, P, R1 / f)
+    r2 = ca.if_else(ca.fabs(p2e) < 1e-4, S, R2 / f)
+    unfinished = ca.logic_or(ca.logic_and(ca.fabs(p1e) >= 1e-4, U1), ca.logic_and(ca.fabs(p2e) >= 1e-4, U2))
     chord = ca.norm_2(r1 - r2)
     n_max = max_segments(a)
     count = ca.fmin(ca.fmax(ca.floor(chord / SEGMENT_LENGTH), 1), n_max)
@@ -286,11 +407,12 @@ def ellipsoid_segment_fun(radii, quadrant=None, method="hybrid"):
         arc = ca.if_else(far_side, _polyline(r1, r2, a, vs, vs4, 1, count, n_max)[0], near)
     arc = ca.if_else(chord < SEGMENT_LENGTH, chord, arc)
     wrapped = ca.norm_2(P - r1) + arc + ca.norm_2(r2 - S)
+    wrapped = ca.if_else(unfinished, np.nan, wrapped)  # never a plausible number: NaN where the search is cut short
     # the plane, tangent points and surface path are evaluated only where the segment wraps
-    path = ca.Function(name + "_path", [P, S], [ca.vertcat(wrapped, r1, r2, arc, vs, vs4, far_side)])
-    none = ca.Function(name + "_none", [P, S], [ca.SX.zeros(13)])
+    tail = ca.Function(name + "_tail", [P, S, R1, R2, U1, U2, vs, vs4], [ca.vertcat(wrapped, r1, r2, arc, vs, vs4, far_side)])
+    path = ca.Function(name + "_path", [Pm, Sm], [tail(Pm, Sm, t1, t2, open1, open2, vs_m, vs4_m)])
+    none = ca.Function(name + "_none", [Pm, Sm], [ca.MX.zeros(13)])
     switch = ca.Function.conditional(name + "_switch", [path], none)
-    Pm, Sm = ca.MX.sym("P", 3), ca.MX.sym("S", 3)
     c = engagement(Pm, Sm)
     out = switch(ca.if_else(c == 2, 0, 1), Pm, Sm)
     outputs = [c, out[0], out[1:4], out[4:7], out[7], out[8:13]]

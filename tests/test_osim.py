@@ -89,13 +89,14 @@ def test_lengths_equal_opensim_over_cylinders_and_no_obstacle(ref, evaluated):
     assert 50 < tri.sum() < len(tri) - 50
 
 
-def test_moment_arms_over_several_wrap_objects_and_ellipsoids_against_opensims_differences(ref, evaluated):
+def test_moment_arms_over_several_wrap_objects_and_ellipsoids_against_opensims_differences(ref, evaluated, arm):
     """Where TRIlong wraps over its cylinders only (OpenSim's rounds, its restarts and cached
     tangent points included) the AD moment arms are OpenSim's -dl/dq to rounding. Over an
-    ellipsoid OpenSim's length carries the error of its tangent search, which stops at a
-    residual (up to ~2.5e-6 m, see ELLIPSOID_TOL) that varies smoothly with q between changes of
-    its iteration count; its differences carry that error's slope, hand_ocp's exact tangent
-    points do not (docs/osim.md)."""
+    ellipsoid hand_ocp takes OpenSim's own tangent search and fan blades pass for pass
+    (hand_ocp.opensim_ellipsoid), so its -dl/dq is the derivative of OpenSim's length: within
+    1e-6 m (the issue's bound) at every posture but two of TRIlong's, where OpenSim's central
+    differences are not those of the length hand_ocp computes, whose own central differences
+    (h = 1e-6 rad) there equal its AD to 1e-9 m (docs/osim.md)."""
     _, _, J = evaluated
     P = ref["postures"]
     FD, step = np.array(P["fd_minus_dl_dq_m"]), np.array(P["fd_step_check_m"])
@@ -106,12 +107,19 @@ def test_moment_arms_over_several_wrap_objects_and_ellipsoids_against_opensims_d
     assert cylinders.sum() > 100
     err = np.abs(J[:, i, :] - FD[:, i, :]).max(axis=1)
     assert np.all(err[~hh] <= 1e-9 + step[~hh, i])
-    for name, obstacle, median, q95 in (("TRIlong", "TRIlonghh", 1e-5, 5e-5), ("BIClong", "BIClonghh", 1e-7, 1e-6)):
-        k = names.index(name)
+    h = 1e-6
+    for name, obstacle, apart in (("TRIlong", "TRIlonghh", 2), ("BIClong", "BIClonghh", 0)):
+        k, j = names.index(name), arm.path_names.index(name)
         on = engaged(ref, name, obstacle)
         err = np.abs(J[on, k, :] - FD[on, k, :]).max(axis=1)
-        # measured: TRIlong median 5.1e-6, 95 % 2.7e-5, max 2.4e-4 m; BIClong 2.5e-8, 4.5e-7, 3.5e-5 m
-        assert np.median(err) <= median and np.quantile(err, 0.95) <= q95 and err.max() <= 3e-4, name
+        # measured: TRIlong median 2.0e-10, 95 % 5.2e-9 m; BIClong 4.2e-11, 1.4e-10, max 1.2e-8 m
+        assert np.median(err) <= 1e-9 and np.quantile(err, 0.95) <= 1e-8, name
+        far = np.flatnonzero(on)[err > 1e-6]
+        assert len(far) == apart, (name, far)
+        for posture in far:  # TRIlong at shoulder 1.96 rad: 1.8e-6 and 1.1e-4 m from OpenSim's differences
+            q = np.array(P["q_rad"][posture])
+            own = [-(arm.musculotendon_length(q + h * e)[j] - arm.musculotendon_length(q - h * e)[j]) / (2 * h) for e in np.eye(2)]
+            assert np.abs(np.array(own) - J[posture, k]).max() <= 1e-9, (name, posture)
 
 
 def test_moment_arms_are_minus_dl_dq_of_opensims_lengths(ref, evaluated):
@@ -131,10 +139,10 @@ def test_moment_arms_are_minus_dl_dq_of_opensims_lengths(ref, evaluated):
     assert np.abs(MA[tri, i] - FD[tri, i]).max() > 1e-5 > 1e3 * np.abs(J[tri, i] - FD[tri, i]).max()
 
 
-#: m: OpenSim's ellipsoid tangent points come from a damped Gauss-Newton search that stops at a
-#: squared residual of 1e-8 in its scaled units (3 / sum(dimensions) per m, about 0.025 m a
-#: unit here): up to 1e-4 x 0.025 = 2.5e-6 m per tangent point, four of them on a path.
-ELLIPSOID_TOL = 1e-5
+#: m: hand_ocp follows OpenSim's ellipsoid tangent search (damped Gauss-Newton to a squared
+#: residual of 1e-8 in its scaled units) and its fan blades (Newton from t = 0) pass for pass;
+#: what is left is rounding through their iterations (measured at most 1.5e-8 m).
+ELLIPSOID_TOL = 5e-8
 
 
 def test_the_ellipsoid_path_equals_opensims(ref, evaluated):
@@ -189,13 +197,15 @@ def test_a_constrained_quadrant_sends_the_path_round_the_other_side():
 
 def test_an_ellipsoid_wrap_in_a_principal_plane_is_opensims_polyline_by_construction():
     """P and S in the z = 0 principal plane: by symmetry OpenSim's plane is z = 0, its tangent
-    points are the ellipse's (the polar line of each end meets the ellipse there) and its surface
-    path the chords between rays from the centre at N = floor(|r1 - r2| / 1 mm) equal angles."""
+    points approach the ellipse's (the polar line of each end meets the ellipse there) and its
+    surface path is the chords between rays from the centre at N = floor(|r1 - r2| / 1 mm)
+    equal angles. The tangent points are OpenSim's search's, which stops at a squared residual
+    of 1e-8 in units of sum(a) / 3: each residual within 1e-4 of those units (2.2e-6 m)."""
     from hand_ocp.opensim_ellipsoid import ellipsoid_segment_fun
 
     a, b, c = 0.03, 0.015, 0.02
     P, S = np.array([-0.05, 0.002, 0.0]), np.array([0.06, 0.004, 0.0])
-    code, length, r1, r2 = ellipsoid_segment_fun((a, b, c))(P, S)[:4]
+    code, length, r1, r2 = (np.array(x).ravel() for x in ellipsoid_segment_fun((a, b, c))(P, S)[:4])
 
     def tangent(X):  # the polar line X.x/a^2 + X.y/b^2 = 1 meets the ellipse twice: the +y one
         u, v = X[0] / a**2, X[1] / b**2
@@ -205,18 +215,22 @@ def test_an_ellipsoid_wrap_in_a_principal_plane_is_opensims_polyline_by_construc
         t = max(ts, key=lambda t: math.sin(t))
         return np.array([a * math.cos(t), b * math.sin(t), 0.0])
 
-    T1, T2 = tangent(P), tangent(S)
-    n = int(np.linalg.norm(T1 - T2) // 0.001)
-    ang1, ang2 = math.atan2(T1[1], T1[0]), math.atan2(T2[1], T2[0])
+    unit = (a + b + c) / 3  # m per scaled unit
+    for X, r, T in ((P, r1, tangent(P)), (S, r2, tangent(S))):
+        y, x = r / unit, X / unit
+        n = 2 * y / (np.array([a, b, c]) / unit) ** 2
+        residuals = [y[2], np.sum((r / [a, b, c]) ** 2) - 1, n @ (x - y)]  # in the plane, on the surface, tangent through X
+        assert np.sum(np.square(residuals)) <= 2e-8  # (e3 - e2)^2 <= 2 (e2^2 + e3^2)
+        assert 1e-9 < np.linalg.norm(r - T) <= 1e-4 * unit  # OpenSim's stopping point (6.4e-8 m here), not the exact one
+    n = int(np.linalg.norm(r1 - r2) // 0.001)
+    ang1, ang2 = math.atan2(r1[1], r1[0]), math.atan2(r2[1], r2[0])
     phis = ang1 + (ang2 - ang1) * np.arange(n + 1) / n
     rays = 1 / np.sqrt(np.cos(phis) ** 2 / a**2 + np.sin(phis) ** 2 / b**2)
     pts = np.column_stack([rays * np.cos(phis), rays * np.sin(phis)])
-    pts[0], pts[-1] = T1[:2], T2[:2]
-    expected = np.linalg.norm(P - T1) + np.linalg.norm(np.diff(pts, axis=0), axis=1).sum() + np.linalg.norm(S - T2)
-    assert int(code) == 2 and n > 20
-    np.testing.assert_allclose(np.array(r1).ravel(), T1, rtol=0, atol=1e-15)
-    np.testing.assert_allclose(np.array(r2).ravel(), T2, rtol=0, atol=1e-15)
-    assert abs(float(length) - expected) <= 1e-14  # the same sums in another order
+    pts[0], pts[-1] = r1[:2], r2[:2]
+    expected = np.linalg.norm(P - r1) + np.linalg.norm(np.diff(pts, axis=0), axis=1).sum() + np.linalg.norm(S - r2)
+    assert int(code[0]) == 2 and n > 20
+    assert abs(float(length[0]) - expected) <= 1e-14  # the same sums in another order
 
 
 def test_a_planar_cylinder_wrap_is_tangents_plus_arc():
@@ -509,10 +523,35 @@ def test_a_constrained_cylinder_alone_equals_opensim(single_wraps):
 
 
 def test_a_constrained_ellipsoid_alone_equals_opensim(single_wraps):
-    ref, q, l, _ = single_wraps
+    ref, q, l, J = single_wraps
     i = ref["muscles"].index("TRIlong_hh")  # only TRIlonghh, quadrant z
     diff = l[:, i] - np.array(ref["lengths_m"])[:, i]
     assert np.abs(diff).max() <= ELLIPSOID_TOL  # hand_ocp's shortest planar path was 2.3 mm off here
+    # -dl/dq: central differences with h = 1e-6 rad round to ~6e-11 m; measured 5.1e-10 m
+    assert np.abs(J[:, i] - np.array(ref["fd_minus_dl_dq_m"])[:, i]).max() <= 1e-8
+
+
+def test_a_tangent_search_cut_short_gives_nan_not_a_length(monkeypatch, single_wraps):
+    """Where OpenSim's tangent-point search would still be going after the passes hand_ocp
+    folds, the length is NaN, never a plausible number: with one pass allowed, the paths over
+    an ellipsoid are NaN at the postures whose search needs more and OpenSim's length elsewhere;
+    the other paths do not change."""
+    from hand_ocp import opensim_ellipsoid, opensim_multiwrap
+
+    ref, q, l_full, _ = single_wraps
+    monkeypatch.setattr(opensim_ellipsoid, "GN_OUTER", 1)
+    monkeypatch.setattr(opensim_multiwrap, "_PATHS", {})
+    opensim_ellipsoid.ellipsoid_segment_fun.cache_clear()
+    try:
+        l_cut = Hand.from_osim(SINGLE / "arm26_single_wraps.osim").musculotendon_length(q[::5])
+    finally:
+        opensim_ellipsoid.ellipsoid_segment_fun.cache_clear()
+    over = [ref["muscles"].index(m) for m in ("TRIlong_hh", "BIClong")]
+    rest = [k for k in range(len(ref["muscles"])) if k not in over]
+    cut = np.isnan(l_cut[:, over])
+    assert cut.sum() > 10 and (~cut).sum() > 10
+    assert np.abs(l_cut[:, over][~cut] - l_full[::5][:, over][~cut]).max() <= 1e-12
+    assert np.abs(l_cut[:, rest] - l_full[::5][:, rest]).max() <= 1e-12
 
 
 @pytest.fixture(scope="module")
@@ -594,13 +633,20 @@ def test_the_order_swap_after_the_first_round_equals_opensim():
 
 
 def test_ellipsoids_wrap_where_opensim_does_and_stay_finite_where_opensim_fails(sweep):
-    ref, L, l, _, straight = sweep
+    ref, L, l, J, straight = sweep
+    model, q, FD = Hand.from_osim(SINGLE / "wrap_sweep.osim"), np.array(ref["theta_rad"])[:, None], np.array(ref["fd_minus_dl_dq_m"])
     for name in ("ell_all", "ell_py"):
         i = ref["muscles"].index(name)
         ok = np.isfinite(L[:, i])
         assert np.isfinite(l[:, i]).all()
         np.testing.assert_array_equal(L[ok, i] - straight[ok, i] > 1e-9, l[ok, i] - straight[ok, i] > 1e-9)
         assert np.abs(l[ok, i] - L[ok, i]).max() <= ELLIPSOID_TOL, name
+        # -dl/dq where hand_ocp's length is smooth within 10 h (its own FD(h) and FD(10 h) agree
+        # to 1e-7 m): OpenSim's differences within 1e-6 m at all angles but ell_py's -0.2 rad
+        # (3.2e-6 m); 14 of ell_all's angles between -0.37 and -0.15 rad are not smooth
+        own = [-(model.musculotendon_length(q + H)[:, i] - model.musculotendon_length(q - H)[:, i]) / (2 * H) for H in (1e-6, 1e-5)]
+        smooth = ok & np.isfinite(FD[:, i]) & (np.abs(own[0] - own[1]) <= 1e-7)
+        assert smooth.sum() > 590 and (np.abs(J[smooth, i] - FD[smooth, i]) > 1e-6).sum() <= (name == "ell_py"), name
     # OpenSim 4.6 returns NaN where the constrained ellipsoid's plane point is pulled onto its
     # dividing plane and its tangent search fails; beside them (-0.74 to -0.64 rad) both agree
     assert (~np.isfinite(L[:, ref["muscles"].index("ell_py")])).sum() == 3
