@@ -33,12 +33,12 @@ semi-axes ``a``), for a straight segment from ``P`` to ``S``:
    first or last chord turns back goes the other way round.
 
 A closest point to a point ``u`` is ``x_k = a_k^2 u_k / (t + a_k^2)`` with ``t`` a root of
-``sum (a_k u_k / (t + a_k^2))^2 = 1``. The fan's blades take OpenSim's ``findClosestPoint``:
-Newton steps on the polynomial form from ``t = 0`` to ``|f| < 1e-9`` (:func:`_blade_fun`),
-which near the centre can reach another root than the closest point's. Frans' and the blend's
-points take the root above ``-min a_k^2`` (the closest point, the one OpenSim reaches there)
-by Newton steps on ``(sum (a_k u_k / (t + a_k^2))^2)^(-1/2) = 1``, nearly linear in ``t``.
-OpenSim's iterations are folded (``casadi.Function.fold``), so compiled code holds each once.
+``sum (a_k u_k / (t + a_k^2))^2 = 1``. Every one (the fan's blades, Frans', the blend's, the
+flip's) is OpenSim's ``findClosestPoint``'s (:func:`_find_closest`): Newton steps on the
+polynomial form from ``t = 0`` inside to ``|f| < 1e-9``, which near the centre can reach
+another root than the closest point's, and which stops about 1e-10 m from its root: both are
+in OpenSim's length and so in its derivative. The fan's blades and the tangent search's passes
+are folded (``casadi.Function.fold``), so compiled code holds each once.
 
 Not reproduced: OpenSim's special cases for points within 2e-13 of a coordinate plane (a set
 of measure zero), and the "axial" method, which falls back on the previous evaluation's tangent
@@ -65,8 +65,6 @@ MU_BLEND_MIN, MU_BLEND_MAX = 0.7073, 0.9
 SV_BOUNDARY_BLEND = 0.3
 #: OpenSim's ``desiredSegLength``, m, and its cap on the number of surface chords.
 SEGMENT_LENGTH, MAX_SEGMENTS = 0.001, 499
-#: Newton steps of the closest-point root from t = 0.
-COLD_STEPS = 14
 #: OpenSim's ``findClosestPoint``: at most 64 Newton steps per fan blade.
 BLADE_STEPS = 64
 METHODS = ("hybrid", "midpoint")
@@ -76,35 +74,46 @@ def _unit(v):
     return v / ca.norm_2(v)
 
 
-def _root(u, a2, t, steps):
-    """The closest-point root ``t`` for the point ``u`` (list of SX) and squared semi-axes ``a2``."""
-    c = [a2[k] * u[k] ** 2 for k in range(len(u))]
-    floor = -min(a2)
-    for _ in range(steps):
-        s2 = sum(c[k] / (t + a2[k]) ** 2 for k in range(len(u)))
-        s3 = sum(c[k] / (t + a2[k]) ** 3 for k in range(len(u)))
-        step = (s2 ** (-0.5) - 1) / (s2 ** (-1.5) * s3)
-        t = ca.fmax(t - step, (t + floor) / 2)  # never past the pole at -min a^2
-    return t
+def _newton(u, a, axes):
+    """OpenSim's ``findClosestPoint`` Newton iteration (in its scaled units), for the point
+    ``u`` (list of 3 SX) and semi-axes ``a``, over the coordinates ``axes`` (all three, or the
+    two of a section ``x_axis = u_axis``): steps on ``f(t) = prod P_k^2 - sum_k a_k^2 u_k^2
+    prod_{j != k} P_j^2`` (``P_k = t + a_k^2``) from ``t = 0`` inside (``max a |u|`` outside),
+    until ``|f| < 1e-9`` or :data:`BLADE_STEPS` steps. Returns ``(x, converged)``, ``x`` the
+    list of 3 coordinates of the point (``u``'s on the other axis)."""
+    a2 = [float(a[k]) ** 2 for k in axes]
+    c = [a2[i] * u[k] ** 2 for i, k in enumerate(axes)]
+    n = len(axes)
+    inside = sum((u[k] / float(a[k])) ** 2 for k in axes) < 1
+    t = ca.if_else(inside, 0, max(float(a[k]) for k in axes) * ca.sqrt(sum(u[k] ** 2 for k in axes)))
+    done = ca.SX(0)
+    for _ in range(BLADE_STEPS):
+        P = [t + x for x in a2]
+        others = [functools.reduce(lambda x, y: x * y, [P[j] for j in range(n) if j != i], ca.SX(1)) for i in range(n)]
+        slopes = [sum(functools.reduce(lambda x, y: x * y, [P[j] for j in range(n) if j not in (i, m)], ca.SX(1)) for m in range(n) if m != i) for i in range(n)]
+        whole = others[0] * P[0]
+        f = whole**2 - sum(c[i] * others[i] ** 2 for i in range(n))
+        done = ca.logic_or(done, ca.fabs(f) < 1e-9)
+        fp = 2 * (whole * sum(others) - sum(c[i] * others[i] * slopes[i] for i in range(n)))
+        t = ca.if_else(done, t, t - f / fp)
+    x = [u[0], u[1], u[2]]
+    for i, k in enumerate(axes):
+        x[k] = a2[i] * u[k] / (t + a2[i])
+    return x, done
 
 
-def _closest(u, a, t0=0, steps=COLD_STEPS):
-    """``(x, t)``: the closest surface point to ``u`` (SX (3, 1)) and its root."""
-    a2 = [float(x) ** 2 for x in a]
-    uk = [u[k] for k in range(3)]
-    t = _root(uk, a2, t0, steps)
-    return ca.vertcat(*[a2[k] * uk[k] / (t + a2[k]) for k in range(3)]), t
-
-
-def _closest_in_plane(u, a, axis):
-    """Closest surface point to ``u`` within the elliptical section ``x_axis = u_axis``
-    (OpenSim's ``findClosestPoint`` with its ``specialCaseAxis``)."""
-    j, k = [i for i in range(3) if i != axis]
-    a2 = [float(a[j]) ** 2, float(a[k]) ** 2]
-    t = _root([u[j], u[k]], a2, 0, COLD_STEPS)
-    out = [u[0], u[1], u[2]]
-    out[j], out[k] = a2[0] * u[j] / (t + a2[0]), a2[1] * u[k] / (t + a2[1])
-    return ca.vertcat(*out)
+def _find_closest(u, a, prev, axis=None):
+    """OpenSim's ``findClosestPoint`` of ``u`` (SX (3, 1), m) on the ellipsoid of semi-axes ``a``
+    (m), computed in its scaled units (``3 / sum(a)`` per m): :func:`_newton` over all three
+    coordinates, ``prev`` (m) where it does not converge; with ``axis`` (OpenSim's
+    ``specialCaseAxis``), in the section ``x_axis = u_axis``, the last iterate either way."""
+    scale = 3.0 / float(np.sum(a))
+    us, As = [u[k] * scale for k in range(3)], [float(x) * scale for x in a]
+    if axis is not None:
+        x, _ = _newton(us, As, [k for k in range(3) if k != axis])
+        return ca.vertcat(*x) / scale
+    x, done = _newton(us, As, [0, 1, 2])
+    return ca.if_else(done, ca.vertcat(*x) / scale, prev)
 
 
 def _blade_fun(a):
@@ -117,20 +126,10 @@ def _blade_fun(a):
     ``blade(state[6], x[3]) -> state'``: ``state`` the previous blade's point and the sum of
     the unit vectors so far; ``x`` this blade's chord point.
     """
-    a2 = [x**2 for x in a]
     state, x = ca.SX.sym("state", 6), ca.SX.sym("x", 3)
     prev, total = state[:3], state[3:]
-    c = [a2[k] * x[k] ** 2 for k in range(3)]
-    inside = ca.sumsqr(x / ca.DM(a)) < 1
-    t = ca.if_else(inside, 0, max(a) * ca.norm_2(x))
-    done = ca.SX(0)
-    for _ in range(BLADE_STEPS):
-        P, Q, R = t + a2[0], t + a2[1], t + a2[2]
-        f = (P * Q * R) ** 2 - c[0] * (Q * R) ** 2 - c[1] * (P * R) ** 2 - c[2] * (P * Q) ** 2
-        done = ca.logic_or(done, ca.fabs(f) < 1e-9)
-        fp = 2 * (P * Q * R * (Q * R + P * R + P * Q) - c[0] * Q * R * (Q + R) - c[1] * P * R * (P + R) - c[2] * P * Q * (P + Q))
-        t = ca.if_else(done, t, t - f / fp)
-    point = ca.if_else(done, ca.vertcat(*[a2[k] * x[k] / (t + a2[k]) for k in range(3)]), prev)
+    found, done = _newton([x[k] for k in range(3)], a, [0, 1, 2])
+    point = ca.if_else(done, ca.vertcat(*found), prev)
     return ca.Function("opensim_fan_blade", [state, x], [ca.vertcat(point, total + _unit(point - x))])
 
 
@@ -159,7 +158,7 @@ def _plane_point(P, S, a, method):
     chord = r2 - r1
     mid = r1 + 0.5 * chord
     if method == "midpoint":
-        return _closest(mid, a)[0], ca.SX(-1), r1, r2
+        return _find_closest(mid, a, ca.SX.zeros(3)), ca.SX(-1), r1, r2
     mu = [ca.fabs(x) for x in ca.vertsplit(_unit(d))]
     best = ca.if_else(mu[1] > mu[0], 1, 0)
     best = ca.if_else(mu[2] > ca.if_else(best == 1, mu[1], mu[0]), 2, best)
@@ -170,16 +169,19 @@ def _plane_point(P, S, a, method):
     safe = [ca.if_else(ca.fabs(chord[i]) > 0, chord[i], 1) for i in range(3)]
     t = [-r1[i] / safe[i] for i in range(3)]
     sv = [r1 + t[i] * chord for i in range(3)]
-    frans = pick([_closest_in_plane(sv[i], a, i) for i in range(3)])
+    candidates = [_find_closest(sv[i], a, None, axis=i) for i in range(3)]
+    frans = pick(candidates)
     t_b, mu_b = pick(t), pick(mu)
     fade = ca.if_else(ca.logic_or(t_b < 0, t_b > 1), 0, ca.if_else(t_b < SV_BOUNDARY_BLEND, t_b / SV_BOUNDARY_BLEND, ca.if_else(t_b > 1 - SV_BOUNDARY_BLEND, (1 - t_b) / SV_BOUNDARY_BLEND, 1)))
     mu_b = ca.if_else(ca.logic_and(mu_b > MU_BLEND_MIN, fade < 1), MU_BLEND_MIN + fade * (mu_b - MU_BLEND_MIN), mu_b)
     # the fan, in OpenSim's scaled units (3 / sum(a) per m; the unit vectors do not change)
     scale = 3.0 / float(np.sum(a))
-    total = _fan_fun(tuple(float(x) * scale for x in a))(r1 * scale, chord * scale, _closest_in_plane(sv[0], a, 0) * scale)
-    fan = _closest(mid + _unit(total) * (float(np.sum(a)) / 3), a)[0]  # a unit step in OpenSim's scaled units, 3 / sum(a) per m
+    total = _fan_fun(tuple(float(x) * scale for x in a))(r1 * scale, chord * scale, candidates[0] * scale)
+    # a unit step in OpenSim's scaled units; where it stops short, OpenSim keeps c1 (0 when all fan), or the y candidate in a blend
+    fan_start = mid + _unit(total) * (float(np.sum(a)) / 3)
     w = (mu_b - MU_BLEND_MIN) / (MU_BLEND_MAX - MU_BLEND_MIN)
-    blended = _closest(w * frans + (1 - w) * fan, a)[0]
+    fan = _find_closest(fan_start, a, ca.SX.zeros(3))
+    blended = _find_closest(w * frans + (1 - w) * _find_closest(fan_start, a, candidates[1]), a, frans)
     c1 = ca.if_else(mu_b >= MU_BLEND_MAX, frans, ca.if_else(mu_b <= MU_BLEND_MIN, fan, blended))
     weight = ca.if_else(mu_b >= MU_BLEND_MAX, -1, ca.if_else(mu_b <= MU_BLEND_MIN, 1, 1 - w))
     return c1, weight, r1, r2
@@ -193,7 +195,7 @@ def _flip(c1, weight, a, quadrant):
     pulled = ca.vertcat(*[-c1[k] * (1 - ca.fmin(weight, 1)) if k == axis else c1[k] for k in range(3)])
     mirrored = ca.vertcat(*[-c1[k] if k == axis else c1[k] for k in range(3)])
     # all fan: pulled onto the dividing plane, where OpenSim's closest point keeps to that plane's section
-    flipped = ca.if_else(weight >= 1, _closest_in_plane(pulled, a, axis), ca.if_else(weight > 0, _closest(pulled, a)[0], mirrored))
+    flipped = ca.if_else(weight >= 1, _find_closest(pulled, a, None, axis=axis), ca.if_else(weight > 0, _find_closest(pulled, a, pulled), mirrored))
     return ca.if_else(on, c1, flipped), ca.if_else(on, c1, mirrored)
 
 

@@ -89,14 +89,12 @@ def test_lengths_equal_opensim_over_cylinders_and_no_obstacle(ref, evaluated):
     assert 50 < tri.sum() < len(tri) - 50
 
 
-def test_moment_arms_over_several_wrap_objects_and_ellipsoids_against_opensims_differences(ref, evaluated, arm):
+def test_moment_arms_over_several_wrap_objects_and_ellipsoids_against_opensims_differences(ref, evaluated):
     """Where TRIlong wraps over its cylinders only (OpenSim's rounds, its restarts and cached
     tangent points included) the AD moment arms are OpenSim's -dl/dq to rounding. Over an
-    ellipsoid hand_ocp takes OpenSim's own tangent search and fan blades pass for pass
-    (hand_ocp.opensim_ellipsoid), so its -dl/dq is the derivative of OpenSim's length: within
-    1e-6 m (the issue's bound) at every posture but two of TRIlong's, where OpenSim's central
-    differences are not those of the length hand_ocp computes, whose own central differences
-    (h = 1e-6 rad) there equal its AD to 1e-9 m (docs/osim.md)."""
+    ellipsoid hand_ocp takes OpenSim's own iterations pass for pass (its tangent search, its
+    closest points' Newton steps and where they stop; hand_ocp.opensim_ellipsoid), so its
+    -dl/dq is the derivative of OpenSim's length: within the issue's 1e-6 m at every posture."""
     _, _, J = evaluated
     P = ref["postures"]
     FD, step = np.array(P["fd_minus_dl_dq_m"]), np.array(P["fd_step_check_m"])
@@ -107,19 +105,12 @@ def test_moment_arms_over_several_wrap_objects_and_ellipsoids_against_opensims_d
     assert cylinders.sum() > 100
     err = np.abs(J[:, i, :] - FD[:, i, :]).max(axis=1)
     assert np.all(err[~hh] <= 1e-9 + step[~hh, i])
-    h = 1e-6
-    for name, obstacle, apart in (("TRIlong", "TRIlonghh", 2), ("BIClong", "BIClonghh", 0)):
-        k, j = names.index(name), arm.path_names.index(name)
+    for name, obstacle in (("TRIlong", "TRIlonghh"), ("BIClong", "BIClonghh")):
+        k = names.index(name)
         on = engaged(ref, name, obstacle)
         err = np.abs(J[on, k, :] - FD[on, k, :]).max(axis=1)
-        # measured: TRIlong median 2.0e-10, 95 % 5.2e-9 m; BIClong 4.2e-11, 1.4e-10, max 1.2e-8 m
-        assert np.median(err) <= 1e-9 and np.quantile(err, 0.95) <= 1e-8, name
-        far = np.flatnonzero(on)[err > 1e-6]
-        assert len(far) == apart, (name, far)
-        for posture in far:  # TRIlong at shoulder 1.96 rad: 1.8e-6 and 1.1e-4 m from OpenSim's differences
-            q = np.array(P["q_rad"][posture])
-            own = [-(arm.musculotendon_length(q + h * e)[j] - arm.musculotendon_length(q - h * e)[j]) / (2 * h) for e in np.eye(2)]
-            assert np.abs(np.array(own) - J[posture, k]).max() <= 1e-9, (name, posture)
+        # measured: TRIlong median 1.3e-10, 95 % 8.7e-10, max 8.9e-9 m; BIClong 4.1e-11, 1.2e-10, 2.0e-10 m
+        assert np.median(err) <= 1e-9 and np.quantile(err, 0.95) <= 1e-8 and err.max() <= 1e-6, name
 
 
 def test_moment_arms_are_minus_dl_dq_of_opensims_lengths(ref, evaluated):
@@ -139,9 +130,10 @@ def test_moment_arms_are_minus_dl_dq_of_opensims_lengths(ref, evaluated):
     assert np.abs(MA[tri, i] - FD[tri, i]).max() > 1e-5 > 1e3 * np.abs(J[tri, i] - FD[tri, i]).max()
 
 
-#: m: hand_ocp follows OpenSim's ellipsoid tangent search (damped Gauss-Newton to a squared
-#: residual of 1e-8 in its scaled units) and its fan blades (Newton from t = 0) pass for pass;
-#: what is left is rounding through their iterations (measured at most 1.5e-8 m).
+#: m: hand_ocp follows OpenSim's ellipsoid iterations pass for pass (its tangent search to a
+#: squared residual of 1e-8 in its scaled units, its closest points' Newton steps to
+#: |f| < 1e-9): measured at most 3.4e-15 m. The bound leaves room for a stopping test that
+#: rounding decides the other way on another machine (a closest point's last step, ~1e-10 m).
 ELLIPSOID_TOL = 5e-8
 
 
@@ -527,7 +519,7 @@ def test_a_constrained_ellipsoid_alone_equals_opensim(single_wraps):
     i = ref["muscles"].index("TRIlong_hh")  # only TRIlonghh, quadrant z
     diff = l[:, i] - np.array(ref["lengths_m"])[:, i]
     assert np.abs(diff).max() <= ELLIPSOID_TOL  # hand_ocp's shortest planar path was 2.3 mm off here
-    # -dl/dq: central differences with h = 1e-6 rad round to ~6e-11 m; measured 5.1e-10 m
+    # -dl/dq: central differences with h = 1e-6 rad round to ~6e-11 m; measured 2.0e-10 m
     assert np.abs(J[:, i] - np.array(ref["fd_minus_dl_dq_m"])[:, i]).max() <= 1e-8
 
 
@@ -641,12 +633,13 @@ def test_ellipsoids_wrap_where_opensim_does_and_stay_finite_where_opensim_fails(
         assert np.isfinite(l[:, i]).all()
         np.testing.assert_array_equal(L[ok, i] - straight[ok, i] > 1e-9, l[ok, i] - straight[ok, i] > 1e-9)
         assert np.abs(l[ok, i] - L[ok, i]).max() <= ELLIPSOID_TOL, name
-        # -dl/dq where hand_ocp's length is smooth within 10 h (its own FD(h) and FD(10 h) agree
-        # to 1e-7 m): OpenSim's differences within 1e-6 m at all angles but ell_py's -0.2 rad
-        # (3.2e-6 m); 14 of ell_all's angles between -0.37 and -0.15 rad are not smooth
+        # -dl/dq where the length is smooth within 10 h (hand_ocp's own FD(h) and FD(10 h) agree
+        # to 1e-7 m): OpenSim's differences within 1e-6 m (measured 2.9e-10 m). 14 of ell_all's
+        # angles between -0.37 and -0.15 rad are not smooth: OpenSim's stopping rules make its
+        # length rough there, and hand_ocp's, equal to it, too
         own = [-(model.musculotendon_length(q + H)[:, i] - model.musculotendon_length(q - H)[:, i]) / (2 * H) for H in (1e-6, 1e-5)]
         smooth = ok & np.isfinite(FD[:, i]) & (np.abs(own[0] - own[1]) <= 1e-7)
-        assert smooth.sum() > 590 and (np.abs(J[smooth, i] - FD[smooth, i]) > 1e-6).sum() <= (name == "ell_py"), name
+        assert smooth.sum() > 590 and np.abs(J[smooth, i] - FD[smooth, i]).max() <= 1e-6, name
     # OpenSim 4.6 returns NaN where the constrained ellipsoid's plane point is pulled onto its
     # dividing plane and its tangent search fails; beside them (-0.74 to -0.64 rad) both agree
     assert (~np.isfinite(L[:, ref["muscles"].index("ell_py")])).sum() == 3
