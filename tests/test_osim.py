@@ -124,6 +124,8 @@ def test_moment_arms_are_minus_dl_dq_of_opensims_lengths(ref, evaluated):
         # JSON's |FD(h) - FD(10 h)| bounds the truncation and any kink the step straddles
         tol = 1e-9 + step[:, i][:, None]
         assert np.all(np.abs(J[:, i, :] - FD[:, i, :]) <= tol), name
+    # the bound, on every muscle at every posture (measured 8.9e-9 m, TRIlong)
+    assert np.abs(J - FD).max() <= 1e-6
     # OpenSim's own computeMomentArm is not -dl/dq where TRIlat wraps: AD is, and is closer
     i = names.index("TRIlat")
     tri = engaged(ref, "TRIlat", "TRI")
