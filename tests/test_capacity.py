@@ -218,10 +218,11 @@ def test_a_loads_file_through_the_cli_gives_the_api_result(hand, tmp_path):
 
 
 def test_feasibility_report_explains_every_reserve(hand, tmp_path):
-    t = np.arange(8) / 50.0
-    q = np.zeros((t.size, hand.nq))  # the flat hand: its middle-finger PIP and DIP need reserves
-    io.write_storage(tmp_path / "flat.mot", t, {n: q[:, j] for j, n in enumerate(hand.joint_names)}, in_degrees=False)
-    run = _cli("feasibility", "--motion", "flat.mot", "--out", "report", cwd=tmp_path)
+    t = np.arange(16) / 100.0
+    q = np.zeros((t.size, hand.nq))  # the little MCP swung at up to 8.8 rad/s: its damping torque needs reserves
+    q[:, hand.joint_names.index("little_mcp_flex")] = 0.7 * np.sin(4 * np.pi * t)
+    io.write_storage(tmp_path / "swing.mot", t, {n: q[:, j] for j, n in enumerate(hand.joint_names)}, in_degrees=False)
+    run = _cli("feasibility", "--motion", "swing.mot", "--out", "report", cwd=tmp_path)
     assert run.returncode == 0, run.stderr
     out = tmp_path / "report"
     assert {p.name for p in out.iterdir()} == {"feasibility.csv", "diagnosis.csv", "summary.md", "capacity.png", "manifest.json"}

@@ -77,13 +77,14 @@ def test_the_default_hand_holds_the_pinches_and_cylinders(hand):
     muscles alone (reserves <= 1e-3 N·m, u <= 0.95). Before the moving joint pulleys, the extensor
     shares and the ligament-held palm arc none of the ten was; before the lateral bands and the
     identified central-slip shares, S2 was not; with Eq 3.28 for the FDS and FDP, the fist is not
-    (FDP2-4 at 0.42-0.47 l_m,o; u = 1, reserve 0.016 N·m)."""
+    (FDP2-4 at 0.42-0.47 l_m,o; u = 1, reserve 0.016 N·m). The spread is held since AbPL inserts
+    on the extension side of the first metacarpal (reserve 0.039 N·m at the thumb CMC F/E before)."""
     rows = {r["name"]: r for r in postures.hold(hand)}
-    held = ["cylinder 80 mm (D2)", "cylinder 40 mm (D3)", "tip pinch", "key pinch", "tripod pinch", "thumb-little opposition (S2)", "fist"]
+    held = ["cylinder 80 mm (D2)", "cylinder 40 mm (D3)", "tip pinch", "key pinch", "tripod pinch", "thumb-little opposition (S2)", "fist", "spread"]
     assert all(rows[name]["held"] for name in held), {n: (rows[n]["max_reserve"], rows[n]["max_u"]) for n in held}
 
 
-@pytest.mark.xfail(strict=True, reason="geometry-fidelity issue: 3 of the 10 postures are not held yet (flat hand, spread, hook: reserves 0.0065-0.039 N·m, at the thumb)")
+@pytest.mark.xfail(strict=True, reason="geometry-fidelity issue: 2 of the 10 postures are not held yet (flat hand, hook: reserves 0.0065 N·m at the thumb; its CMC has no adductor that does not flex it)")
 def test_the_default_hand_holds_every_functional_posture(hand):
     assert all(r["held"] for r in postures.hold(hand))
 

@@ -90,6 +90,49 @@ def test_an_1983_excursions_are_converted_once_from_the_printed_table():
     assert tables.AN_1983_INDEX[("mcp", "UI")][1] > 0
 
 
+def test_smutz_1998_functions_are_read_once_from_the_file():
+    """14 stated actions of the eight thumb muscles: AdP "a major flexor as well as an adductor",
+    AbPL "an extensor as well as an abductor"; "pure flexor" (FPL) states flexion only."""
+    S = tables.SMUTZ_1998_THUMB_CMC
+    assert len(S) == 14
+    assert S[("AdP", "thumb_cmc_flex")] == 1 and S[("AdP", "thumb_cmc_abd")] == -1
+    assert S[("AbPL", "thumb_cmc_flex")] == -1 and S[("AbPL", "thumb_cmc_abd")] == 1
+    assert ("FPL", "thumb_cmc_abd") not in S and S[("FPL", "thumb_cmc_flex")] == 1
+
+
+def test_thumb_function_range_mean_equals_the_mean_of_the_ad_moment_arm(hand):
+    """The range mean of each muscle (length difference / range, F_max-weighted over its paths)
+    == the weighted mean of J = -dl/dq (AD) over the range by 200-point Gauss-Legendre; the
+    q = 0 value == the weighted J there. Bound 1e-6 m (the quadrature error of a kinked J, as for
+    An et al. 1983 above), far below the 1.2-18 mm moment arms checked."""
+    nodes, weights = np.polynomial.legendre.leggauss(200)
+    lo, hi = hand.pinocchio_model.lowerPositionLimit, hand.pinocchio_model.upperPositionLimit
+    force = hand.hill_parameters.max_isometric_force
+    rows = validation.thumb_function_comparison(hand)
+    assert len(rows) == 14
+    for r in rows:
+        j = hand.joint_names.index(r["dof"])
+        w = force * np.array([p.muscle == r["path"] for p in hand.muscle_paths])
+        q = np.zeros((nodes.size, hand.nq))
+        q[:, j] = lo[j] + (hi[j] - lo[j]) * (nodes + 1) / 2
+        mean = float(np.sum(weights * (hand.moment_arms(q)[:, :, j] @ w)) / 2 / w.sum())
+        assert abs(mean - r["model"]) < 1e-6, (r["path"], r["dof"])
+        assert abs(hand.moment_arms(np.zeros(hand.nq))[:, j] @ w / w.sum() - r["model_neutral"]) < 1e-12
+        assert r["role"] == "check" and r["range"] == pytest.approx(hi[j] - lo[j])
+
+
+def test_the_thumbs_flexion_extension_and_abduction_are_smutz_1998s(hand):
+    """Every flexor/extensor/abductor statement of Smutz et al. (1998) holds at q = 0 and over
+    the range (AbPL extends: it inserts on the radial side of the first metacarpal). The three
+    adductor statements (FPB, EPL, AdP) fail, as docs/muscles.md reports: they are listed, not
+    asserted, so mending them does not break this test."""
+    rows = validation.thumb_function_comparison(hand)
+    held = [r for r in rows if not (r["dof"] == "thumb_cmc_abd" and r["reference"] < 0)]
+    assert len(held) == 11
+    wrong = [(r["path"], r["dof"], round(r["model_neutral"] * 1e3, 2), round(r["model"] * 1e3, 2)) for r in held if not r["sign_ok"]]
+    assert not wrong, f"thumb CMC moment arms against Smutz et al.'s stated functions (mm at q = 0, over the range): {wrong}"
+
+
 def test_an_1983_excursion_equals_the_mean_of_the_ad_moment_arm(hand):
     """Excursion / range (lengths) == the mean of J = -dl/dq (AD) over the range (200-point
     Gauss-Legendre): two computations that share nothing but the path. Bound 1e-6 m, far below

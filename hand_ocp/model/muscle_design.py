@@ -37,7 +37,14 @@ Design rules
     Thumb. No normative table is available here: offsets are hand_ocp choices in units of
     the thumb proximal phalanx length, FPL/FPB on the flexion side, EPL/EPB on the
     extension side (wrapping cylinders at MCP and IP), abductors on the palmar-abduction
-    side, adductor heads from the capitate, the second and third metacarpals.
+    side, adductor heads from the capitate, the second and third metacarpals. AbPL leaves
+    the first dorsal compartment and inserts on the radial (extension) side of the base of
+    the first metacarpal, as the anatomy texts place it. In that compartment it is the palmar
+    of the two tendons, so its offset toward extension (0.15) is about half EPB's (0.25-0.28),
+    and its offset toward palmar abduction is larger than EPB's. On the F/E neutral line, as it
+    was before, it had no CMC F/E moment arm. Smutz et al.'s (1998) muscle functions, which set
+    nothing here, check the thumb's CMC signs
+    (:func:`hand_ocp.reports.validation.thumb_function_comparison`).
 """
 
 from __future__ import annotations
@@ -459,7 +466,7 @@ def _thumb_paths(D):
     paths.append({"name": "EPB", "muscle": "EPB", "role": "extensor", "points": epb,
                   "obstacles": [D.thumb_cylinder("MCP", 0.22, len(arm) + 3)]})  # fmt: skip
     paths.append({"name": "AbPL", "muscle": "AbPL", "role": "intrinsic", "points": list(ARM_POINTS["AbPL"]) + [
-        first_compartment, D.hand_base(T("CMC", -0.45 * u, 0.0, 0.4 * u)), D.point(mc, T("CMC", 0.15 * u, 0.0, 0.3 * u)),
+        first_compartment, D.hand_base(T("CMC", -0.45 * u, -0.15 * u, 0.35 * u)), D.point(mc, T("CMC", 0.15 * u, -0.15 * u, 0.3 * u)),
     ]})  # fmt: skip
     for name, origin in (("AbPB1", (0.0, 0.15, 0.45)), ("AbPB2", (0.1, 0.3, 0.4))):
         paths.append({"name": name, "muscle": "AbPB", "role": "intrinsic", "points": [

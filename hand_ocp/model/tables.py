@@ -25,6 +25,10 @@ Sources
 * An, Ueba, Chao, Cooney & Linscheid (1983), "Tendon excursion and moment arm of index finger
   muscles", J Biomech 16(6):419-425, Table 2: index tendon excursions per 100 degrees over each
   joint's range of motion (hand_ocp/data/an1983_index_excursions.csv, with its provenance).
+* Smutz, Kongsayreepong, Hughes, Niebur, Cooney & An (1998), "Mechanical advantage of the
+  thumb muscles", J Biomech 31(6):565-570: the stated function (flexor/extensor,
+  abductor/adductor) of the eight thumb muscles
+  (hand_ocp/data/smutz1998_thumb_muscle_functions.csv, with its reading).
 * de Leva (1996), "Adjustments to Zatsiorsky-Seluyanov's segment inertia parameters",
   J Biomech 29(9):1223-1230, Table 4 (male): upper arm, forearm and hand parameters of the
   33-DoF upper-limb variant.
@@ -324,3 +328,16 @@ def _an_1983_si(row):
 #: arm over it m, its SD m), joints "mcp", "pip", "dip" (flexion); mean moment arm = excursion
 #: / range.
 AN_1983_INDEX = MappingProxyType({(row["joint"].lower(), row["tendon"]): _an_1983_si(row) for row in _an_1983_rows()})
+
+
+def _smutz_1998_rows():
+    text = resources.files("hand_ocp.data").joinpath("smutz1998_thumb_muscle_functions.csv").read_text(encoding="utf-8")
+    return list(csv.DictReader(line for line in text.splitlines() if not line.startswith("#")))
+
+
+#: Smutz et al. (1998) thumb muscle functions at the CMC: (muscle, DoF) -> sense (+1 flexion or
+#: palmar abduction, -1 extension or adduction), hand_ocp's muscle names and thumb_cmc DoFs.
+SMUTZ_1998_THUMB_CMC = MappingProxyType({
+    (row["muscle"], {"flexion": "thumb_cmc_flex", "abduction": "thumb_cmc_abd"}[row["action"]]): int(row["sense"])
+    for row in _smutz_1998_rows()
+})  # fmt: skip

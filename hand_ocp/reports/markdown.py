@@ -114,6 +114,14 @@ def report_markdown(hand, result=None):
         "",
         excursion_table_markdown(hand),
         "",
+        "## Thumb CMC functions against Smutz et al. (1998)",
+        "",
+        "Each muscle's F_max-weighted moment arm, at q = 0 and as the mean over the DoF's range of",
+        "motion, against the function Smutz et al. state; a sign only (their numbers were not",
+        "available). Smutz et al. set nothing in the geometry: every row is a check.",
+        "",
+        thumb_function_table_markdown(hand),
+        "",
         "## Similarity coefficient (Eq 3.18)",
         "",
         "`s` needs a measured moment-arm curve over joint angle (An et al. 1983, Smutz et al. 1998);",
@@ -164,6 +172,22 @@ def excursion_table_markdown(hand, rows=None):
     return "\n".join(lines)
 
 
+def thumb_function_table_markdown(hand, rows=None):
+    """The Smutz et al. (1998) thumb-function sign table of docs/muscles.md and the validation report."""
+    rows = validation.thumb_function_comparison(hand) if rows is None else rows
+    stated = {(1, "thumb_cmc_flex"): "flexor", (-1, "thumb_cmc_flex"): "extensor", (1, "thumb_cmc_abd"): "abductor", (-1, "thumb_cmc_abd"): "adductor"}
+    lines = [
+        "| muscle | DoF | Smutz et al. 1998 | hand_ocp at q = 0 [mm] | hand_ocp mean over the range [mm] | sign |",
+        "|---|---|---|---:|---:|---|",
+    ]
+    for r in rows:
+        lines.append(f"| {r['path']} | `{r['dof']}` | {stated[(r['reference'], r['dof'])]} | {r['model_neutral'] * 1e3:+.2f} | {r['model'] * 1e3:+.2f} | "
+                     f"{'ok' if r['sign_ok'] else 'WRONG'} |")  # fmt: skip
+    n, ok = len(rows), sum(r["sign_ok"] for r in rows)
+    lines += ["", f"{n} checks: sign right in {ok} ({100 * ok / n:.0f} %), at q = 0 and over the range."]
+    return "\n".join(lines)
+
+
 def _replace_between(text, name, body):
     begin, end = f"<!-- {name} begin -->\n", f"\n<!-- {name} end -->"
     head, rest = text.split(begin)
@@ -176,7 +200,8 @@ def update_docs(hand, path):
     text = _replace_between(path.read_text(), "sign table", sign_table_markdown(hand))
     text = _replace_between(text, "ketchum table", ketchum_table_markdown(hand))
     text = _replace_between(text, "an table", an_table_markdown(hand))
-    write_text(path, _replace_between(text, "excursion table", excursion_table_markdown(hand)))
+    text = _replace_between(text, "excursion table", excursion_table_markdown(hand))
+    write_text(path, _replace_between(text, "thumb function table", thumb_function_table_markdown(hand)))
     write_text(path.with_name("muscle_dynamics.md"), muscle_dynamics_markdown(hand))
 
 

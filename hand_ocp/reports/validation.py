@@ -8,7 +8,9 @@ joint's range of motion (a mean moment arm over the range, measured on another s
 and by another method: tendon displacement, not coordinates). The moment-arm curves the thesis
 compares with (An et al. 1983 figures, Smutz et al. 1998) are not available, so the
 similarity coefficient ``s`` (Eq 3.18, :func:`hand_ocp.musculotendon_paths.similarity`) has no
-measured curve to be computed against; the report says so rather than print a number.
+measured curve to be computed against; the report says so rather than print a number. For the
+thumb, only the functions Smutz et al. (1998) state are available: signs at the CMC, no magnitudes
+(:func:`thumb_function_comparison`).
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ import numpy as np
 
 from hand_ocp import musculotendon_dynamics
 from hand_ocp.model.muscle_design import KETCHUM_INDEX_FDP
-from hand_ocp.model.tables import AN_1979_INDEX, AN_1983_INDEX, KETCHUM_1978
+from hand_ocp.model.tables import AN_1979_INDEX, AN_1983_INDEX, KETCHUM_1978, SMUTZ_1998_THUMB_CMC
 from hand_ocp.musculotendon_paths import crossed_joints
 from hand_ocp.names import DIGIT_NUMBER
 
@@ -127,6 +129,44 @@ def excursion_comparison(hand):
             rows.append({"source": "An et al. 1983 (index excursions)", "path": name, "dof": dof, "range": rom, "model": value, "reference": ref,
                          "reference_sd": sd, "ratio": ratio, "sign_ok": value * ref > 0,
                          "magnitude_ok": EXCURSION_BAND[0] <= ratio <= EXCURSION_BAND[1], "role": "check"})  # fmt: skip
+    return rows
+
+
+def thumb_function_comparison(hand):
+    """Signs of the thumb muscles' CMC moment arms against Smutz et al.'s (1998) stated functions.
+
+    Smutz et al. give each muscle's function (moment arm times its maximal force), not its
+    per-head moment arms, so a muscle's moment arm here is the ``F_max``-weighted mean over
+    its paths (the torque per newton of the whole muscle at equal activation). It is taken two
+    ways, and the sign must be right in both: at q = 0, and as the mean over the DoF's range
+    of motion (``(l_mt(lower) - l_mt(upper)) / (upper - lower)``, the DoF swept alone, the
+    excursion slope Smutz et al. measured). All rows are checks: Smutz et al. set nothing in
+    the default geometry.
+
+    Returns
+    -------
+    list of dict
+        ``source, path`` (the muscle), ``dof``, ``model`` (range mean, m), ``model_neutral``
+        (at q = 0, m), ``reference`` (the stated sense, +1 flexion or palmar abduction, -1
+        extension or adduction), ``range`` (rad), ``sign_ok``, ``role``.
+    """
+    joints = hand.joint_names
+    per_path = [path.muscle for path in hand.muscle_paths]
+    force = hand.hill_parameters.max_isometric_force
+    lo, hi = hand.pinocchio_model.lowerPositionLimit, hand.pinocchio_model.upperPositionLimit
+    J0 = hand.moment_arms(np.zeros(hand.nq))
+    rows = []
+    for (muscle, dof), sense in SMUTZ_1998_THUMB_CMC.items():
+        if muscle not in per_path or dof not in joints:
+            continue
+        j = joints.index(dof)
+        w = force * np.array([m == muscle for m in per_path])
+        q_lo, q_hi = np.zeros(hand.nq), np.zeros(hand.nq)
+        q_lo[j], q_hi[j] = lo[j], hi[j]
+        mean = (hand.musculotendon_length(q_lo) - hand.musculotendon_length(q_hi)) / (hi[j] - lo[j])
+        value, neutral = float(w @ mean / w.sum()), float(w @ J0[:, j] / w.sum())
+        rows.append({"source": "Smutz et al. 1998 (thumb functions)", "path": muscle, "dof": dof, "model": value, "model_neutral": neutral,
+                     "reference": sense, "range": float(hi[j] - lo[j]), "sign_ok": value * sense > 0 and neutral * sense > 0, "role": "check"})  # fmt: skip
     return rows
 
 
