@@ -143,6 +143,7 @@ def cmd_validate(args):
     thumb = validation.thumb_function_comparison(hand)
     print(f"thumb CMC function checks (Smutz et al. 1998): {len(thumb)}, sign right {sum(r['sign_ok'] for r in thumb)}; wrong: "
           + (", ".join(f"{r['path']} {r['dof']}" for r in thumb if not r["sign_ok"]) or "none"))
+    print(validation.comparison_lines(validation.thumb_potential_comparison(hand), unit=("N·m", 1.0)))
     print("similarity s (Eq 3.18): n.a. -- no measured moment-arm curves available (see report)")
     print(f"wrote {out / 'moment_arm_validation.md'}, " + ", ".join(str(f) for f in files))
 

@@ -132,7 +132,7 @@ class Hand:
         tree, text = urdf.build(geometry, upper_limb)
         muscles = muscle_design.DEFAULT_FILE if muscle_design.DEFAULT_FILE.exists() else None
         return cls(text, dofs=tree.dofs, gravity=gravity, side=geometry.side, description=description, muscles=muscles,
-                   reference_lengths=muscle_design.reference_lengths(geometry), geometry=geometry, passive=passive)  # fmt: skip
+                   reference_lengths=anthropometry.reference_lengths(geometry), geometry=geometry, passive=passive)  # fmt: skip
 
     @classmethod
     def default(cls, side="right", gravity=DEFAULT_GRAVITY, passive="thesis"):

@@ -285,8 +285,34 @@ def test_capacity_doc_tables_are_current(hand):
     from pathlib import Path
 
     text = (Path(__file__).resolve().parents[1] / "docs" / "capacity.md").read_text()
-    for key, table in (("capacity", feasibility.capacity_markdown(hand)), ("fingertip", feasibility.fingertip_markdown(feasibility.fingertip_comparison(hand)[0]))):
+    pressing = feasibility.pressing_markdown(feasibility.pressing_comparison(hand))
+    for key, table in (("capacity", feasibility.capacity_markdown(hand)), ("fingertip", feasibility.fingertip_markdown(feasibility.fingertip_comparison(hand)[0])), ("pressing", pressing)):
         assert text.split(f"<!-- {key} table begin -->\n")[1].split(f"\n<!-- {key} table end -->")[0] == table, "docs/capacity.md is stale: run `make docs`"
+
+
+def test_li_2000_moments_are_read_once_from_the_file():
+    from hand_ocp.model import tables
+
+    M = tables.LI_2000_FINGER_MOMENTS
+    assert len(M) == 12 and M[("index", "mcp")] == (2.513, True) and M[("index", "dip")] == (0.431, False) and M[("little", "pip")] == (0.475, True)
+
+
+def test_pressing_moments_are_the_muscles_and_exceed_li_2000s_lower_bounds(hand):
+    """The index's maximal pad-normal force at the pressing posture, pushed back through the LP's
+    activations: Jᵀ F(u) - τ_static == J_tipᵀ f, the moments the comparison reports, to 1e-8 N·m
+    (the LP tolerance). Its MCP and PIP moments are above Li et al.'s (2000) lowest values (2.51,
+    1.29 N·m; measured 2.72, 1.75)."""
+    row = feasibility.pressing_comparison(hand, fingers=("index",))[0]
+    q = np.zeros(hand.nq)
+    for joint, deg in zip(("mcp_flex", "pip_flex", "dip_flex"), feasibility.PRESSING_POSTURE_DEG):
+        q[hand.joint_names.index(f"index_{joint}")] = np.radians(deg)
+    turn = hand.body_placements(q)["index_distal"][:3, :3] @ hand.body_placements(np.zeros(hand.nq))["index_distal"][:3, :3].T
+    res = hand.fingertip_force_capacity(q, "index", [turn @ np.array([0.0, 0.0, -1.0])])
+    assert res.force[0] == pytest.approx(row["force"], abs=1e-9)
+    muscle = hand.moment_arms(q).T @ hand.muscle_force(res.u[0], q, np.zeros(hand.nq)) - hand.joint_torque(q, np.zeros(hand.nq), np.zeros(hand.nq))
+    for joint in ("mcp", "pip", "dip"):
+        assert abs(muscle[hand.joint_names.index(f"index_{joint}_flex")] - row[joint][0]) < 1e-8, joint
+    assert row["mcp"][0] >= row["mcp"][1] and row["pip"][0] >= row["pip"][1]
 
 
 def test_index_fingertip_forces_are_of_the_measured_order(hand):

@@ -27,6 +27,8 @@ def test_sign_table_in_docs_is_current(hand):
     assert excursions == markdown.excursion_table_markdown(hand), "docs/muscles.md is stale: run `make docs`"
     thumb = text.split("<!-- thumb function table begin -->\n")[1].split("\n<!-- thumb function table end -->")[0]
     assert thumb == markdown.thumb_function_table_markdown(hand), "docs/muscles.md is stale: run `make docs`"
+    potential = text.split("<!-- thumb potential table begin -->\n")[1].split("\n<!-- thumb potential table end -->")[0]
+    assert potential == markdown.thumb_potential_table_markdown(hand), "docs/muscles.md is stale: run `make docs`"
 
 
 def test_muscle_dynamics_doc_is_current(hand):

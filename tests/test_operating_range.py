@@ -33,8 +33,9 @@ def test_joint_sample_spans_the_range_jointly(hand):
 
 def test_operating_range_calibration_keeps_every_path_it_can(hand):
     """With tendon_slack="operating_range" a path leaves Eq 3.29 over the joint sample exactly
-    when its excursion exceeds (1.7 - 0.5) l_m,o; the rest calibration (Eq 3.28) leaves 18, the
-    default (operating range for the FDS and FDP only) 11, none of them a long finger flexor."""
+    when its excursion exceeds (1.7 - 0.5) l_m,o; the rest calibration (Eq 3.28) leaves 17, the
+    default (operating range for the FDS and FDP only) 10, none of them a long finger flexor
+    (18 and 11 while EIP took the middle finger's radial offsets at the index MCP)."""
     calibrated = hand.with_tendon_slack("operating_range")
     rows = validation.joint_operating_range(calibrated)
     for r in rows:
@@ -42,10 +43,10 @@ def test_operating_range_calibration_keeps_every_path_it_can(hand):
         if not r["ok"]:
             assert "exceeds the fibre range" in r["reason"]
     assert [r["name"] for r in rows if not r["ok"]] == ["AdPt"]
-    assert sum(not r["ok"] for r in validation.joint_operating_range(hand.with_tendon_slack("rest"))) == 18
+    assert sum(not r["ok"] for r in validation.joint_operating_range(hand.with_tendon_slack("rest"))) == 17
     default = validation.joint_operating_range(hand)
     outside = [r["name"] for r in default if not r["ok"]]
-    assert len(outside) == 11 and not [n for n in outside if n[:3] in ("FDS", "FDP")], outside
+    assert len(outside) == 10 and not [n for n in outside if n[:3] in ("FDS", "FDP")], outside
     assert all("keeps Eq 3.29" in r["reason"] or "exceeds" in r["reason"] for r in default if not r["ok"])
 
 

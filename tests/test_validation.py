@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from hand_ocp import Hand
-from hand_ocp.model import muscle_design, muscle_file, tables
+from hand_ocp.model import anthropometry, muscle_design, muscle_file, tables
 from hand_ocp.reports import scenarios, validation
 
 
@@ -17,10 +17,12 @@ def rows(hand):
 
 
 def test_comparisons_are_signed(rows):
-    """FDS2 runs radially at the index MCP in the default geometry (An's middle-finger table)
-    while An et al.'s index table puts it ulnarly: a wrong sign, reported as such."""
+    """FDS2 runs ulnarly at the index MCP, as An et al.'s index table puts it (-1.86 mm; the
+    middle finger's table, used before, made it +0.80 mm, a wrong sign the signed comparison
+    reported). Its radial offsets are An's index values, so the row is a fit, equal to 0.05 mm."""
     fds = [r for r in rows if r["path"] == "FDS2" and r["dof"] == "index_mcp_abd"]
-    assert len(fds) == 1 and fds[0]["reference"] < 0 < fds[0]["model"] and not fds[0]["sign_ok"]
+    assert len(fds) == 1 and fds[0]["model"] < 0 and fds[0]["reference"] < 0 and fds[0]["sign_ok"] and fds[0]["role"] == "fit"
+    assert abs(fds[0]["model"] - fds[0]["reference"]) < 0.05e-3  # m
     # extensors have negative flexion moment arms in both model and reference
     edc = [r for r in rows if r["path"] == "EDC2" and r["dof"] == "index_mcp_flex"][0]
     assert edc["model"] < 0 and edc["reference"] < 0 and edc["sign_ok"]
@@ -30,9 +32,10 @@ def test_the_fitting_reference_is_not_counted_as_a_check(rows):
     fitted = {(r["path"], r["dof"]) for r in rows if r["role"] == "fit"}
     ketchum = {("FDP2", "index_mcp_flex"), ("FDP2", "index_pip_flex"), ("FDP2", "index_dip_flex")}
     an_index = {(p, d) for p in ("DI1-I", "PI1") for d in ("index_mcp_flex", "index_mcp_abd")}  # the index interossei's MCP points
-    assert fitted == ketchum | an_index
+    radial = {(p, "index_mcp_abd") for p in ("FDP2", "FDS2", "EDC2", "EIP", "LU1")}  # An's index radial offsets at the MCP
+    assert fitted == ketchum | an_index | radial
     summary = validation.comparison_summary(rows)
-    assert summary["n"] == len(rows) - 7
+    assert summary["n"] == len(rows) - 12
 
 
 def test_an_index_reference_values_follow_the_printed_table():
@@ -48,7 +51,7 @@ def _hand_with_fdp2_pulley_moved(tmp_path, millimetres):
     path = next(p for p in data["paths"] if p["name"] == "FDP2")
     point = next(pt for pt in path["points"] if pt.get("moving", {}).get("joint") == "index_mcp_flex")
     default = Hand.default()
-    lengths = muscle_design.reference_lengths(default.geometry)
+    lengths = anthropometry.reference_lengths(default.geometry)
     R = default.body_placements(np.zeros(default.nq))[point["body"]][:3, :3]
     palmar = R.T @ np.array([0.0, 0.0, -1.0])  # -z of {BH}, in the link frame
     point["scaled"] = list(np.asarray(point["scaled"]) + palmar * millimetres * 1e-3 / lengths[point["body"]])
@@ -131,6 +134,31 @@ def test_the_thumbs_flexion_extension_and_abduction_are_smutz_1998s(hand):
     assert len(held) == 11
     wrong = [(r["path"], r["dof"], round(r["model_neutral"] * 1e3, 2), round(r["model"] * 1e3, 2)) for r in held if not r["sign_ok"]]
     assert not wrong, f"thumb CMC moment arms against Smutz et al.'s stated functions (mm at q = 0, over the range): {wrong}"
+
+
+def test_smutz_1998_potentials_are_read_once_from_the_file():
+    S = tables.SMUTZ_1998_THUMB_POTENTIALS
+    assert len(S) == 8 and S[("thumb_cmc_flex", 1)] == 8.9 and S[("thumb_cmc_abd", -1)] == 3.23 and S[("thumb_mcp_flex", -1)] == 0.9
+
+
+def test_thumb_potentials_from_ad_equal_those_from_central_differences(hand):
+    """The summed moment potentials with J by AD == with J by central differences of the lengths
+    (step 1e-6 rad): truncation ~ h^2 d3l/dq3 ~ 1e-14 m and round-off ~ 1e-16 x 0.1 m / 1e-6 =
+    1e-11 m per moment arm, times at most ~800 N of F_max summed: bound 1e-7 N·m."""
+    ad = validation.thumb_potential_comparison(hand)
+    fd = validation.thumb_potential_comparison(hand, moment_arms=hand.moment_arms_fd(np.zeros(hand.nq), delta=1e-6, scheme="central"))
+    assert len(ad) == 8
+    for a, f in zip(ad, fd):
+        assert (a["dof"], a["sense"]) == (f["dof"], f["sense"]) and abs(a["model"] - f["model"]) < 1e-7, (a["dof"], a["sense"])
+        assert a["role"] == "check"
+
+
+def test_the_thumbs_flexion_and_extension_potentials_are_smutz_1998s(hand):
+    """CMC flexion and extension and MCP flexion within ±30 % of Smutz et al.'s Figure 2
+    (measured 0.99, 0.96, 1.20); CMC adduction is reported at 0.04 (docs/muscles.md), not asserted."""
+    rows = {(r["dof"], r["sense"]): r for r in validation.thumb_potential_comparison(hand)}
+    for key in (("thumb_cmc_flex", 1), ("thumb_cmc_flex", -1), ("thumb_mcp_flex", 1)):
+        assert rows[key]["magnitude_ok"], (key, rows[key]["ratio"])
 
 
 def test_an_1983_excursion_equals_the_mean_of_the_ad_moment_arm(hand):

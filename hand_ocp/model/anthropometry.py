@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hand_ocp.model import tables
+from hand_ocp.names import FINGERS, SEGMENT_LINK
 
 #: Segments of each digit, proximal to distal. Thumb has no medial phalanx.
 DIGIT_SEGMENTS = {
@@ -172,3 +173,29 @@ def check_hand_length(hand_length):
             f"hand length must be between 0.12 and 0.26 m for an adult hand, got {hand_length!r}{hint}"
         )
     return value
+
+
+def reference_lengths(geometry):
+    """Reference length of every link that carries points, m: its bone length, except the
+    finger distal phalanges, which take the middle phalanx's.
+
+    Every point on a finger's distal phalanx is an An et al. (1979) point at the DIP (FDP and
+    terminal-extensor insertions), normalised by the middle phalanx like the DIP cylinder on
+    the medial link; scaling them by the distal phalanx instead would move them relative to
+    that cylinder whenever a hand's distal/middle proportion differs from Table 2.5's (with
+    Buchholz et al.'s proportions they fell 12 % inside it at rest).
+    """
+    seg = geometry.segments
+    out = {"hand_base": seg[("middle", "MC")].length, "thumb_base": seg[("thumb", "MC")].length}
+    for (digit, s), segment in seg.items():
+        out[f"{digit}_{SEGMENT_LINK[s]}"] = segment.length
+    # intermediate (massless) links of 2-DoF joints: the bone they lead to
+    for digit in FINGERS:
+        out[f"{digit}_distal"] = seg[(digit, "MP")].length
+        out[f"{digit}_mcp_abd_link"] = seg[(digit, "PP")].length
+    for digit in ("ring", "little"):
+        out[f"{digit}_cmc_abd_link"] = seg[(digit, "MC")].length
+    out["thumb_cmc_abd_link"] = seg[("thumb", "MC")].length
+    out["thumb_mcp_abd_link"] = seg[("thumb", "PP")].length
+    out["thumb_ip_ps_link"] = seg[("thumb", "DP")].length
+    return out

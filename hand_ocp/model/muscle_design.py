@@ -7,44 +7,39 @@ Points are stored scaled by their link's reference length so ``Hand.from_hand_le
 scales them.
 
 Design rules
-    Fingers (digits 2-5). Tendon locations at the MCP, PIP and DIP follow the An et al.
-    (1979) normative model as tabulated for the middle finger (Synek et al. 2019 model
-    files; the MCP UI sign fix applied): per joint and tendon, a point on the proximal bone
-    and one on the distal bone, with their distances from the joint centre along the bones,
-    dorsal/palmar and radial/ulnar offsets, all normalised. An et al. normalise by the
-    middle phalanx; hand_ocp multiplies the normalised values by ``k_level x l_MP`` (the
-    finger's medial phalanx), where the one factor per joint level (MCP, PIP, DIP) is chosen
-    so that the *index* FDP moment arm at q = 0 equals Ketchum et al. (1978) (10.1, 9.8,
-    6.5 mm); dorsal tendons (extensor mechanism) keep An's values x ``l_MP``, for which no
-    measured moment arm is available here. Every other flexor moment arm (index FDS, and FDP/FDS of digits 3-5) then
-    follows from An's profile and the bone lengths, and is checked against Ketchum in the
-    tests. Flexors run through via points (the pulleys) and a moving joint pulley at each
-    finger joint (:func:`joint_pulley_depth`: the moment arm stays at its q = 0 value over the
-    range of motion); dorsal paths wrap a cylinder at each finger joint they cross (centred
-    on the joint, along its F/E axis, radius 0.9 x the smaller dorsal offset of the two
-    bounding points, passing dorsally when the joint flexes, Fig 3.16). Through the extensor
-    mechanism each path carries the central-slip and band shares of Synek et al.'s (2019)
-    identified model (:data:`CENTRAL_SLIP`, :func:`mechanism_points`). Extrinsic paths enter
-    the hand at a carpal-tunnel point (flexors, 12 mm palmar) or an extensor-retinaculum point
-    (extensors, 10 mm dorsal) fixed in {BH}; in the 33-DoF model they start on the humerus,
-    ulna or radius (Table 3.2 origins) and cross the wrist.
-    Interossei run from their metacarpal(s) through An's RI/UI points at the MCP to the
-    proximal phalanx (the index's DI1 and PI1 from An's index table at Wu et al.'s 2008
-    scale); the palmar interossei, like the lumbricals (from the FDP tendon in the palm through
-    An's LU point), go on through the extensor mechanism over the PIP and DIP (An et al. 1983
-    measure their PIP and DIP extension).
+    Fingers (digits 2-5). Tendon locations at the MCP, PIP and DIP follow the An et al. (1979) normative
+    model as tabulated for the middle finger (Synek et al. 2019 model files; the MCP UI sign fix
+    applied): per joint and tendon, a point on the proximal bone and one on the distal bone, with their
+    distances from the joint centre along the bones, dorsal/palmar and radial/ulnar offsets, all
+    normalised. An et al. normalise by the middle phalanx; hand_ocp multiplies the normalised values by
+    ``k_level x l_MP`` (the finger's medial phalanx), where the one factor per joint level (MCP, PIP,
+    DIP) is chosen so that the *index* FDP moment arm at q = 0 equals Ketchum et al. (1978) (10.1, 9.8,
+    6.5 mm); dorsal tendons (extensor mechanism) keep An's values x ``l_MP``, for which no measured
+    moment arm is available here. Every other flexor moment arm (index FDS, and FDP/FDS of digits 3-5)
+    then follows from An's profile and the bone lengths, and is checked against Ketchum in the tests.
+    Flexors run through via points (the pulleys) and a moving joint pulley at each finger joint
+    (:func:`joint_pulley_depth`: the moment arm stays at its q = 0 value over the range of motion);
+    dorsal paths wrap a cylinder at each finger joint they cross (centred on the joint, along its F/E
+    axis, radius 0.9 x the smaller dorsal offset of the two bounding points, passing dorsally when the
+    joint flexes, Fig 3.16). Through the extensor mechanism each path carries the central-slip and band
+    shares of Synek et al.'s (2019) identified model (:data:`CENTRAL_SLIP`, :func:`mechanism_points`).
+    Extrinsic paths enter the hand at a carpal-tunnel point (flexors, 12 mm palmar) or an
+    extensor-retinaculum point (extensors, 10 mm dorsal) fixed in {BH}; in the 33-DoF model they start
+    on the humerus, ulna or radius (Table 3.2 origins) and cross the wrist.
+    At the index MCP the radial offsets of FDP, FDS, the long extensors and the lumbrical are An's
+    *index* values (:meth:`Designer.index_mcp_radial`), not the middle finger's.
+    Interossei run from their metacarpal(s) through An's RI/UI points at the MCP to the proximal phalanx
+    (the index's DI1 and PI1 from An's index table at Wu et al.'s 2008 scale); the palmar interossei,
+    like the lumbricals (from the FDP tendon in the palm through An's LU point), go on through the
+    extensor mechanism over the PIP and DIP (An et al. 1983 measure their PIP and DIP extension).
     Hypothenar muscles from the hamate/pisiform region of {BH} to the little finger.
-    Thumb. No normative table is available here: offsets are hand_ocp choices in units of
-    the thumb proximal phalanx length, FPL/FPB on the flexion side, EPL/EPB on the
-    extension side (wrapping cylinders at MCP and IP), abductors on the palmar-abduction
-    side, adductor heads from the capitate, the second and third metacarpals. AbPL leaves
-    the first dorsal compartment and inserts on the radial (extension) side of the base of
-    the first metacarpal, as the anatomy texts place it. In that compartment it is the palmar
-    of the two tendons, so its offset toward extension (0.15) is about half EPB's (0.25-0.28),
-    and its offset toward palmar abduction is larger than EPB's. On the F/E neutral line, as it
-    was before, it had no CMC F/E moment arm. Smutz et al.'s (1998) muscle functions, which set
-    nothing here, check the thumb's CMC signs
-    (:func:`hand_ocp.reports.validation.thumb_function_comparison`).
+    Thumb. No normative table is available here: offsets are hand_ocp choices in units of the thumb
+    proximal phalanx length, FPL/FPB on the flexion side, EPL/EPB on the extension side (wrapping
+    cylinders at MCP and IP), abductors on the palmar-abduction side, adductor heads from the capitate,
+    the second and third metacarpals. AbPL inserts on the radial (extension) side of the first
+    metacarpal's base; as the palmar tendon of the first dorsal compartment its extension offset (0.15)
+    is about half EPB's. Smutz et al.'s (1998) muscle functions check the CMC signs
+    (``validation.thumb_function_comparison``).
 """
 
 from __future__ import annotations
@@ -57,11 +52,12 @@ import numpy as np
 import pinocchio as pin
 
 from hand_ocp.model import muscle_file, urdf
+from hand_ocp.model.anthropometry import reference_lengths
 from hand_ocp.model.muscle_parameters import MAX_STRESS, hill_parameters
-from hand_ocp.model.tables import KETCHUM_1978, SYNEK_2019_CENTRAL_SLIP_FRACTION, TABLE_2_5, WU_2008_INDEX_SCALE, an_1979_index_mcp_points, mechanism_points
+from hand_ocp.model.tables import AN_1979_INDEX_PRINTED, KETCHUM_1978, SYNEK_2019_CENTRAL_SLIP_FRACTION, TABLE_2_5, WU_2008_INDEX_SCALE, an_1979_index_mcp_points, mechanism_points
 from hand_ocp.model.tables import AN_1979_MIDDLE as AN_1979
 from hand_ocp.musculotendon_paths import wrap_length
-from hand_ocp.names import DIGIT_NUMBER, FINGERS, SEGMENT_LINK
+from hand_ocp.names import DIGIT_NUMBER, FINGERS
 
 DEFAULT_FILE = Path(__file__).resolve().parents[1] / "data" / "muscles_default.toml"
 
@@ -69,6 +65,8 @@ DEFAULT_FILE = Path(__file__).resolve().parents[1] / "data" / "muscles_default.t
 KETCHUM_INDEX_FDP = {level: KETCHUM_1978[("FDP", "index", level.lower())] for level in ("MCP", "PIP", "DIP")}
 
 LEVELS = ("MCP", "PIP", "DIP")
+#: Tendons whose index-MCP radial offsets are An et al.'s (1979) index values (design -> table key).
+INDEX_TABLE_TENDON = {"FDP": "FP", "FDS": "FS", "LE": "LE", "LU": "LU"}
 #: bones on either side of each finger joint level
 _BONES = {"MCP": ("metacarpal", "proximal"), "PIP": ("proximal", "medial"), "DIP": ("medial", "distal")}
 WRAP_FACTOR = 0.9  # cylinder radius / smaller dorsal offset of the bounding points
@@ -186,11 +184,14 @@ class Designer:
         neutral moment arm ``m`` (the chord of An's two points), ``PULLEY_RATIO x m`` from the
         joint along each bone, with An's radial offsets, and a moving joint pulley between
         them that holds the moment arm at ``m`` over the range of motion
-        (:meth:`joint_pulley`). Dorsal tendons keep An's points.
+        (:meth:`joint_pulley`). Dorsal tendons keep An's points. Index MCP radial offsets:
+        :meth:`index_mcp_radial`.
         """
         (dp, yp, zp), (dd, yd, zd) = AN_1979[level][tendon] if table is None else table
         # the per-level Ketchum scale k applies to palmar tendons; dorsal ones keep An x l_MP
         s = self.u[digit] * (self.k[level] if yp < 0 or yd < 0 else 1.0) if scale is None else scale
+        if digit == "index" and level == "MCP" and tendon in INDEX_TABLE_TENDON:
+            zp, zd = (z / s for z in self.index_mcp_radial(tendon))
         if yp < 0 and yd < 0:
             m = chord_moment_arm((dp, yp, zp), (dd, yd, zd))
             dp = dd = PULLEY_RATIO[level] * m
@@ -203,6 +204,13 @@ class Designer:
         if yp < 0 and yd < 0:
             ends.insert(1, self.joint_pulley(digit, level, dp * s, m * s, 0.5 * (zp + zd) * s + radial_shift))
         return ends
+
+    def index_mcp_radial(self, tendon):
+        """Radial (+) / ulnar (-) offsets of ``tendon`` at the index MCP (proximal, distal
+        point), m: An et al.'s (1979) index table at Wu et al.'s (2008) scale, scaled with the hand."""
+        _, (zp, zd) = AN_1979_INDEX_PRINTED[("mcp", INDEX_TABLE_TENDON[tendon])]
+        scale = WU_2008_INDEX_SCALE["mcp"] * self.u["index"] / self.u_index_default
+        return zp * scale, zd * scale
 
     def joint_pulley(self, digit, level, c, m, radial):
         """The moving point on the bisector of a finger joint (:func:`joint_pulley_depth`), as a
@@ -249,32 +257,6 @@ class Designer:
 
     def hand_base(self, p_bh):
         return self.point("hand_base", p_bh)
-
-
-def reference_lengths(geometry):
-    """Reference length of every link that carries points, m: its bone length, except the
-    finger distal phalanges, which take the middle phalanx's.
-
-    Every point on a finger's distal phalanx is an An et al. (1979) point at the DIP (FDP and
-    terminal-extensor insertions), normalised by the middle phalanx like the DIP cylinder on
-    the medial link; scaling them by the distal phalanx instead would move them relative to
-    that cylinder whenever a hand's distal/middle proportion differs from Table 2.5's (with
-    Buchholz et al.'s proportions they fell 12 % inside it at rest).
-    """
-    seg = geometry.segments
-    out = {"hand_base": seg[("middle", "MC")].length, "thumb_base": seg[("thumb", "MC")].length}
-    for (digit, s), segment in seg.items():
-        out[f"{digit}_{SEGMENT_LINK[s]}"] = segment.length
-    # intermediate (massless) links of 2-DoF joints: the bone they lead to
-    for digit in FINGERS:
-        out[f"{digit}_distal"] = seg[(digit, "MP")].length
-        out[f"{digit}_mcp_abd_link"] = seg[(digit, "PP")].length
-    for digit in ("ring", "little"):
-        out[f"{digit}_cmc_abd_link"] = seg[(digit, "MC")].length
-    out["thumb_cmc_abd_link"] = seg[("thumb", "MC")].length
-    out["thumb_mcp_abd_link"] = seg[("thumb", "PP")].length
-    out["thumb_ip_ps_link"] = seg[("thumb", "DP")].length
-    return out
 
 
 # -- the 47 paths ------------------------------------------------------------------------
@@ -567,14 +549,13 @@ HEADER = """hand_ocp default muscle geometry: 27 muscles as 47 musculotendon pat
 Generated by `make docs` (hand_ocp.model.muscle_design; design rules in hand_ocp/model/muscle_design.py).
 Units: SI. Points are 'scaled' by their link's reference length (bone length; third
 metacarpal for hand_base; thumb metacarpal for thumb_base), so the file scales with the hand.
-Sources: An et al. (1979) J Biomech 12:775-788 normative tendon locations (middle finger, as
-tabulated in Synek et al. 2019 PeerJ 7:e7470), scaled per joint level so the index FDP matches
-Ketchum et al. (1978) J Hand Surg 3:571-578; origins and insertions after Lippert (2011) as
-listed in thesis Table 3.2. Palmar finger tendons pass a moving joint pulley at each finger
-joint (a 'moving' point: position + polynomial in the joint angle) that holds their moment arm
-at its q = 0 value; the extensors' central slip and terminal tendon carry half of the force
-each (Synek et al. 2019 extensor-mechanism fractions). Points on humerus/ulna/radius are used
-by the 33-DoF model only.
+Sources: An et al. (1979) J Biomech 12:775-788 normative tendon locations (middle finger as
+tabulated in Synek et al. 2019 PeerJ 7:e7470, scaled per joint level so the index FDP matches
+Ketchum et al. (1978) J Hand Surg 3:571-578; index radial offsets and interossei from An's index
+table at Wu et al.'s 2008 scale); origins and insertions after Lippert (2011), thesis Table 3.2.
+Palmar finger tendons pass a moving joint pulley (a 'moving' point) holding their q = 0 moment
+arm; extensor-mechanism shares: Synek et al.'s (2019) identified central-slip fractions.
+Points on humerus/ulna/radius are used by the 33-DoF model only.
 Hill parameters: PCSA and optimal fibre length per path with their sources (each [paths.hill]
 table); max_stress is S of Eq 3.22 (see hand_ocp/model/muscle_parameters.py for the choice)."""
 

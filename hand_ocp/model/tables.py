@@ -28,7 +28,13 @@ Sources
 * Smutz, Kongsayreepong, Hughes, Niebur, Cooney & An (1998), "Mechanical advantage of the
   thumb muscles", J Biomech 31(6):565-570: the stated function (flexor/extensor,
   abductor/adductor) of the eight thumb muscles
-  (hand_ocp/data/smutz1998_thumb_muscle_functions.csv, with its reading).
+  (hand_ocp/data/smutz1998_thumb_muscle_functions.csv, with its reading) and, from its Figure 2,
+  the moment potentials (moment arm x maximal force) summed over the eight muscles at the CMC and
+  MCP (hand_ocp/data/smutz1998_thumb_moment_potentials.csv, quoted by the AnyBody model repository).
+* Li, Zatsiorsky & Latash (2000), "Contribution of the extrinsic and intrinsic hand muscles to
+  the moments in finger joints", Clin Biomech 15:203-211, Table 3: finger joint flexion moments
+  in maximal single-finger pressing (hand_ocp/data/li2000_finger_joint_moments.csv, quoted by the
+  AnyBody model repository).
 * de Leva (1996), "Adjustments to Zatsiorsky-Seluyanov's segment inertia parameters",
   J Biomech 29(9):1223-1230, Table 4 (male): upper arm, forearm and hand parameters of the
   33-DoF upper-limb variant.
@@ -340,4 +346,34 @@ def _smutz_1998_rows():
 SMUTZ_1998_THUMB_CMC = MappingProxyType({
     (row["muscle"], {"flexion": "thumb_cmc_flex", "abduction": "thumb_cmc_abd"}[row["action"]]): int(row["sense"])
     for row in _smutz_1998_rows()
+})  # fmt: skip
+
+
+def _smutz_1998_potentials():
+    text = resources.files("hand_ocp.data").joinpath("smutz1998_thumb_moment_potentials.csv").read_text(encoding="utf-8")
+    return list(csv.DictReader(line for line in text.splitlines() if not line.startswith("#")))
+
+
+#: Smutz et al. (1998) Fig 2, the eight thumb muscles' summed moment potentials at neutral, N·m
+#: (read as N·m: see the file): (DoF, sense) -> value, sense +1 flexion / palmar abduction, -1
+#: extension / adduction, hand_ocp's thumb_cmc and thumb_mcp DoFs.
+SMUTZ_1998_THUMB_POTENTIALS = MappingProxyType({
+    (f"thumb_{row['joint'].lower()}_{'flex' if row['direction'] in ('flexion', 'extension') else 'abd'}",
+     1 if row["direction"] in ("flexion", "abduction") else -1): float(row["moment_potential_Nm"])
+    for row in _smutz_1998_potentials()
+})  # fmt: skip
+#: The eight muscles Smutz et al. (1998) measured, in hand_ocp's names.
+SMUTZ_1998_MUSCLES = ("FPL", "EPL", "EPB", "AbPL", "FPB", "AbPB", "AdP", "OP")
+
+
+def _li_2000_rows():
+    text = resources.files("hand_ocp.data").joinpath("li2000_finger_joint_moments.csv").read_text(encoding="utf-8")
+    return list(csv.DictReader(line for line in text.splitlines() if not line.startswith("#")))
+
+
+#: Li et al. (2000) Table 3, maximal pressing flexion moments, N·m: (digit, joint "mcp" | "pip" |
+#: "dip") -> (value, lowest) with ``lowest`` True where the quotation gives the lowest value over
+#: the table's force-application points (a lower bound for pressing at the distal phalanx).
+LI_2000_FINGER_MOMENTS = MappingProxyType({
+    (row["digit"], row["joint"].lower()): (float(row["flexion_moment_Nm"]), bool(row["note"].strip())) for row in _li_2000_rows()
 })  # fmt: skip

@@ -20,6 +20,7 @@ from hand_ocp import capacity
 from hand_ocp.activation_estimation import derivatives_from_spline
 from hand_ocp.io.atomic import write_text
 from hand_ocp.model import tables
+from hand_ocp.names import FINGERS
 from hand_ocp.reports import figures
 
 
@@ -149,6 +150,53 @@ def fingertip_markdown(rows):
     return "\n".join(lines)
 
 
+#: Finger posture (MCP, PIP, DIP flexion), degrees, of the pressing comparison with Li et al.
+#: (2000): hand_ocp's choice, Valero-Cuevas et al.'s (1998) index posture; the quotation gives none.
+PRESSING_POSTURE_DEG = (45.0, 45.0, 10.0)
+
+
+def pressing_comparison(hand, fingers=FINGERS):
+    """Joint moments of each finger's maximal pressing force against Li et al.'s (2000) Table 3.
+
+    Per finger at :data:`PRESSING_POSTURE_DEG` (other joints 0): the largest force the fingertip
+    exerts normal to the pad (palmar in distal-phalanx axes), ``f`` (N), and the flexion moments
+    it loads the MCP, PIP and DIP with, ``J_tip^T f`` (N·m), the muscles' share of the pressing.
+
+    Returns
+    -------
+    list of dict
+        ``finger``, ``force`` (N), and per joint ``mcp``/``pip``/``dip``: ``(model, reference,
+        lowest)``, N·m (``lowest``: Li's value is the lowest over their force-application points,
+        a lower bound for pressing at the distal phalanx).
+    """
+    rows = []
+    q0 = np.zeros(hand.nq)
+    for finger in fingers:
+        q = np.zeros(hand.nq)
+        for joint, deg in zip(("mcp_flex", "pip_flex", "dip_flex"), PRESSING_POSTURE_DEG):
+            q[hand.joint_names.index(f"{finger}_{joint}")] = np.radians(deg)
+        turn = hand.body_placements(q)[f"{finger}_distal"][:3, :3] @ hand.body_placements(q0)[f"{finger}_distal"][:3, :3].T
+        d = turn @ np.array(capacity.DIRECTIONS["palmar"])  # palmar is not mirrored for a left hand
+        force = float(hand.fingertip_force_capacity(q, finger, [d]).force[0])
+        tau = hand.frame_jacobian(q, f"{finger}_tip")[:3].T @ (force * d)
+        row = {"finger": finger, "force": force}
+        for joint in ("mcp", "pip", "dip"):
+            ref, lowest = tables.LI_2000_FINGER_MOMENTS[(finger, joint)]
+            row[joint] = (float(tau[hand.joint_names.index(f"{finger}_{joint}_flex")]), ref, lowest)
+        rows.append(row)
+    return rows
+
+
+def pressing_markdown(rows):
+    """The table of :func:`pressing_comparison` (N, N·m; ``>=`` marks Li's lowest values)."""
+    lines = ["| finger | pad-normal force [N] | MCP: hand_ocp / Li et al. 2000 [N·m] | PIP | DIP (ratio) |", "|---|---:|---:|---:|---:|"]
+    for r in rows:
+        cells = [f"{r[j][0]:.2f} / {'≥ ' if r[j][2] else ''}{r[j][1]:.2f}" for j in ("mcp", "pip", "dip")]
+        cells[2] += f" ({r['dip'][0] / r['dip'][1]:.2f})"
+        lines.append(f"| {r['finger']} | {r['force']:.1f} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 #: Index postures of the torque-capacity table (MCP Ab/Ad, MCP, PIP, DIP flexion), degrees.
 CAPACITY_POSTURES_DEG = {"extended": (0, 0, 0, 0), "tip pinch": (0, 30, 30, 10), "flexed": (0, 60, 45, 30)}
 INDEX_DOFS = ("index_mcp_abd", "index_mcp_flex", "index_pip_flex", "index_dip_flex")
@@ -174,7 +222,8 @@ def capacity_markdown(hand):
 def update_capacity_doc(hand, path):
     """Rewrite the generated tables of docs/capacity.md (between their begin/end markers)."""
     text = Path(path).read_text(encoding="utf-8")
-    for key, table in (("capacity", capacity_markdown(hand)), ("fingertip", fingertip_markdown(fingertip_comparison(hand)[0]))):
+    tables_ = (("capacity", capacity_markdown(hand)), ("fingertip", fingertip_markdown(fingertip_comparison(hand)[0])), ("pressing", pressing_markdown(pressing_comparison(hand))))
+    for key, table in tables_:
         head, rest = text.split(f"<!-- {key} table begin -->\n")
         _, tail = rest.split(f"\n<!-- {key} table end -->")
         text = f"{head}<!-- {key} table begin -->\n{table}\n<!-- {key} table end -->{tail}"

@@ -122,6 +122,11 @@ def report_markdown(hand, result=None):
         "",
         thumb_function_table_markdown(hand),
         "",
+        "Summed moment potentials (moment arm x F_max over the eight muscles) at q = 0 against Smutz",
+        "et al.'s Figure 2:",
+        "",
+        thumb_potential_table_markdown(hand),
+        "",
         "## Similarity coefficient (Eq 3.18)",
         "",
         "`s` needs a measured moment-arm curve over joint angle (An et al. 1983, Smutz et al. 1998);",
@@ -184,7 +189,24 @@ def thumb_function_table_markdown(hand, rows=None):
         lines.append(f"| {r['path']} | `{r['dof']}` | {stated[(r['reference'], r['dof'])]} | {r['model_neutral'] * 1e3:+.2f} | {r['model'] * 1e3:+.2f} | "
                      f"{'ok' if r['sign_ok'] else 'WRONG'} |")  # fmt: skip
     n, ok = len(rows), sum(r["sign_ok"] for r in rows)
+    if not n:
+        return "No muscle of this model is one of Smutz et al.'s (1998) eight with a thumb CMC DoF: no check."
     lines += ["", f"{n} checks: sign right in {ok} ({100 * ok / n:.0f} %), at q = 0 and over the range."]
+    return "\n".join(lines)
+
+
+def thumb_potential_table_markdown(hand, rows=None):
+    """The Smutz et al. (1998) Fig 2 moment-potential table of docs/muscles.md and the validation report."""
+    rows = validation.thumb_potential_comparison(hand) if rows is None else rows
+    if not rows:
+        return "No thumb CMC or MCP DoF with Smutz et al.'s (1998) muscles in this model: no check."
+    word = {(1, "flex"): "flexion", (-1, "flex"): "extension", (1, "abd"): "abduction", (-1, "abd"): "adduction"}
+    lines = ["| DoF | direction | hand_ocp [N·m] | Smutz et al. 1998 [N·m] | ratio | within ±30 % |", "|---|---|---:|---:|---:|---|"]
+    for r in rows:
+        lines.append(f"| `{r['dof']}` | {word[(r['sense'], r['dof'].rsplit('_', 1)[1])]} | {r['model']:.2f} | {r['reference']:.2f} | "
+                     f"{r['ratio']:.2f} | {'yes' if r['magnitude_ok'] else 'no'} |")  # fmt: skip
+    summary = validation.comparison_summary(rows)
+    lines += ["", f"{summary['n']} checks: within ±30 % in {round(summary['magnitude_ok'] * summary['n'])} ({100 * summary['magnitude_ok']:.0f} %)."]
     return "\n".join(lines)
 
 
@@ -201,7 +223,8 @@ def update_docs(hand, path):
     text = _replace_between(text, "ketchum table", ketchum_table_markdown(hand))
     text = _replace_between(text, "an table", an_table_markdown(hand))
     text = _replace_between(text, "excursion table", excursion_table_markdown(hand))
-    write_text(path, _replace_between(text, "thumb function table", thumb_function_table_markdown(hand)))
+    text = _replace_between(text, "thumb function table", thumb_function_table_markdown(hand))
+    write_text(path, _replace_between(text, "thumb potential table", thumb_potential_table_markdown(hand)))
     write_text(path.with_name("muscle_dynamics.md"), muscle_dynamics_markdown(hand))
 
 

@@ -19,8 +19,8 @@ import casadi as ca
 import numpy as np
 
 from hand_ocp import musculotendon_dynamics
-from hand_ocp.model.muscle_design import KETCHUM_INDEX_FDP
-from hand_ocp.model.tables import AN_1979_INDEX, AN_1983_INDEX, KETCHUM_1978, SMUTZ_1998_THUMB_CMC
+from hand_ocp.model.muscle_design import INDEX_TABLE_TENDON, KETCHUM_INDEX_FDP
+from hand_ocp.model.tables import AN_1979_INDEX, AN_1983_INDEX, KETCHUM_1978, SMUTZ_1998_MUSCLES, SMUTZ_1998_THUMB_CMC, SMUTZ_1998_THUMB_POTENTIALS
 from hand_ocp.musculotendon_paths import crossed_joints
 from hand_ocp.names import DIGIT_NUMBER
 
@@ -49,6 +49,9 @@ MAGNITUDE_BAND = (1 / 1.3, 1.3)
 #: An et al. (1979) index rows the default geometry is built from (the index interossei's MCP
 #: points, hand_ocp/model/muscle_design.py), so they cannot check it.
 AN_INDEX_FITTED = frozenset({("mcp", "RI"), ("mcp", "UI")})
+#: An et al. (1979) index tendons whose radial offsets at the MCP set the default geometry's
+#: (``muscle_design.INDEX_TABLE_TENDON``): their MCP Ab/Ad rows are fits, their F/E rows checks.
+AN_INDEX_RADIAL_FITTED = frozenset(INDEX_TABLE_TENDON.values())
 
 
 def _fitted_by_ketchum(muscle, digit, joint):
@@ -87,7 +90,7 @@ def reference_comparison(hand):
         for name in AN_TENDON_PATHS[tendon]:
             add("An et al. 1979 (index, Wu et al. 2008)", name, f"index_{joint}_flex", flex, role)
             if joint == "mcp":
-                add("An et al. 1979 (index, Wu et al. 2008)", name, "index_mcp_abd", abd, role)
+                add("An et al. 1979 (index, Wu et al. 2008)", name, "index_mcp_abd", abd, "fit" if tendon in AN_INDEX_RADIAL_FITTED else role)
     return rows
 
 
@@ -152,6 +155,8 @@ def thumb_function_comparison(hand):
     """
     joints = hand.joint_names
     per_path = [path.muscle for path in hand.muscle_paths]
+    if not any(muscle in per_path and dof in joints for muscle, dof in SMUTZ_1998_THUMB_CMC):
+        return []
     force = hand.hill_parameters.max_isometric_force
     lo, hi = hand.pinocchio_model.lowerPositionLimit, hand.pinocchio_model.upperPositionLimit
     J0 = hand.moment_arms(np.zeros(hand.nq))
@@ -167,6 +172,45 @@ def thumb_function_comparison(hand):
         value, neutral = float(w @ mean / w.sum()), float(w @ J0[:, j] / w.sum())
         rows.append({"source": "Smutz et al. 1998 (thumb functions)", "path": muscle, "dof": dof, "model": value, "model_neutral": neutral,
                      "reference": sense, "range": float(hi[j] - lo[j]), "sign_ok": value * sense > 0 and neutral * sense > 0, "role": "check"})  # fmt: skip
+    return rows
+
+
+def thumb_potential_comparison(hand, moment_arms=None):
+    """The thumb's summed moment potentials at q = 0 against Smutz et al.'s (1998) Figure 2.
+
+    Per thumb CMC and MCP DoF and direction, ``sum_i max(0, +-J_ij F_max,i)`` over the paths of
+    Smutz et al.'s eight muscles (:data:`~hand_ocp.model.tables.SMUTZ_1998_MUSCLES`): their
+    moment arm times maximal force, summed, as their figure gives it (N·m). It is the
+    unbalanced capacity bound of those muscles alone (no passive force, no DI1-T). All rows are
+    checks: Smutz et al. set nothing in the default geometry.
+
+    Parameters
+    ----------
+    moment_arms : numpy.ndarray, shape (n_paths, nq), optional
+        ``J`` at q = 0, m (default ``hand.moment_arms(0)``; a test passes finite differences).
+
+    Returns
+    -------
+    list of dict
+        ``source, path`` ("8 muscles"), ``dof``, ``sense`` (+1 flexion / abduction, -1
+        extension / adduction), ``model``, ``reference`` (N·m), ``ratio``, ``sign_ok`` (the
+        model produces the direction at all), ``magnitude_ok`` (within :data:`MAGNITUDE_BAND`),
+        ``role``.
+    """
+    joints = hand.joint_names
+    mask = np.array([path.muscle in SMUTZ_1998_MUSCLES for path in hand.muscle_paths])
+    if not mask.any() or not any(dof in joints for dof, _ in SMUTZ_1998_THUMB_POTENTIALS):
+        return []
+    weights = hand.hill_parameters.max_isometric_force * mask
+    J = hand.moment_arms(np.zeros(hand.nq)) if moment_arms is None else moment_arms
+    rows = []
+    for (dof, sense), ref in SMUTZ_1998_THUMB_POTENTIALS.items():
+        if dof not in joints:
+            continue
+        value = float(np.sum(np.maximum(0.0, sense * J[:, joints.index(dof)] * weights)))
+        ratio = value / ref
+        rows.append({"source": "Smutz et al. 1998 (thumb, Fig 2)", "path": "8 muscles", "dof": dof, "sense": sense, "model": value, "reference": ref,
+                     "ratio": ratio, "sign_ok": value > 0, "magnitude_ok": MAGNITUDE_BAND[0] <= ratio <= MAGNITUDE_BAND[1], "role": "check"})  # fmt: skip
     return rows
 
 
@@ -258,11 +302,14 @@ def operating_range(hand, n_random=2000, seed=0):
     }
 
 
-def comparison_lines(rows):
-    """Rows of :func:`reference_comparison` or :func:`excursion_comparison` as text, one per line (mm)."""
+def comparison_lines(rows, unit=("mm", 1e3)):
+    """Rows of :func:`reference_comparison`, :func:`excursion_comparison` or
+    :func:`thumb_potential_comparison` as text, one per line, in ``unit`` (name, factor from SI)."""
+    name, k = unit
     out = []
     for r in rows:
         over = f"  (mean over 0-{np.degrees(r['range']):.0f} deg)" if "range" in r else ""
-        out.append(f"{r['source']:<38} {r['path']:<6} {r['dof']:<16} {r['role']:<5} {r['model'] * 1e3:+7.2f} mm  ref {r['reference'] * 1e3:+6.2f} mm  "
+        sense = {1: " +", -1: " -"}.get(r.get("sense"), "")
+        out.append(f"{r['source']:<38} {r['path']:<9} {r['dof'] + sense:<18} {r['role']:<5} {r['model'] * k:+7.2f} {name}  ref {r['reference'] * k:+6.2f} {name}  "
                    f"ratio {r['ratio']:+.2f}{'' if r['sign_ok'] else '  WRONG SIGN'}{over}")
     return "\n".join(out)
