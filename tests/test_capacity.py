@@ -306,8 +306,7 @@ def test_pressing_moments_are_the_muscles_and_exceed_li_2000s_lower_bounds(hand)
     q = np.zeros(hand.nq)
     for joint, deg in zip(("mcp_flex", "pip_flex", "dip_flex"), feasibility.PRESSING_POSTURE_DEG):
         q[hand.joint_names.index(f"index_{joint}")] = np.radians(deg)
-    turn = hand.body_placements(q)["index_distal"][:3, :3] @ hand.body_placements(np.zeros(hand.nq))["index_distal"][:3, :3].T
-    res = hand.fingertip_force_capacity(q, "index", [turn @ np.array([0.0, 0.0, -1.0])])
+    res = hand.fingertip_force_capacity(q, "index", [feasibility.distal_turn(hand, q, "index") @ np.array([0.0, 0.0, -1.0])])
     assert res.force[0] == pytest.approx(row["force"], abs=1e-9)
     muscle = hand.moment_arms(q).T @ hand.muscle_force(res.u[0], q, np.zeros(hand.nq)) - hand.joint_torque(q, np.zeros(hand.nq), np.zeros(hand.nq))
     for joint in ("mcp", "pip", "dip"):

@@ -249,11 +249,16 @@ def mechanism_points(level, fraction, bands):
     return ((dp, (1.0 - fraction) * yp, zp), (dd, (1.0 - fraction) * yd, zd))
 
 
+def _csv_rows(name):
+    """Rows of the published table ``hand_ocp/data/<name>`` (its ``#`` provenance lines skipped)."""
+    text = resources.files("hand_ocp.data").joinpath(name).read_text(encoding="utf-8")
+    return list(csv.DictReader(line for line in text.splitlines() if not line.startswith("#")))
+
+
 def valero_cuevas_1998_fingertip_forces():
     """Valero-Cuevas et al. (1998) maximal index fingertip forces: direction -> N
     (``hand_ocp/data/valero_cuevas1998_index_fingertip_forces.csv``, with its source)."""
-    text = resources.files("hand_ocp.data").joinpath("valero_cuevas1998_index_fingertip_forces.csv").read_text(encoding="utf-8")
-    rows = list(csv.DictReader(line for line in text.splitlines() if not line.startswith("#")))
+    rows = _csv_rows("valero_cuevas1998_index_fingertip_forces.csv")
     return MappingProxyType({r["direction"]: float(r["force_N"]) for r in rows})
 
 
@@ -313,11 +318,6 @@ AN_1979_INDEX = MappingProxyType({
 })  # fmt: skip
 
 
-def _an_1983_rows():
-    text = resources.files("hand_ocp.data").joinpath("an1983_index_excursions.csv").read_text()
-    return list(csv.DictReader(line for line in text.splitlines() if not line.startswith("#")))
-
-
 #: Sense of each An et al. (1983) excursion: +1 where the tendon shortens on flexion (a flexion
 #: moment arm), -1 where it lengthens (the extensors; the intrinsics at PIP and DIP, through
 #: the extensor mechanism): tendon -> (MCP, PIP and DIP).
@@ -333,25 +333,15 @@ def _an_1983_si(row):
 #: An et al. (1983) Table 2 in SI: (joint, tendon) -> (range of motion rad, signed mean moment
 #: arm over it m, its SD m), joints "mcp", "pip", "dip" (flexion); mean moment arm = excursion
 #: / range.
-AN_1983_INDEX = MappingProxyType({(row["joint"].lower(), row["tendon"]): _an_1983_si(row) for row in _an_1983_rows()})
-
-
-def _smutz_1998_rows():
-    text = resources.files("hand_ocp.data").joinpath("smutz1998_thumb_muscle_functions.csv").read_text(encoding="utf-8")
-    return list(csv.DictReader(line for line in text.splitlines() if not line.startswith("#")))
+AN_1983_INDEX = MappingProxyType({(row["joint"].lower(), row["tendon"]): _an_1983_si(row) for row in _csv_rows("an1983_index_excursions.csv")})
 
 
 #: Smutz et al. (1998) thumb muscle functions at the CMC: (muscle, DoF) -> sense (+1 flexion or
 #: palmar abduction, -1 extension or adduction), hand_ocp's muscle names and thumb_cmc DoFs.
 SMUTZ_1998_THUMB_CMC = MappingProxyType({
     (row["muscle"], {"flexion": "thumb_cmc_flex", "abduction": "thumb_cmc_abd"}[row["action"]]): int(row["sense"])
-    for row in _smutz_1998_rows()
+    for row in _csv_rows("smutz1998_thumb_muscle_functions.csv")
 })  # fmt: skip
-
-
-def _smutz_1998_potentials():
-    text = resources.files("hand_ocp.data").joinpath("smutz1998_thumb_moment_potentials.csv").read_text(encoding="utf-8")
-    return list(csv.DictReader(line for line in text.splitlines() if not line.startswith("#")))
 
 
 #: Smutz et al. (1998) Fig 2, the eight thumb muscles' summed moment potentials at neutral, N·m
@@ -360,20 +350,15 @@ def _smutz_1998_potentials():
 SMUTZ_1998_THUMB_POTENTIALS = MappingProxyType({
     (f"thumb_{row['joint'].lower()}_{'flex' if row['direction'] in ('flexion', 'extension') else 'abd'}",
      1 if row["direction"] in ("flexion", "abduction") else -1): float(row["moment_potential_Nm"])
-    for row in _smutz_1998_potentials()
+    for row in _csv_rows("smutz1998_thumb_moment_potentials.csv")
 })  # fmt: skip
 #: The eight muscles Smutz et al. (1998) measured, in hand_ocp's names.
 SMUTZ_1998_MUSCLES = ("FPL", "EPL", "EPB", "AbPL", "FPB", "AbPB", "AdP", "OP")
-
-
-def _li_2000_rows():
-    text = resources.files("hand_ocp.data").joinpath("li2000_finger_joint_moments.csv").read_text(encoding="utf-8")
-    return list(csv.DictReader(line for line in text.splitlines() if not line.startswith("#")))
 
 
 #: Li et al. (2000) Table 3, maximal pressing flexion moments, N·m: (digit, joint "mcp" | "pip" |
 #: "dip") -> (value, lowest) with ``lowest`` True where the quotation gives the lowest value over
 #: the table's force-application points (a lower bound for pressing at the distal phalanx).
 LI_2000_FINGER_MOMENTS = MappingProxyType({
-    (row["digit"], row["joint"].lower()): (float(row["flexion_moment_Nm"]), bool(row["note"].strip())) for row in _li_2000_rows()
+    (row["digit"], row["joint"].lower()): (float(row["flexion_moment_Nm"]), bool(row["note"].strip())) for row in _csv_rows("li2000_finger_joint_moments.csv")
 })  # fmt: skip

@@ -118,6 +118,13 @@ def write(report, out_dir):
     return files
 
 
+def distal_turn(hand, q, finger):
+    """Rotation (3, 3) taking {BH} directions at q = 0 to the same directions in ``finger``'s
+    distal phalanx at ``q``: "palmar" turned with the phalanx is normal to the pad."""
+    placements, rest = hand.body_placements(q), hand.body_placements(np.zeros(hand.nq))
+    return placements[f"{finger}_distal"][:3, :3] @ rest[f"{finger}_distal"][:3, :3].T
+
+
 def fingertip_comparison(hand):
     """Index fingertip maximal forces at Valero-Cuevas et al.'s (1998) posture against theirs.
 
@@ -133,7 +140,7 @@ def fingertip_comparison(hand):
     q = np.zeros(hand.nq)
     for name, deg in zip(("index_mcp_abd", "index_mcp_flex", "index_pip_flex", "index_dip_flex"), tables.VALERO_CUEVAS_1998_POSTURE_DEG):
         q[hand.joint_names.index(name)] = np.radians(deg)
-    turn = hand.body_placements(q)["index_distal"][:3, :3] @ hand.body_placements(np.zeros(hand.nq))["index_distal"][:3, :3].T
+    turn = distal_turn(hand, q, "index")
     names = list(measured)
     _, vectors = capacity.unit_directions(names, hand.side)
     in_bh = hand.fingertip_force_capacity(q, "index", names).force
@@ -170,13 +177,11 @@ def pressing_comparison(hand, fingers=FINGERS):
         a lower bound for pressing at the distal phalanx).
     """
     rows = []
-    q0 = np.zeros(hand.nq)
     for finger in fingers:
         q = np.zeros(hand.nq)
         for joint, deg in zip(("mcp_flex", "pip_flex", "dip_flex"), PRESSING_POSTURE_DEG):
             q[hand.joint_names.index(f"{finger}_{joint}")] = np.radians(deg)
-        turn = hand.body_placements(q)[f"{finger}_distal"][:3, :3] @ hand.body_placements(q0)[f"{finger}_distal"][:3, :3].T
-        d = turn @ np.array(capacity.DIRECTIONS["palmar"])  # palmar is not mirrored for a left hand
+        d = distal_turn(hand, q, finger) @ np.array(capacity.DIRECTIONS["palmar"])  # palmar is not mirrored for a left hand
         force = float(hand.fingertip_force_capacity(q, finger, [d]).force[0])
         tau = hand.frame_jacobian(q, f"{finger}_tip")[:3].T @ (force * d)
         row = {"finger": finger, "force": force}

@@ -232,13 +232,14 @@ def geometry(hand, q):
     names = hand.body_names
     fun = path_polylines_fun(hand).map(q.shape[0])
     points = np.array(fun(q.T)).reshape(3, q.shape[0], -1).transpose(1, 2, 0)
+    markers = model_markers(hand)
     return {
         "body_p": np.stack([body_T[n][:, :3, 3] for n in names], axis=1),
         "body_R": np.stack([body_T[n][:, :3, :3].reshape(-1, 9) for n in names], axis=1),
         "points": points,
         "obstacles": _obstacle_poses(body_T, _obstacles(hand)),
         "wraps": _wrap_poses(body_T, wrap_objects(hand)),
-        "markers": np.atleast_3d(hand.marker_positions(q, model_markers(hand))).reshape(q.shape[0], -1, 3) if model_markers(hand) else np.zeros((q.shape[0], 0, 3)),
+        "markers": np.atleast_3d(hand.marker_positions(q, markers)).reshape(q.shape[0], -1, 3) if markers else np.zeros((q.shape[0], 0, 3)),
     }
 
 
