@@ -141,7 +141,7 @@ def cmd_validate(args):
     if summary["n"]:
         print(f"excursion checks (An et al. 1983): {summary['n']}, sign right {100 * summary['sign_ok']:.0f} %, within ±25 % {100 * summary['magnitude_ok']:.0f} %")
     thumb = validation.thumb_function_comparison(hand)
-    print(f"thumb CMC function checks (Smutz et al. 1998): {len(thumb)}, sign right {sum(r['sign_ok'] for r in thumb)}; wrong: "
+    print(f"thumb CMC functions (Smutz et al. 1998, fitted): {len(thumb)}, sign right {sum(r['sign_ok'] for r in thumb)}; wrong: "
           + (", ".join(f"{r['path']} {r['dof']}" for r in thumb if not r["sign_ok"]) or "none"))
     print(validation.comparison_lines(validation.thumb_potential_comparison(hand), unit=("N·m", 1.0)))
     print("similarity s (Eq 3.18): n.a. -- no measured moment-arm curves available (see report)")

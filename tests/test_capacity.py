@@ -264,7 +264,8 @@ def test_the_task_motion_files_are_current(hand):
 def test_the_thesis_grasp_tasks_are_carried_by_the_muscles(hand, name):
     """D2/D3 at a peak joint speed of 3 rad/s, read from their files (v, a by the spline): the
     reserves carry <= 5 % of the summed required torque, no activation exceeds 0.99, and every
-    reserve above 1e-3 N·m has its diagnosis (measured 1.6 % and 1.3 %, peak u 0.90 and 0.91)."""
+    reserve above 1e-3 N·m has its diagnosis (measured 0.01 % and 0.01 %, peak u 0.90 and 0.91; 1.6 % and
+    1.3 % with the thumb CMC in the plane of the MCPs)."""
     t, q, _missing = io.read_motion(postures.TASK_FOLDER / f"{name}.mot", hand.joint_names)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
@@ -273,7 +274,8 @@ def test_the_thesis_grasp_tasks_are_carried_by_the_muscles(hand, name):
     assert 2.7 <= np.abs(v).max() <= 3.1  # rad/s: it is the 3 rad/s motion
     assert res.success.all()
     share = np.sum(np.abs(res.reserve)) / np.sum(np.abs(res.tau))
-    assert share <= 0.05, f"{name}: reserves carry {100 * share:.1f} % of the required torque"
+    assert share <= 0.05, f"{name}: reserves carry {100 * share:.1f} % of the required torque"  # the issue's bound
+    assert share <= 0.001, f"{name}: reserves carry {100 * share:.2f} % (0.01 % measured; 1.3-1.6 % with the planar thumb)"
     assert np.max(res.u) <= 0.99
     above = np.argwhere(np.abs(res.reserve) > 1e-3)
     explained = {(d["frame"], d["dof"]) for d in res.diagnosis}

@@ -144,3 +144,26 @@ def test_dh_offsets_are_settable():
     shift = T["index_distal"][:3, 3] - base["index_distal"][:3, 3]
     # d_3 = 2 mm along z_2 of the D-H chain, the PIP F/E axis (radial, +y of {BH}, at q = 0)
     assert shift == pytest.approx([0.0, 0.002, 0.0], abs=1e-12)
+
+
+def test_the_thumb_cmc_lies_palmar_by_myohands_proportion():
+    """MyoHand's body offsets (hand_ocp/data/myohand_thumb_cmc.csv) put its thumb CMC centre
+    4.3 mm radial, 55.9 mm proximal and 21.5 mm palmar of its index MCP centre (sums of the file's
+    values, to 0.05 mm as quoted); the default hand puts its CMC palmar by the same proportion of
+    its own proximal distance (0.384 x 67.3 mm = 25.9 mm), to round-off. "planar" is the thesis'
+    z = 0 and only the depth differs; anything else is refused."""
+    radial, proximal, dorsal = (v * 1e3 for v in tables.MYOHAND_THUMB_CMC_FROM_INDEX_MCP)
+    assert abs(radial - 4.3) < 0.05 and abs(proximal - 55.9) < 0.05 and abs(dorsal + 21.5) < 0.05
+    g, planar = urdf.HandGeometry.default(), urdf.HandGeometry.default(thumb_depth="planar")
+    distance = g.segments[("index", "MC")].length - g.bt_origin[0]  # index MCP at x = l_MC2 in {BH}
+    assert abs(distance - 0.0673) < 5e-5
+    assert abs(-g.bt_origin[2] - 0.021460 / 0.055894 * distance) < 1e-12 and planar.bt_origin[2] == 0.0
+    assert g.bt_origin[:2] == planar.bt_origin[:2]
+    hand = Hand.default()
+    mcp = hand.body_placements(np.zeros(hand.nq))["index_proximal"][:3, 3]
+    cmc = hand.body_placements(np.zeros(hand.nq))["thumb_metacarpal"][:3, 3]
+    assert abs((mcp[2] - cmc[2]) - 0.021460 / 0.055894 * (mcp[0] - cmc[0])) < 1e-12  # m, through Pinocchio
+    scaled = urdf.HandGeometry.default(anthropometry.scaled_segments(0.2), 0.2)
+    assert abs(-scaled.bt_origin[2] / (scaled.segments[("index", "MC")].length - scaled.bt_origin[0]) - tables.THUMB_CMC_PALMAR_RATIO) < 1e-12
+    with pytest.raises(ValueError, match="thumb_depth"):
+        urdf.HandGeometry.default(thumb_depth="deep")

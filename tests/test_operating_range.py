@@ -3,8 +3,9 @@
 import numpy as np
 import pytest
 
-from hand_ocp import musculotendon_dynamics as md
+from hand_ocp import Hand, musculotendon_dynamics as md
 from hand_ocp.cli import main
+from hand_ocp.model import urdf
 from hand_ocp.reports import postures, validation
 
 
@@ -33,9 +34,10 @@ def test_joint_sample_spans_the_range_jointly(hand):
 
 def test_operating_range_calibration_keeps_every_path_it_can(hand):
     """With tendon_slack="operating_range" a path leaves Eq 3.29 over the joint sample exactly
-    when its excursion exceeds (1.7 - 0.5) l_m,o; the rest calibration (Eq 3.28) leaves 17, the
-    default (operating range for the FDS and FDP only) 10, none of them a long finger flexor
-    (18 and 11 while EIP took the middle finger's radial offsets at the index MCP)."""
+    when its excursion exceeds (1.7 - 0.5) l_m,o; the rest calibration (Eq 3.28) leaves 16, the
+    default (operating range for the FDS and FDP only) 9, none of them a long finger flexor
+    (17 and 10 with the thumb CMC in the plane of the MCPs, 18 and 11 while EIP took the middle
+    finger's radial offsets at the index MCP)."""
     calibrated = hand.with_tendon_slack("operating_range")
     rows = validation.joint_operating_range(calibrated)
     for r in rows:
@@ -43,10 +45,10 @@ def test_operating_range_calibration_keeps_every_path_it_can(hand):
         if not r["ok"]:
             assert "exceeds the fibre range" in r["reason"]
     assert [r["name"] for r in rows if not r["ok"]] == ["AdPt"]
-    assert sum(not r["ok"] for r in validation.joint_operating_range(hand.with_tendon_slack("rest"))) == 17
+    assert sum(not r["ok"] for r in validation.joint_operating_range(hand.with_tendon_slack("rest"))) == 16
     default = validation.joint_operating_range(hand)
     outside = [r["name"] for r in default if not r["ok"]]
-    assert len(outside) == 10 and not [n for n in outside if n[:3] in ("FDS", "FDP")], outside
+    assert len(outside) == 9 and not [n for n in outside if n[:3] in ("FDS", "FDP")], outside
     assert all("keeps Eq 3.29" in r["reason"] or "exceeds" in r["reason"] for r in default if not r["ok"])
 
 
@@ -72,32 +74,31 @@ def test_a_posture_without_load_is_held(hand):
     assert hill["max_reserve"] < 1e-5 and hill["max_u"] <= postures.U_LIMIT  # N·m
 
 
-def test_the_default_hand_holds_the_pinches_and_cylinders(hand):
-    """Against gravity and the passive joint torques: both cylinder grasps (D2, D3), the tip, key
-    and tripod pinches, the thumb-little opposition (S2) and the composite fist are held by the
-    muscles alone (reserves <= 1e-3 N·m, u <= 0.95). Before the moving joint pulleys, the extensor
-    shares and the ligament-held palm arc none of the ten was; before the lateral bands and the
-    identified central-slip shares, S2 was not; with Eq 3.28 for the FDS and FDP, the fist is not
-    (FDP2-4 at 0.42-0.47 l_m,o; u = 1, reserve 0.016 N·m). The spread is held since AbPL inserts
-    on the extension side of the first metacarpal (reserve 0.039 N·m at the thumb CMC F/E before)."""
-    rows = {r["name"]: r for r in postures.hold(hand)}
-    held = ["cylinder 80 mm (D2)", "cylinder 40 mm (D3)", "tip pinch", "key pinch", "tripod pinch", "thumb-little opposition (S2)", "fist", "spread"]
-    assert all(rows[name]["held"] for name in held), {n: (rows[n]["max_reserve"], rows[n]["max_u"]) for n in held}
-
-
-@pytest.mark.xfail(strict=True, reason="geometry-fidelity issue: 2 of the 10 postures are not held yet (flat hand, hook: reserves 0.0065 N·m at the thumb; its CMC has no adductor that does not flex it)")
 def test_the_default_hand_holds_every_functional_posture(hand):
-    assert all(r["held"] for r in postures.hold(hand))
+    """Against gravity and the passive joint torques, all ten postures (docs/muscle_dynamics.md)
+    are held by the muscles alone: reserves <= 1e-3 N·m and u <= 0.95. Before the moving joint
+    pulleys, the extensor shares and the ligament-held palm arc none of the ten was; before the
+    lateral bands and the identified central-slip shares, S2 was not; with Eq 3.28 for the FDS
+    and FDP, the fist is not (FDP2-4 at 0.42-0.47 l_m,o; u = 1, reserve 0.016 N·m). With the thumb
+    CMC in the plane of the finger MCPs (``thumb_depth="planar"``) the flat hand and the hook are
+    not (0.0065 N·m at the thumb IP: the CMC has no adductor that does not flex it), which the
+    second half checks."""
+    rows = {r["name"]: r for r in postures.hold(hand)}
+    assert len(rows) == 10 and all(r["held"] for r in rows.values()), {n: (r["max_reserve"], r["reserve_dof"], r["max_u"]) for n, r in rows.items() if not r["held"]}
+    planar = Hand.from_geometry(urdf.HandGeometry.default(thumb_depth="planar"))
+    flat = postures.hold(planar, {"flat hand (S1)": {}})[0]
+    assert not flat["held"] and flat["reserve_dof"].startswith("thumb_") and flat["max_reserve"] > 1e-3, flat["max_reserve"]
 
 
 def test_whole_hand_motions_lean_little_on_reserves(hand):
     """The demo's grasp and release and the thumb-little opposition (2 s at 50 Hz, analytic v
-    and a): reserves carry under 3 % of the required torque (measured 1.0 % and 1.1 %; 5.0 % and
-    8.7 % before the lateral bands and identified central-slip shares; with the geometry before
-    the moving joint pulleys and extensor shares, 35.9 % and 46.4 %)."""
+    and a): reserves carry under 0.5 % of the required torque (measured 0.0 % and 0.0 %; 1.0 % and
+    1.1 % with the thumb CMC in the plane of the MCPs; 5.0 % and 8.7 % before the lateral bands
+    and identified central-slip shares; with the geometry before the moving joint pulleys and
+    extensor shares, 35.9 % and 46.4 %)."""
     rows = {r["name"]: r for r in postures.motion_reserves(hand)}
     assert all(r["converged"] == r["frames"] for r in rows.values())
-    assert rows["grasp and release"]["share"] < 0.03 and rows["thumb-little opposition"]["share"] < 0.03, rows
+    assert rows["grasp and release"]["share"] < 0.005 and rows["thumb-little opposition"]["share"] < 0.005, rows
 
 
 def test_postures_command(tmp_path, capsys):

@@ -81,10 +81,16 @@ def test_static_optimisation_holds_the_pinch_below_its_strength_and_not_above(ha
     below = _hold(hand, q, strength, 0.99)
     with pytest.warns(RuntimeWarning, match="reserve actuators above"):
         above = _hold(hand, q, strength, 1.05)
-    # W_r = 1e6 (N·m)^-2 trades a reserve against the marginal effort (< 1 per N·m): r < 1e-5 N·m when feasible
-    assert below.success.all() and np.max(np.abs(below.reserve)) <= 1e-5, below.reserve
-    assert np.max(np.abs(above.reserve)) >= 1e-3, f"5 % above the strength must need reserves (held criterion 1e-3 N·m): {above.reserve}"
+    # W_r = 1e6 (N·m)^-2 trades a reserve against the marginal effort, which grows as muscles near
+    # u = 1 at 99 % of the strength, so the reserve there is not zero (1.5e-5 N·m measured) but a
+    # small part of what 1 % more force would leave unbalanced, 0.01 s |J_thumb^T d - J_index^T d|
+    # (6.8e-4 N·m measured at 1.01 x): at most a tenth of it
     idx = [hand.joint_names.index(d) for d in strength.dof_names]
+    d = strength.direction
+    lever = hand.frame_jacobian(q, "thumb_tip")[:3, idx].T @ d - hand.frame_jacobian(q, "index_tip")[:3, idx].T @ d
+    one_percent = 0.01 * strength.force * np.max(np.abs(lever))  # N·m
+    assert below.success.all() and np.max(np.abs(below.reserve)) <= 0.1 * one_percent, (below.reserve, one_percent)
+    assert np.max(np.abs(above.reserve)) >= 1e-3, f"5 % above the strength must need reserves (held criterion 1e-3 N·m): {above.reserve}"
     need = hand.joint_torque(q, np.zeros(hand.nq), np.zeros(hand.nq))[idx] - below.tau_external[0]
     assert np.max(np.abs(below.tau_mt[0] + below.reserve[0] - need)) <= 1e-8
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from hand_ocp import Hand
-from hand_ocp.model import anthropometry, muscle_design, muscle_file, tables
+from hand_ocp.model import anthropometry, muscle_design, muscle_file, tables, urdf
 from hand_ocp.reports import scenarios, validation
 
 
@@ -121,19 +121,20 @@ def test_thumb_function_range_mean_equals_the_mean_of_the_ad_moment_arm(hand):
         mean = float(np.sum(weights * (hand.moment_arms(q)[:, :, j] @ w)) / 2 / w.sum())
         assert abs(mean - r["model"]) < 1e-6, (r["path"], r["dof"])
         assert abs(hand.moment_arms(np.zeros(hand.nq))[:, j] @ w / w.sum() - r["model_neutral"]) < 1e-12
-        assert r["role"] == "check" and r["range"] == pytest.approx(hi[j] - lo[j])
+        assert r["role"] == "fit" and r["range"] == pytest.approx(hi[j] - lo[j])
 
 
-def test_the_thumbs_flexion_extension_and_abduction_are_smutz_1998s(hand):
-    """Every flexor/extensor/abductor statement of Smutz et al. (1998) holds at q = 0 and over
-    the range (AbPL extends: it inserts on the radial side of the first metacarpal). The three
-    adductor statements (FPB, EPL, AdP) fail, as docs/muscles.md reports: they are listed, not
-    asserted, so mending them does not break this test."""
+def test_the_thumb_keeps_every_function_smutz_1998_states(hand):
+    """All 14 CMC statements of Smutz et al. (1998) hold at q = 0 and over the range (AbPL
+    extends: it inserts on the radial side of the first metacarpal; FPB, EPL and AdP adduct: the
+    CMC lies palmar of the MCP plane). These signs are the thumb's fit, so this guards the fit;
+    with the CMC in the MCP plane the three adduction statements fail, which the end checks."""
     rows = validation.thumb_function_comparison(hand)
-    held = [r for r in rows if not (r["dof"] == "thumb_cmc_abd" and r["reference"] < 0)]
-    assert len(held) == 11
-    wrong = [(r["path"], r["dof"], round(r["model_neutral"] * 1e3, 2), round(r["model"] * 1e3, 2)) for r in held if not r["sign_ok"]]
+    assert len(rows) == 14
+    wrong = [(r["path"], r["dof"], round(r["model_neutral"] * 1e3, 2), round(r["model"] * 1e3, 2)) for r in rows if not r["sign_ok"]]
     assert not wrong, f"thumb CMC moment arms against Smutz et al.'s stated functions (mm at q = 0, over the range): {wrong}"
+    planar = validation.thumb_function_comparison(Hand.from_geometry(urdf.HandGeometry.default(thumb_depth="planar")))
+    assert sorted(r["path"] for r in planar if not r["sign_ok"]) == ["AdP", "EPL", "FPB"]
 
 
 def test_smutz_1998_potentials_are_read_once_from_the_file():
@@ -150,15 +151,16 @@ def test_thumb_potentials_from_ad_equal_those_from_central_differences(hand):
     assert len(ad) == 8
     for a, f in zip(ad, fd):
         assert (a["dof"], a["sense"]) == (f["dof"], f["sense"]) and abs(a["model"] - f["model"]) < 1e-7, (a["dof"], a["sense"])
-        assert a["role"] == "check"
+        assert a["role"] == "fit"
 
 
-def test_the_thumbs_flexion_and_extension_potentials_are_smutz_1998s(hand):
-    """CMC flexion and extension and MCP flexion within ±30 % of Smutz et al.'s Figure 2
-    (measured 0.99, 0.96, 1.20); CMC adduction is reported at 0.04 (docs/muscles.md), not asserted."""
+def test_the_thumbs_potentials_are_smutz_1998s_but_mcp_abduction(hand):
+    """7 of the 8 summed potentials within ±30 % of Smutz et al.'s Figure 2 (measured 0.95, 0.95,
+    1.24, 1.02, 1.21, 1.19, 1.07); MCP abduction (AbPB, EPB) is 0.72, reported in docs/muscles.md.
+    The offsets were fitted to these sums, so this guards the fit."""
     rows = {(r["dof"], r["sense"]): r for r in validation.thumb_potential_comparison(hand)}
-    for key in (("thumb_cmc_flex", 1), ("thumb_cmc_flex", -1), ("thumb_mcp_flex", 1)):
-        assert rows[key]["magnitude_ok"], (key, rows[key]["ratio"])
+    off = sorted(key for key, r in rows.items() if not r["magnitude_ok"])
+    assert off == [("thumb_mcp_abd", 1)], {key: round(r["ratio"], 2) for key, r in rows.items()}
 
 
 def test_an_1983_excursion_equals_the_mean_of_the_ad_moment_arm(hand):

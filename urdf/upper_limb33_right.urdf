@@ -236,7 +236,7 @@
   <joint name="digit1_thumb_base" type="fixed">
     <parent link="hand_base"/>
     <child link="thumb_base"/>
-    <origin xyz="-0.0027399999999999924 0.015876 0" rpy="1.5707963267948966 0.5235987755982989 0.6981317007977318"/>
+    <origin xyz="-0.0027399999999999924 0.015876 -0.02585458904354671" rpy="1.5707963267948966 0.5235987755982989 0.6981317007977318"/>
   </joint>
   <joint name="thumb_cmc_abd" type="revolute">
     <parent link="thumb_base"/>

@@ -38,8 +38,16 @@ Design rules
     cylinders at MCP and IP), abductors on the palmar-abduction side, adductor heads from the capitate,
     the second and third metacarpals. AbPL inserts on the radial (extension) side of the first
     metacarpal's base; as the palmar tendon of the first dorsal compartment its extension offset (0.15)
-    is about half EPB's. Smutz et al.'s (1998) muscle functions check the CMC signs
-    (``validation.thumb_function_comparison``).
+    is about half EPB's. The thumb's base (its CMC centre) lies palmar of the finger MCP plane by
+    MyoHand's proportion (``urdf.HandGeometry.default(thumb_depth="myohand")``), and the points
+    near it are placed relative to that base. Fitted to Smutz et al. (1998): with the base palmar,
+    the offsets toward adduction (negative ``abd``) of the FPB origins (-0.05, -0.2) and its
+    metacarpal via point (-0.05 for FPB2), of EPL's carpal and first-metacarpal points (-0.3,
+    -0.15) and of the AdP insertion (-0.13), and the extension offsets of EPL and EPB at the MCP
+    (0.26/0.22 and 0.24/0.19), were chosen so that the CMC signs of their stated functions and the
+    summed moment potentials of their Figure 2 come out (``validation.thumb_function_comparison``,
+    ``thumb_potential_comparison``). Those tables are therefore the thumb's *fit*; its checks are
+    the functional postures, the motions and the tip pinch against Mathiowetz et al. (1985).
 """
 
 from __future__ import annotations
@@ -423,7 +431,7 @@ def _thumb_paths(D):
         D.point(pp, T("MCP", 0.2 * u, 0.25 * u, 0.0)), D.point(pp, T("IP", -0.3 * u, 0.22 * u, 0.0)),
         D.point(dp, T("IP", 0.25 * u, 0.18 * u, 0.0)),
     ]})  # fmt: skip
-    for name, origin_abd, via_abd in (("FPB1", 0.15, 0.1), ("FPB2", -0.05, -0.05)):
+    for name, origin_abd, via_abd in (("FPB1", -0.05, 0.0), ("FPB2", -0.2, -0.05)):
         paths.append({"name": name, "muscle": "FPB", "role": "flexor", "points": [
             D.hand_base(T("CMC", 0.0, 0.45 * u, origin_abd * u)),
             D.point(mc, T("MCP", -0.25 * u, 0.3 * u, via_abd * u)),
@@ -431,9 +439,9 @@ def _thumb_paths(D):
         ]})  # fmt: skip
     arm = ARM_POINTS["EPL"]
     epl = list(arm) + [
-        lister, D.hand_base(T("CMC", -0.45 * u, -0.3 * u, -0.05 * u)),
-        D.point(mc, T("CMC", 0.3 * u, -0.3 * u, 0.0)), D.point(mc, T("MCP", -0.1 * u, -0.3 * u, 0.0)),
-        D.point(pp, T("MCP", 0.1 * u, -0.25 * u, 0.0)), D.point(pp, T("IP", -0.05 * u, -0.2 * u, 0.0)),
+        lister, D.hand_base(T("CMC", -0.45 * u, -0.3 * u, -0.3 * u)),
+        D.point(mc, T("CMC", 0.3 * u, -0.3 * u, -0.15 * u)), D.point(mc, T("MCP", -0.1 * u, -0.26 * u, 0.0)),
+        D.point(pp, T("MCP", 0.1 * u, -0.22 * u, 0.0)), D.point(pp, T("IP", -0.05 * u, -0.2 * u, 0.0)),
         D.point(dp, T("IP", 0.1 * u, -0.18 * u, 0.0)),
     ]  # fmt: skip
     n0 = len(arm) + 3
@@ -442,8 +450,8 @@ def _thumb_paths(D):
     arm = ARM_POINTS["EPB"]
     epb = list(arm) + [
         first_compartment, D.hand_base(T("CMC", -0.45 * u, -0.2 * u, 0.2 * u)),
-        D.point(mc, T("CMC", 0.3 * u, -0.25 * u, 0.12 * u)), D.point(mc, T("MCP", -0.1 * u, -0.28 * u, 0.08 * u)),
-        D.point(pp, T("MCP", 0.1 * u, -0.22 * u, 0.05 * u)),
+        D.point(mc, T("CMC", 0.3 * u, -0.25 * u, 0.12 * u)), D.point(mc, T("MCP", -0.1 * u, -0.24 * u, 0.08 * u)),
+        D.point(pp, T("MCP", 0.1 * u, -0.19 * u, 0.05 * u)),
     ]  # fmt: skip
     paths.append({"name": "EPB", "muscle": "EPB", "role": "extensor", "points": epb,
                   "obstacles": [D.thumb_cylinder("MCP", 0.22, len(arm) + 3)]})  # fmt: skip
@@ -456,7 +464,7 @@ def _thumb_paths(D):
             D.point(mc, T("MCP", -0.25 * u, 0.1 * u, 0.35 * u)),
             D.point(pp, T("MCP", 0.15 * u, 0.05 * u, 0.3 * u)),
         ]})  # fmt: skip
-    insertion = D.point(pp, T("MCP", 0.15 * u, 0.2 * u, -0.25 * u))
+    insertion = D.point(pp, T("MCP", 0.15 * u, 0.2 * u, -0.13 * u))
     l_mc3 = D.seg[("middle", "MC")].length
     adductor_origins = (
         ("AdPt", D.point("middle_metacarpal", (0.45 * l_mc3, 0.0, -0.008))),

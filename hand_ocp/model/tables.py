@@ -35,6 +35,10 @@ Sources
   the moments in finger joints", Clin Biomech 15:203-211, Table 3: finger joint flexion moments
   in maximal single-finger pressing (hand_ocp/data/li2000_finger_joint_moments.csv, quoted by the
   AnyBody model repository).
+* Caggiano, Wang, Durandau, Sartori & Kumar (2022), "MyoSuite: a contact-rich simulation
+  suite for musculoskeletal motor control", PMLR 168:492-507, the MyoHand model: depth of the
+  thumb CMC centre palmar of the finger MCP plane (hand_ocp/data/myohand_thumb_cmc.csv, with the
+  model file and commit). Buchholz et al.'s positions are planar; this is the depth they lack.
 * de Leva (1996), "Adjustments to Zatsiorsky-Seluyanov's segment inertia parameters",
   J Biomech 29(9):1223-1230, Table 4 (male): upper arm, forearm and hand parameters of the
   33-DoF upper-limb variant.
@@ -373,3 +377,18 @@ MATHIOWETZ_1985_TIP_PINCH = MappingProxyType({
 
 #: The working-age groups whose tip pinch Mathiowetz et al. (1985) found "relatively stable".
 MATHIOWETZ_1985_WORKING_AGES = ("20-24", "25-29", "30-34", "35-39", "40-44", "45-49", "50-54", "55-59")
+
+
+def _myohand_thumb_cmc():
+    """Thumb CMC centre minus index MCP centre in MyoHand, m: (radial, proximal, dorsal)."""
+    pos = {row["body"]: np.array([float(row[k]) for k in ("x_m", "y_m", "z_m")]) for row in _csv_rows("myohand_thumb_cmc.csv")}
+    return tuple(float(v) for v in pos["trapezium_r"] + pos["firstmc_r"] - pos["secondmc_r"] - pos["2proxph_r"])
+
+
+#: MyoHand's thumb CMC centre relative to its index MCP centre, m: (radial, proximal, dorsal);
+#: (0.0043, 0.0559, -0.0215), i.e. 21.5 mm palmar (Caggiano et al. 2022, model geometry).
+MYOHAND_THUMB_CMC_FROM_INDEX_MCP = _myohand_thumb_cmc()
+
+#: Depth of the thumb CMC centre palmar of the finger MCP plane per unit of its distance proximal
+#: of the index MCP (MyoHand: 21.5 / 55.9 = 0.385), the dimensionless form hand_ocp scales by.
+THUMB_CMC_PALMAR_RATIO = -MYOHAND_THUMB_CMC_FROM_INDEX_MCP[2] / MYOHAND_THUMB_CMC_FROM_INDEX_MCP[1]

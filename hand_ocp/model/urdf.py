@@ -247,7 +247,7 @@ class HandGeometry:
     hand_length: float = tables.TABLE_2_5_HAND_LENGTH
 
     @classmethod
-    def default(cls, segments=None, hand_length=tables.TABLE_2_5_HAND_LENGTH, hand_breadth=None):
+    def default(cls, segments=None, hand_length=tables.TABLE_2_5_HAND_LENGTH, hand_breadth=None, thumb_depth="myohand"):
         """Geometry with Buchholz et al. (1992) Table 5 base positions.
 
         Parameters
@@ -256,14 +256,26 @@ class HandGeometry:
             Bones; default Table 2.5.
         hand_length, hand_breadth : float, optional
             m; breadth defaults to 0.45 x length.
+        thumb_depth : {"myohand", "planar"}
+            Where the thumb CMC centre ({BT}'s origin, Eq 2.5) lies across the palm: Buchholz
+            et al.'s positions are planar, and ``"planar"`` puts it in the plane of the finger
+            MCPs (z = 0), as the thesis does. ``"myohand"`` (default) puts it palmar of that
+            plane by :data:`hand_ocp.model.tables.THUMB_CMC_PALMAR_RATIO` (0.384, MyoHand,
+            Caggiano et al. 2022) times its distance proximal of the index MCP: 25.8 mm for
+            the Table 2.5 hand. In the plane, the adductor pollicis abducts the CMC
+            (docs/muscles.md).
         """
+        if thumb_depth not in ("myohand", "planar"):
+            raise ValueError(f"thumb_depth must be 'myohand' or 'planar', not {thumb_depth!r}")
         segments = anthropometry.table_2_5_segments() if segments is None else segments
         breadth = tables.DEFAULT_BREADTH_RATIO * hand_length if hand_breadth is None else hand_breadth
         positions = tables.BUCHHOLZ_1992_JOINT_POSITION
         offsets = {d: positions[d][1] * breadth for d in FINGERS}
         # wrist centre in {BH}: the third metacarpal base lies (0.446 HL - l_MC3) distal of it
         wrist_x = -(positions["middle"][0] * hand_length - segments[("middle", "MC")].length)
-        bt = (wrist_x + positions["thumb"][0] * hand_length, positions["thumb"][1] * breadth, 0.0)
+        bt_x = wrist_x + positions["thumb"][0] * hand_length
+        depth = 0.0 if thumb_depth == "planar" else -tables.THUMB_CMC_PALMAR_RATIO * (segments[("index", "MC")].length - bt_x)
+        bt = (bt_x, positions["thumb"][1] * breadth, depth)
         return cls(segments=segments, ray_offsets=offsets, bt_origin=bt, hand_length=hand_length)
 
 

@@ -191,7 +191,8 @@ def thumb_function_table_markdown(hand, rows=None):
     n, ok = len(rows), sum(r["sign_ok"] for r in rows)
     if not n:
         return "No muscle of this model is one of Smutz et al.'s (1998) eight with a thumb CMC DoF: no check."
-    lines += ["", f"{n} checks: sign right in {ok} ({100 * ok / n:.0f} %), at q = 0 and over the range."]
+    kind = "fitted statements" if all(r["role"] == "fit" for r in rows) else "statements"
+    lines += ["", f"{n} {kind}: sign right in {ok} ({100 * ok / n:.0f} %), at q = 0 and over the range."]
     return "\n".join(lines)
 
 
@@ -205,8 +206,9 @@ def thumb_potential_table_markdown(hand, rows=None):
     for r in rows:
         lines.append(f"| `{r['dof']}` | {word[(r['sense'], r['dof'].rsplit('_', 1)[1])]} | {r['model']:.2f} | {r['reference']:.2f} | "
                      f"{r['ratio']:.2f} | {'yes' if r['magnitude_ok'] else 'no'} |")  # fmt: skip
-    summary = validation.comparison_summary(rows)
-    lines += ["", f"{summary['n']} checks: within ±30 % in {round(summary['magnitude_ok'] * summary['n'])} ({100 * summary['magnitude_ok']:.0f} %)."]
+    n, ok = len(rows), sum(r["magnitude_ok"] for r in rows)
+    kind = "fitted sums" if all(r["role"] == "fit" for r in rows) else "sums"
+    lines += ["", f"{n} {kind}: within ±30 % in {ok} ({100 * ok / n:.0f} %)."]
     return "\n".join(lines)
 
 
@@ -260,8 +262,9 @@ def muscle_dynamics_markdown(hand):
         "rest posture q = 0 (Task S1, all joints extended; Eq 3.28), except (default `tendon_slack=\"flexor_range\"`) the",
         "FDS and FDP: the operating-range calibration the thesis names as the alternative (Murray et al. 2000;",
         "Holzbaur et al. 2005) keeps them inside Eq 3.29 over the joint sample, nearest to Eq 3.28 (1.00-1.16",
-        "l_m,o at rest instead of 1), so the composite fist is held; applied to every path it raised the flat-hand",
-        "and key-pinch reserves to 0.02-0.05 N·m and the motions' reserve share from 1 % to 7.5 %, measured.",
+        "l_m,o at rest instead of 1), so the composite fist is held; applied to every path, with the thumb CMC in the",
+        "plane of the MCPs, it raised the flat-hand and key-pinch reserves to 0.02-0.05 N·m and the motions' reserve",
+        "share from 1 % to 7.5 %; with the CMC palmar (the default) it holds the ten postures too, measured.",
         "`Hand.with_tendon_slack(\"rest\")` is the thesis' Eq 3.28 for every path.",
     ]
     lines += _slack_section(hand) + _operating_range_section(hand) + _joint_range_section(hand) + _postures_section(hand)

@@ -7,6 +7,14 @@ every reserve is at most :data:`RESERVE_LIMIT` and no activation exceeds :data:`
 
 The joint angles are hand_ocp's choices of typical values (no subject data are available to
 hand_ocp), inside the ranges of motion; joints not named are at 0.
+
+The spread opens the thumb in the plane of the palm (radial abduction, CMC F/E at its -25°
+limit): its first metacarpal is then 27° palmar of the palm plane and 71° from the second, the
+top of the 53-71° of radial abduction Barakat, Field & Taylor (2013, Hand 8:179-182) measured
+in 100 adults. It used to abduct the thumb palmarly by 45° instead, which puts the first
+metacarpal 75° palmar of the palm and 79° from the second, beyond their 50-71° of anteposition:
+with the thumb CMC palmar of the MCP plane that posture is not held (reserve 0.082 N·m at the
+CMC F/E: the adductors are stretched to 1.36-1.43 l_m,o and pull passively), measured.
 """
 
 from __future__ import annotations
@@ -35,7 +43,7 @@ _THUMB_WRAP = {"thumb_cmc_abd": 40.0, "thumb_cmc_flex": 10.0, "thumb_mcp_flex": 
 #: Posture name -> joint angles in degrees.
 POSTURES_DEG = {
     "flat hand (S1)": {},
-    "spread": {"index_mcp_abd": 15.0, "middle_mcp_abd": 0.0, "ring_mcp_abd": 15.0, "little_mcp_abd": 15.0, "thumb_cmc_abd": 45.0},
+    "spread": {"index_mcp_abd": 15.0, "middle_mcp_abd": 0.0, "ring_mcp_abd": 15.0, "little_mcp_abd": 15.0, "thumb_cmc_flex": -25.0},
     "fist": {**_fingers(85.0, 100.0, 70.0), "thumb_cmc_abd": 30.0, "thumb_cmc_flex": 20.0, "thumb_mcp_flex": 50.0, "thumb_ip_flex": 60.0},
     "hook": _fingers(0.0, 90.0, 60.0),
     "cylinder 80 mm (D2)": {**_fingers(40.0, 50.0, 30.0), **_THUMB_WRAP},

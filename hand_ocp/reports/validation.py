@@ -143,8 +143,8 @@ def thumb_function_comparison(hand):
     its paths (the torque per newton of the whole muscle at equal activation). It is taken two
     ways, and the sign must be right in both: at q = 0, and as the mean over the DoF's range
     of motion (``(l_mt(lower) - l_mt(upper)) / (upper - lower)``, the DoF swept alone, the
-    excursion slope Smutz et al. measured). All rows are checks: Smutz et al. set nothing in
-    the default geometry.
+    excursion slope Smutz et al. measured). All rows are ``role`` "fit": the default thumb's
+    adduction offsets were chosen to these signs (``hand_ocp.model.muscle_design``).
 
     Returns
     -------
@@ -171,7 +171,7 @@ def thumb_function_comparison(hand):
         mean = (hand.musculotendon_length(q_lo) - hand.musculotendon_length(q_hi)) / (hi[j] - lo[j])
         value, neutral = float(w @ mean / w.sum()), float(w @ J0[:, j] / w.sum())
         rows.append({"source": "Smutz et al. 1998 (thumb functions)", "path": muscle, "dof": dof, "model": value, "model_neutral": neutral,
-                     "reference": sense, "range": float(hi[j] - lo[j]), "sign_ok": value * sense > 0 and neutral * sense > 0, "role": "check"})  # fmt: skip
+                     "reference": sense, "range": float(hi[j] - lo[j]), "sign_ok": value * sense > 0 and neutral * sense > 0, "role": "fit"})  # fmt: skip
     return rows
 
 
@@ -182,7 +182,8 @@ def thumb_potential_comparison(hand, moment_arms=None):
     Smutz et al.'s eight muscles (:data:`~hand_ocp.model.tables.SMUTZ_1998_MUSCLES`): their
     moment arm times maximal force, summed, as their figure gives it (N·m). It is the
     unbalanced capacity bound of those muscles alone (no passive force, no DI1-T). All rows are
-    checks: Smutz et al. set nothing in the default geometry.
+    ``role`` "fit": the default thumb's offsets were chosen to these sums
+    (``hand_ocp.model.muscle_design``).
 
     Parameters
     ----------
@@ -210,7 +211,7 @@ def thumb_potential_comparison(hand, moment_arms=None):
         value = float(np.sum(np.maximum(0.0, sense * J[:, joints.index(dof)] * weights)))
         ratio = value / ref
         rows.append({"source": "Smutz et al. 1998 (thumb, Fig 2)", "path": "8 muscles", "dof": dof, "sense": sense, "model": value, "reference": ref,
-                     "ratio": ratio, "sign_ok": value > 0, "magnitude_ok": MAGNITUDE_BAND[0] <= ratio <= MAGNITUDE_BAND[1], "role": "check"})  # fmt: skip
+                     "ratio": ratio, "sign_ok": value > 0, "magnitude_ok": MAGNITUDE_BAND[0] <= ratio <= MAGNITUDE_BAND[1], "role": "fit"})  # fmt: skip
     return rows
 
 
