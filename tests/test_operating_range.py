@@ -49,6 +49,16 @@ def test_operating_range_calibration_keeps_every_path_it_can(hand):
     default = validation.joint_operating_range(hand)
     outside = [r["name"] for r in default if not r["ok"]]
     assert len(outside) == 9 and not [n for n in outside if n[:3] in ("FDS", "FDP")], outside
+    # where (docs/muscle_dynamics.md): below 0.5 with every F/E DoF the path flexes within 10 % of
+    # its range of the flexion limit (active insufficiency); above 1.7 only DI1-T and AdPt
+    lo, hi = hand.limits
+    J0 = hand.moment_arms(hand.rest_posture)
+    for r in (r for r in default if not r["ok"] and r["min"] < 0.5):
+        i = hand.path_names.index(r["name"])
+        flexed = [j for j, n in enumerate(hand.joint_names) if n.endswith("_flex") and J0[i, j] > 5e-4]
+        assert flexed and all(r["shortest_q"][j] >= hi[j] - 0.1 * (hi[j] - lo[j]) for j in flexed), r["name"]
+        assert "shortest" in r["reason"] and "longest" in r["reason"]
+    assert [r["name"] for r in default if not r["ok"] and r["max"] > 1.7] == ["DI1-T", "AdPt"]
     assert all("keeps Eq 3.29" in r["reason"] or "exceeds" in r["reason"] for r in default if not r["ok"])
 
 

@@ -239,8 +239,9 @@ def joint_operating_range(hand, postures=()):
     list of dict
         Per path: ``name``, ``min``, ``max`` (of l_m / l_m,o), ``excursion`` m (max - min of
         l_mt), ``fibre_range`` m ((1.7 - 0.5) l_m,o), ``slack`` m (the l_t,o in use),
-        ``slack_interval`` (m, m) that would keep Eq 3.29 (empty: lower > upper), ``ok`` and
-        ``reason`` ("" when ok).
+        ``slack_interval`` (m, m) that would keep Eq 3.29 (empty: lower > upper), ``ok``,
+        ``reason`` ("" when ok) and ``shortest_q``, ``longest_q`` (nq,) rad, the sample postures
+        where the path is shortest and longest.
     """
     model, hp = hand.pinocchio_model, hand.hill_parameters
     q = musculotendon_dynamics.joint_sample(model.lowerPositionLimit, model.upperPositionLimit)
@@ -249,25 +250,31 @@ def joint_operating_range(hand, postures=()):
     l_norm = (lengths - hp.tendon_slack_length) / hp.optimal_fiber_length
     low, high = musculotendon_dynamics.OPERATING_RANGE
     rest = hand.musculotendon_length(hand.rest_posture)
+    J0 = hand.moment_arms(hand.rest_posture)
     rows = []
     for k, name in enumerate(hand.path_names):
         l_mo, excursion = hp.optimal_fiber_length[k], float(np.ptp(lengths[:, k]))
         interval = (float(lengths[:, k].max() - high * l_mo), float(lengths[:, k].min() - low * l_mo))
         ok = bool(l_norm[:, k].min() >= low - 1e-9 and l_norm[:, k].max() <= high + 1e-9)
+        crossed = [j for j in np.argsort(-np.abs(J0[k])) if abs(J0[k, j]) > 5e-4]  # DoFs it crosses (> 0.5 mm at q = 0), largest first
+        at = {"shortest": int(np.argmin(lengths[:, k])), "longest": int(np.argmax(lengths[:, k]))}
+        where = {end: ", ".join(f"{hand.joint_names[j]} {np.degrees(q[i, j]):+.0f}°" for j in crossed[:4]) for end, i in at.items()}
+        ends = f"shortest ({l_norm[:, k].min():.2f} l_m,o) at {where['shortest']}; longest ({l_norm[:, k].max():.2f}) at {where['longest']}"
         if ok:
             reason = ""
         elif interval[0] > interval[1]:
+            arms = ", ".join(f"{abs(J0[k, j]) * 1e3:.0f} mm at {hand.joint_names[j]}" for j in crossed[:2])
             reason = (f"excursion {excursion * 1e3:.1f} mm over the joint range exceeds the fibre range {(high - low) * l_mo * 1e3:.1f} mm: "
-                      "no tendon slack length keeps Eq 3.29 -- the path geometry (or l_m,o) is at fault")  # fmt: skip
+                      f"no tendon slack length keeps Eq 3.29 (it crosses {len(crossed)} DoFs, {arms} at q = 0); {ends}")  # fmt: skip
         else:
             nearest = min(max(hp.tendon_slack_length[k], interval[0]), interval[1])
             at_rest = (rest[k] - nearest) / l_mo
             f_pe = float(ca.evalf(musculotendon_dynamics.passive_force_length(ca.DM(at_rest))))
-            reason = (f"l_t,o {hp.tendon_slack_length[k] * 1e3:.1f} mm; any l_t,o in [{interval[0] * 1e3:.1f}, {interval[1] * 1e3:.1f}] mm keeps "
-                      f"Eq 3.29, the nearest puts the rest posture at {at_rest:.2f} l_m,o (passive force {f_pe:.2f} F_max)")  # fmt: skip
+            reason = (f"{ends}. Any l_t,o in [{interval[0] * 1e3:.1f}, {interval[1] * 1e3:.1f}] mm (now {hp.tendon_slack_length[k] * 1e3:.1f}) keeps "
+                      f"Eq 3.29; the nearest puts the rest posture at {at_rest:.2f} l_m,o (passive force {f_pe:.2f} F_max)")  # fmt: skip
         rows.append({"name": name, "min": float(l_norm[:, k].min()), "max": float(l_norm[:, k].max()), "excursion": excursion,
                      "fibre_range": float((high - low) * l_mo), "slack": float(hp.tendon_slack_length[k]), "slack_interval": interval,
-                     "ok": ok, "reason": reason})  # fmt: skip
+                     "ok": ok, "reason": reason, "shortest_q": q[at["shortest"]], "longest_q": q[at["longest"]]})  # fmt: skip
     return rows
 
 
