@@ -100,6 +100,20 @@ def test_the_default_hand_holds_every_functional_posture(hand):
     assert not flat["held"] and flat["reserve_dof"].startswith("thumb_") and flat["max_reserve"] > 1e-3, flat["max_reserve"]
 
 
+def test_why_the_default_calibrates_only_the_long_flexors(hand):
+    """tendon_slack="operating_range" keeps 46 of 47 paths inside Eq 3.29 and holds the ten
+    postures too, but over 150 seeded random postures within the ranges it holds fewer than the
+    default (51 against 56 measured), with more of its failures at the thumb (28 against 15), and
+    it no longer holds the thumb palmarly abducted by 30° (FPL's shorter tendon pulls passively,
+    EPL saturates at the IP): docs/muscle_dynamics.md states this as the reason for the default."""
+    ranged = hand.with_tendon_slack("operating_range")
+    assert sum(not r["ok"] for r in validation.joint_operating_range(ranged)) == 1
+    default, every = postures.random_hold(hand), postures.random_hold(ranged)
+    assert default["held"] > every["held"] and default["thumb"] < every["thumb"], (default["held"], every["held"], default["thumb"], every["thumb"])
+    palmar = {"palmar abduction 30°": {"index_mcp_abd": 15.0, "ring_mcp_abd": 15.0, "little_mcp_abd": 15.0, "thumb_cmc_abd": 30.0}}
+    assert postures.hold(hand, palmar)[0]["held"] and not postures.hold(ranged, palmar)[0]["held"]
+
+
 def test_whole_hand_motions_lean_little_on_reserves(hand):
     """The demo's grasp and release and the thumb-little opposition (2 s at 50 Hz, analytic v
     and a): reserves carry under 0.5 % of the required torque (measured 0.0 % and 0.0 %; 1.0 % and

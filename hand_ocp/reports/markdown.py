@@ -264,7 +264,7 @@ def muscle_dynamics_markdown(hand):
         "Holzbaur et al. 2005) keeps them inside Eq 3.29 over the joint sample, nearest to Eq 3.28 (1.00-1.16",
         "l_m,o at rest instead of 1), so the composite fist is held. Applied to every path (`\"operating_range\"`) it keeps",
         "46 of 47 paths inside Eq 3.29 and holds the ten postures too, but of 150 seeded random postures within the",
-        "ranges it holds 51 against 56, twice as many of its failures are at the thumb (28 against 15), and the thumb",
+        "ranges (`postures.random_hold`) it holds 51 against 56, and 28 of its failures are at the thumb against 15; the thumb",
         "palmarly abducted by 30° is no longer held (FPL's shorter tendon pulls passively and EPL saturates at the IP),",
         "measured; so the paths it would move stay at Eq 3.28 and are listed below with where they leave the range.",
         "With the thumb CMC in the plane of the MCPs, applying it to every path raised the flat-hand and key-pinch",

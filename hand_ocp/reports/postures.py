@@ -113,6 +113,29 @@ def hold_markdown(rows):
     return "\n".join(lines)
 
 
+def random_hold(hand, n=150, seed=1, **options):
+    """Hold ``n`` seeded uniform postures within the ranges of motion (v = a = 0, frame mode):
+    how much of the whole range the muscles hold, beyond the ten postures.
+
+    Returns
+    -------
+    dict
+        ``held`` (postures with every reserve <= :data:`RESERVE_LIMIT` N·m and u <=
+        :data:`U_LIMIT`), ``n``, ``thumb`` (postures not held whose largest reserve is at a thumb
+        DoF), ``q`` (n, nq) rad.
+    """
+    lo, hi = hand.limits
+    Q = np.random.default_rng(seed).uniform(lo, hi, size=(n, hand.nq))
+    Z = np.zeros_like(Q)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # the reserves are the answer here
+        res = hand.estimate_activations(np.arange(n, dtype=float), Q, Z, Z, **options)
+    r = np.abs(res.reserve)
+    held = res.success & (r.max(axis=1) <= RESERVE_LIMIT) & (res.u.max(axis=1) <= U_LIMIT)
+    at = [res.dof_names[j] for j in r.argmax(axis=1)]
+    return {"held": int(held.sum()), "n": n, "thumb": int(sum(not h and d.startswith("thumb_") for h, d in zip(held, at))), "q": Q}
+
+
 def motion_reserves(hand, duration=2.0, rate=50.0, **options):
     """How much of two whole-hand motions the muscles carry: the grasp and release of the demo
     (every DoF to 60 % of its flexion limit and back) and the thumb-little opposition, each
