@@ -111,3 +111,19 @@ def test_mathiowetz_1985_tip_pinch_is_converted_once_from_pounds():
     assert len(tables.MATHIOWETZ_1985_TIP_PINCH) == 46  # 23 rows of the reprint, men and women
     assert tables.MATHIOWETZ_1985_TIP_PINCH[("men", "20-24", "dominant")] == (18.0 * LBF, 3.0 * LBF)
     assert abs(tables.MATHIOWETZ_1985_TIP_PINCH[("women", "75+", "dominant")][0] - 42.703) <= 1e-3  # 9.6 lbf in N
+
+
+def test_the_default_tip_pinch_is_one_corner_of_the_ranges(hand, pose):
+    """docs/capacity.md: with the thumb CMC palmar of the MCPs, the postures whose pads face within
+    60° are nearly one corner of the ranges, so the solve ends there from any start (12 starts
+    measured; two here) with the thumb CMC F/E at its upper limit. IPOPT's tolerance (1e-8) bounds
+    the spread of the two ends: 1e-5 rad."""
+    J = hand.joint_names
+    start = np.zeros(hand.nq)
+    for name, degrees in (("thumb_cmc_abd", 10.0), ("thumb_mcp_flex", 10.0), ("thumb_ip_flex", 10.0), ("index_mcp_flex", 30.0), ("index_pip_flex", 40.0), ("index_dip_flex", 20.0)):
+        start[J.index(name)] = np.radians(degrees)
+    other = pinch.pinch_posture(hand, start, gap=GAP, max_angle=MAX_ANGLE, dofs=list(feasibility.PINCH_DOFS))
+    solved = [J.index(d) for d in feasibility.PINCH_DOFS]  # the others stay where each start put them
+    assert np.max(np.abs(other.q[solved] - pose[1].q[solved])) <= 1e-5, np.degrees(other.q[solved] - pose[1].q[solved])
+    j = J.index("thumb_cmc_flex")
+    assert abs(pose[1].q[j] - hand.limits[1][j]) <= 1e-8
