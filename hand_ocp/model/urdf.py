@@ -261,7 +261,7 @@ class HandGeometry:
             et al.'s positions are planar, and ``"planar"`` puts it in the plane of the finger
             MCPs (z = 0), as the thesis does. ``"myohand"`` (default) puts it palmar of that
             plane by :data:`hand_ocp.model.tables.THUMB_CMC_PALMAR_RATIO` (0.384, MyoHand,
-            Caggiano et al. 2022) times its distance proximal of the index MCP: 25.8 mm for
+            Caggiano et al. 2022) times its distance proximal of the index MCP: 25.9 mm for
             the Table 2.5 hand. In the plane, the adductor pollicis abducts the CMC
             (docs/muscles.md).
         """

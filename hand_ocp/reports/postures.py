@@ -72,6 +72,12 @@ def posture_angles(hand, postures=None):
     return out
 
 
+def held_frames(res):
+    """Per frame of an :class:`~hand_ocp.activation_estimation.ActivationResult`: converged, every
+    reserve at most :data:`RESERVE_LIMIT` N·m and no activation above :data:`U_LIMIT`. Shape (T,)."""
+    return res.success & (np.abs(res.reserve).max(axis=1) <= RESERVE_LIMIT) & (res.u.max(axis=1) <= U_LIMIT)
+
+
 def hold(hand, postures=None, **options):
     """Static optimisation of every posture held still (``options`` go to
     :meth:`Hand.estimate_activations`, e.g. ``model="ideal"``).
@@ -95,7 +101,7 @@ def hold(hand, postures=None, **options):
             "name": name, "q": q, "result": res, "out_of_range": hand.out_of_range(q),
             "max_reserve": float(r.max()), "reserve_dof": res.dof_names[int(r.argmax())],
             "max_u": float(u.max()), "u_path": res.path_names[int(u.argmax())],
-            "held": bool(res.success.all() and r.max() <= RESERVE_LIMIT and u.max() <= U_LIMIT),
+            "held": bool(held_frames(res)[0]),
         })  # fmt: skip
     return rows
 
@@ -130,9 +136,8 @@ def random_hold(hand, n=150, seed=1, **options):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # the reserves are the answer here
         res = hand.estimate_activations(np.arange(n, dtype=float), Q, Z, Z, **options)
-    r = np.abs(res.reserve)
-    held = res.success & (r.max(axis=1) <= RESERVE_LIMIT) & (res.u.max(axis=1) <= U_LIMIT)
-    at = [res.dof_names[j] for j in r.argmax(axis=1)]
+    held = held_frames(res)
+    at = [res.dof_names[j] for j in np.abs(res.reserve).argmax(axis=1)]
     return {"held": int(held.sum()), "n": n, "thumb": int(sum(not h and d.startswith("thumb_") for h, d in zip(held, at))), "q": Q}
 
 

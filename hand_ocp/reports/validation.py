@@ -256,10 +256,11 @@ def joint_operating_range(hand, postures=()):
         l_mo, excursion = hp.optimal_fiber_length[k], float(np.ptp(lengths[:, k]))
         interval = (float(lengths[:, k].max() - high * l_mo), float(lengths[:, k].min() - low * l_mo))
         ok = bool(l_norm[:, k].min() >= low - 1e-9 and l_norm[:, k].max() <= high + 1e-9)
-        crossed = [j for j in np.argsort(-np.abs(J0[k])) if abs(J0[k, j]) > 5e-4]  # DoFs it crosses (> 0.5 mm at q = 0), largest first
         at = {"shortest": int(np.argmin(lengths[:, k])), "longest": int(np.argmax(lengths[:, k]))}
-        where = {end: ", ".join(f"{hand.joint_names[j]} {np.degrees(q[i, j]):+.0f}°" for j in crossed[:4]) for end, i in at.items()}
-        ends = f"shortest ({l_norm[:, k].min():.2f} l_m,o) at {where['shortest']}; longest ({l_norm[:, k].max():.2f}) at {where['longest']}"
+        if not ok:  # where it leaves the range: the DoFs it crosses (> 0.5 mm at q = 0), largest first
+            crossed = [j for j in np.argsort(-np.abs(J0[k])) if abs(J0[k, j]) > 5e-4]
+            where = {end: ", ".join(f"{hand.joint_names[j]} {np.degrees(q[i, j]):+.0f}°" for j in crossed[:4]) for end, i in at.items()}
+            ends = f"shortest ({l_norm[:, k].min():.2f} l_m,o) at {where['shortest']}; longest ({l_norm[:, k].max():.2f}) at {where['longest']}"
         if ok:
             reason = ""
         elif interval[0] > interval[1]:
